@@ -1,0 +1,533 @@
+"""The trivariate polynomial model: one dense representation for every POV-Ray polynomial form.
+
+A :class:`Polynomial` of order ``n`` holds ``coeffs[i, j, k]``, the coefficient of ``x^i y^j z^k``,
+in a dense ``(n+1, n+1, n+1)`` float64 array that is zero where ``i + j + k > n``. It converts
+exactly (bit-identical coefficients both ways, since only positions change) from and to POV-Ray's
+``poly``/``cubic``/``quartic`` vectors, ``quadric`` and ``plane`` parameters and the sparse
+``polynomial { n, xyz(i,j,k): c }`` terms, and it offers what the solver and mesher need:
+evaluation and exact gradients at points, fast evaluation on regular grids, restriction to lines
+and exact affine changes of variables (POV transforms).
+
+Numerical caveats: evaluation is in the monomial basis, so a polynomial whose coefficients were
+expanded far from its interesting region (a torus written out at x = 100) loses about
+``log10(max|c| * |p|^n / |f|)`` digits. Keep transforms separate (as :class:`polyprims.shapes.Poly`
+does) and evaluate in object space: :meth:`Polynomial.evaluate_grid` and :meth:`Polynomial.restrict`
+take lines in object space with a centred parameter for that reason.
+"""
+
+from functools import cached_property
+from math import comb
+
+import numpy as np
+
+from .errors import PolyprimsError
+
+MAX_ORDER = 35
+
+_SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def term_count(order):
+    """Number of coefficients of a POV ``poly`` of this order: (n+1)(n+2)(n+3)/6."""
+    return (order + 1) * (order + 2) * (order + 3) // 6
+
+
+def pov_terms(order):
+    """Exponents of POV-Ray's poly term order.
+
+    Parameters
+    ----------
+    order : int
+        Polynomial order ``n``.
+
+    Returns
+    -------
+    ndarray, shape (T, 3), int
+        Row ``t`` holds ``(i, j, k)`` of ``a[t] * x^i y^j z^k``, with ``T = (n+1)(n+2)(n+3)/6``:
+        for i = n..0, j = n-i..0, k = n-i-j..0.
+
+    Examples
+    --------
+    >>> pov_terms(2).tolist()[:4]
+    [[2, 0, 0], [1, 1, 0], [1, 0, 1], [1, 0, 0]]
+    """
+    rows = [(i, j, k) for i in range(order, -1, -1) for j in range(order - i, -1, -1)
+            for k in range(order - i - j, -1, -1)]
+    return np.array(rows, dtype=np.int64).reshape(-1, 3)
+
+
+def _check_order(order, what="order"):
+    if not isinstance(order, (int, np.integer)) or isinstance(order, bool) or not 0 <= order <= MAX_ORDER:
+        raise PolyprimsError(f"{what} must be an integer from 0 to {MAX_ORDER}, got {order!r}")
+    return int(order)
+
+
+def _as_points(points):
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise PolyprimsError(f"points must have shape (N, 3), got {pts.shape}")
+    return pts
+
+
+class Polynomial:
+    """An immutable polynomial in x, y, z of a declared order (1..35).
+
+    Parameters
+    ----------
+    coeffs : array_like, shape (n+1, n+1, n+1)
+        ``coeffs[i, j, k]`` multiplies ``x^i y^j z^k``. Entries with ``i + j + k > n`` must be zero.
+    order : int, optional
+        Declared order, at least the true degree; defaults to ``n``. It is kept so that a ``poly``
+        written back has the order it was read with, even if its leading terms are all zero.
+
+    Examples
+    --------
+    >>> p = Polynomial.from_terms({(2, 0, 0): 1, (0, 2, 0): 1, (0, 0, 2): 1, (0, 0, 0): -1})
+    >>> p([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]).tolist()
+    [0.0, -1.0]
+    >>> p.equation()
+    'x² + y² + z² − 1 = 0'
+    """
+
+    __slots__ = ("_coeffs", "_order", "__dict__")
+
+    def __init__(self, coeffs, order=None):
+        c = np.array(coeffs, dtype=np.float64)
+        if c.ndim != 3 or not (c.shape[0] == c.shape[1] == c.shape[2]) or c.shape[0] < 1:
+            raise PolyprimsError(f"coefficients must be a cube (n+1, n+1, n+1), got shape {c.shape}")
+        n = c.shape[0] - 1
+        order = n if order is None else _check_order(order)
+        if order < n:
+            if np.any(c[order + 1:]) or np.any(c[:, order + 1:]) or np.any(c[:, :, order + 1:]):
+                raise PolyprimsError(f"order {order} is below the polynomial's size {n}")
+            c = c[: order + 1, : order + 1, : order + 1]
+        elif order > n:
+            c = np.pad(c, [(0, order - n)] * 3)
+        i, j, k = np.indices(c.shape)
+        if np.any(c[i + j + k > order]):
+            raise PolyprimsError(f"coefficients of total degree above the order {order} must be zero")
+        if not np.all(np.isfinite(c)):
+            raise PolyprimsError("coefficients must be finite numbers (no inf or NaN)")
+        c.setflags(write=False)
+        self._coeffs = c
+        self._order = order
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_terms(cls, terms, order=None):
+        """Build from a sparse mapping ``{(i, j, k): c}``; unset terms are zero.
+
+        ``order`` defaults to the highest ``i + j + k`` among the terms (at least 1).
+        """
+        keys = []
+        for key in terms:
+            if len(key) != 3 or any(int(e) != e or e < 0 for e in key):
+                raise PolyprimsError(f"term exponents must be three non-negative integers, got {key!r}")
+            keys.append(tuple(int(e) for e in key))
+        top = max((sum(key) for key in keys), default=1)
+        order = max(top, 1) if order is None else _check_order(order)
+        if top > order:
+            raise PolyprimsError(f"term of degree {top} exceeds the order {order}")
+        _check_order(order)
+        c = np.zeros((order + 1,) * 3)
+        for key, value in zip(keys, terms.values()):
+            c[key] = float(value)
+        return cls(c, order)
+
+    @classmethod
+    def from_pov_vector(cls, values, order):
+        """Build from POV-Ray's ``poly { order, <a0, ..., aT-1> }`` vector (see :func:`pov_terms`)."""
+        order = _check_order(order)
+        if order < 1:
+            raise PolyprimsError(f"poly order must be from 1 to {MAX_ORDER}, got {order}")
+        vals = np.asarray(values, dtype=np.float64).ravel()
+        need = term_count(order)
+        if vals.size != need:
+            raise PolyprimsError(f"a poly of order {order} needs {need} coefficients, got {vals.size}")
+        c = np.zeros((order + 1,) * 3)
+        t = pov_terms(order)
+        c[t[:, 0], t[:, 1], t[:, 2]] = vals
+        return cls(c, order)
+
+    @classmethod
+    def from_quadric(cls, abc, def_, ghi, j):
+        """Build from ``quadric { <A,B,C>, <D,E,F>, <G,H,I>, J }``.
+
+        That is ``A x² + B y² + C z² + D xy + E xz + F yz + G x + H y + I z + J``.
+        """
+        (a, b, cc), (d, e, f), (g, h, i) = (np.asarray(v, dtype=np.float64).reshape(3) for v in (abc, def_, ghi))
+        c = np.zeros((3, 3, 3))
+        c[2, 0, 0], c[0, 2, 0], c[0, 0, 2] = a, b, cc
+        c[1, 1, 0], c[1, 0, 1], c[0, 1, 1] = d, e, f
+        c[1, 0, 0], c[0, 1, 0], c[0, 0, 1] = g, h, i
+        c[0, 0, 0] = float(j)
+        return cls(c, 2)
+
+    @classmethod
+    def from_plane(cls, normal, d):
+        """Build ``n̂·p − d`` from ``plane { normal, d }``; the normal is normalised as POV-Ray does.
+
+        Raises
+        ------
+        PolyprimsError
+            "degenerate plane normal" when the normal is zero (or not finite).
+        """
+        nrm = np.asarray(normal, dtype=np.float64).reshape(3)
+        length = float(np.sqrt(nrm @ nrm))
+        if not np.isfinite(length) or length == 0.0:
+            raise PolyprimsError(f"degenerate plane normal <{nrm[0]:g}, {nrm[1]:g}, {nrm[2]:g}>")
+        nrm = nrm / length
+        c = np.zeros((2, 2, 2))
+        c[1, 0, 0], c[0, 1, 0], c[0, 0, 1] = nrm
+        c[0, 0, 0] = -float(d)
+        return cls(c, 1)
+
+    # ------------------------------------------------------------------ conversion back
+    def to_pov_vector(self):
+        """The POV ``poly`` vector of the declared order, as a list of Python floats."""
+        t = pov_terms(self._order)
+        return self._coeffs[t[:, 0], t[:, 1], t[:, 2]].tolist()
+
+    def to_quadric(self):
+        """``(<A,B,C>, <D,E,F>, <G,H,I>, J)`` as tuples; raises unless the degree is at most 2."""
+        if self.degree > 2:
+            raise PolyprimsError(f"a quadric has degree at most 2, this polynomial has degree {self.degree}")
+        c = self.padded(2)._coeffs
+        return (
+            (c[2, 0, 0], c[0, 2, 0], c[0, 0, 2]),
+            (c[1, 1, 0], c[1, 0, 1], c[0, 1, 1]),
+            (c[1, 0, 0], c[0, 1, 0], c[0, 0, 1]),
+            c[0, 0, 0],
+        )
+
+    def to_plane(self):
+        """``(normal, d)`` of a degree-1 polynomial ``n·p − d`` (the normal as stored)."""
+        if self.degree > 1:
+            raise PolyprimsError(f"a plane has degree 1, this polynomial has degree {self.degree}")
+        c = self.padded(1)._coeffs
+        return (c[1, 0, 0], c[0, 1, 0], c[0, 0, 1]), -c[0, 0, 0]
+
+    def terms(self):
+        """Nonzero terms as ``{(i, j, k): c}`` in POV term order."""
+        t = pov_terms(self._order)
+        vals = self._coeffs[t[:, 0], t[:, 1], t[:, 2]]
+        keep = vals != 0
+        return {tuple(e): float(v) for e, v in zip(t[keep].tolist(), vals[keep])}
+
+    def padded(self, order):
+        """The same polynomial with a declared order raised to ``order``."""
+        if order == self._order:
+            return self
+        return Polynomial(self._coeffs, order)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def order(self):
+        """Declared order ``n``."""
+        return self._order
+
+    @property
+    def coeffs(self):
+        """Read-only dense coefficient cube, shape (n+1, n+1, n+1)."""
+        return self._coeffs
+
+    @cached_property
+    def degree(self):
+        """True total degree; -1 for the zero polynomial."""
+        i, j, k = np.nonzero(self._coeffs)
+        return int((i + j + k).max()) if i.size else -1
+
+    @property
+    def is_zero(self):
+        """True when every coefficient is zero."""
+        return self.degree < 0
+
+    @cached_property
+    def _sparse(self):
+        """Exponents (T, 3) and values (T,) of the nonzero terms."""
+        idx = np.argwhere(self._coeffs != 0)
+        return idx, self._coeffs[tuple(idx.T)]
+
+    def key(self):
+        """Bytes that identify the polynomial exactly (for caches); independent of the declared order."""
+        d = max(self.degree, 0)
+        return self._coeffs[: d + 1, : d + 1, : d + 1].tobytes() + bytes([d])
+
+    def __eq__(self, other):
+        if not isinstance(other, Polynomial):
+            return NotImplemented
+        return self.key() == other.key()
+
+    def __hash__(self):
+        return hash(self.key())
+
+    def __repr__(self):
+        return f"Polynomial(order={self._order}, {self.equation()!r})"
+
+    # ------------------------------------------------------------------ evaluation
+    def _powers(self, v, n=None):
+        n = self._order if n is None else n
+        return v[:, None] ** np.arange(n + 1)
+
+    def evaluate(self, points, *, chunk=65536):
+        """Values at points.
+
+        Parameters
+        ----------
+        points : array_like, shape (N, 3)
+        chunk : int, keyword-only
+            Points per block; memory is about ``chunk * (n+1)**2 * 8`` bytes.
+
+        Returns
+        -------
+        ndarray, shape (N,)
+        """
+        pts = _as_points(points)
+        out = np.empty(len(pts))
+        c = self._coeffs
+        for s in range(0, len(pts), chunk):
+            p = pts[s:s + chunk]
+            px, py, pz = (self._powers(p[:, a]) for a in range(3))
+            inner = np.einsum("nk,ijk->nij", pz, c)
+            out[s:s + chunk] = np.einsum("ni,ni->n", px, np.einsum("nj,nij->ni", py, inner))
+        return out
+
+    __call__ = evaluate
+
+    def derivative(self, axis):
+        """Partial derivative along axis 0 (x), 1 (y) or 2 (z), of the same declared order."""
+        c = np.moveaxis(self._coeffs, axis, 0)
+        d = np.zeros_like(c)
+        d[:-1] = c[1:] * np.arange(1, self._order + 1)[:, None, None]
+        return Polynomial(np.moveaxis(d, 0, axis), self._order)
+
+    @cached_property
+    def _gradient_polys(self):
+        return tuple(self.derivative(a) for a in range(3))
+
+    def gradient(self, points):
+        """Exact gradient at points, shape (N, 3)."""
+        pts = _as_points(points)
+        return np.stack([g.evaluate(pts) for g in self._gradient_polys], axis=1)
+
+    # ------------------------------------------------------------------ lines
+    @cached_property
+    def _line_tables(self):
+        """Index tables for :meth:`restrict`: for every term and every split of its exponents
+        between origin and direction, the positions in the per-line power tables and the weight."""
+        n = self._order
+        exps, vals = self._sparse
+        rows = []
+        for (i, j, k), c in zip(exps.tolist(), vals.tolist()):
+            a1, a2, a3 = np.meshgrid(np.arange(i + 1), np.arange(j + 1), np.arange(k + 1), indexing="ij")
+            a1, a2, a3 = a1.ravel(), a2.ravel(), a3.ravel()
+            w = c * np.array([comb(i, a) for a in range(i + 1)])[a1]
+            w = w * np.array([comb(j, a) for a in range(j + 1)])[a2] * np.array([comb(k, a) for a in range(k + 1)])[a3]
+            rows.append(np.stack([(i - a1) * (n + 1) + a1, (j - a2) * (n + 1) + a2, (k - a3) * (n + 1) + a3,
+                                  a1 + a2 + a3, w], axis=1))
+        table = np.concatenate(rows) if rows else np.zeros((0, 5))
+        ex, ey, ez, deg = (table[:, a].astype(np.int64) for a in range(4))
+        weights = np.zeros((len(table), n + 1))
+        weights[np.arange(len(table)), n - deg] = table[:, 4]
+        return ex, ey, ez, weights
+
+    def restrict(self, origins, directions, *, chunk_bytes=64 << 20):
+        """Univariate coefficients of ``t -> f(o + t d)`` for many lines at once.
+
+        Parameters
+        ----------
+        origins, directions : array_like, shape (M, 3)
+        chunk_bytes : int, keyword-only
+            Bound on the temporary memory.
+
+        Returns
+        -------
+        ndarray, shape (M, n+1)
+            Highest degree first (``numpy.polyval`` and :mod:`polyprims.roots` layout), length set by the
+            declared order, so leading entries may be zero.
+
+        Notes
+        -----
+        Exact up to float64 rounding: each coefficient is the sum over terms of binomially expanded
+        products of origin and direction powers, evaluated as one matrix product per chunk.
+        """
+        o = _as_points(origins)
+        d = _as_points(directions)
+        if o.shape != d.shape:
+            raise PolyprimsError(f"origins {o.shape} and directions {d.shape} must have the same shape")
+        n = self._order
+        table_size = int(np.prod(self._sparse[0] + 1, axis=1).sum())
+        if table_size > 4 * term_count(n) * (n + 1):
+            return self._restrict_horner(o, d)
+        ex, ey, ez, weights = self._line_tables
+        out = np.zeros((len(o), n + 1))
+        if not len(ex):
+            return out
+        e = np.arange(n + 1)
+        chunk = max(1, int(chunk_bytes // (8 * (len(ex) + 3 * (n + 1) ** 2))))
+        for s in range(0, len(o), chunk):
+            tabs = [((o[s:s + chunk, a, None] ** e)[:, :, None] * (d[s:s + chunk, a, None] ** e)[:, None, :])
+                    .reshape(-1, (n + 1) ** 2) for a in range(3)]
+            out[s:s + chunk] = (tabs[0][:, ex] * tabs[1][:, ey] * tabs[2][:, ez]) @ weights
+        return out
+
+    def _restrict_horner(self, o, d):
+        """:meth:`restrict` for dense high-order polynomials: nested Horner in univariate polynomials of t."""
+        n = self._order
+        c = self._coeffs
+
+        def times_linear(poly, axis):
+            res = o[:, axis, None] * poly
+            res[:, 1:] += d[:, axis, None] * poly[:, :-1]
+            return res
+
+        f = np.zeros((len(o), n + 1))
+        for i in range(n, -1, -1):
+            g = np.zeros_like(f)
+            for j in range(n - i, -1, -1):
+                h = np.zeros_like(f)
+                for k in range(n - i - j, -1, -1):
+                    h = times_linear(h, 2)
+                    h[:, 0] += c[i, j, k]
+                g = times_linear(g, 1) + h
+            f = times_linear(f, 0) + g
+        return f[:, ::-1].copy()
+
+    def evaluate_grid(self, xs, ys, zs, *, affine=None, out=None, max_bytes=64 << 20):
+        """Values on the grid ``xs × ys × zs`` (after an optional affine map), far cheaper than per point.
+
+        Parameters
+        ----------
+        xs, ys, zs : array_like, shapes (nx,), (ny,), (nz,)
+            Grid coordinates (any finite values; usually evenly spaced).
+        affine : array_like, shape (3, 4), optional, keyword-only
+            ``[A | b]``: the polynomial is evaluated at ``A @ (x, y, z) + b`` (for example the inverse of
+            an object's transform, so that the polynomial stays in object space where it is accurate).
+        out : ndarray, shape (nx, ny, nz), optional, keyword-only
+            Where to write (float32 or float64, any strides); allocated as float64 when omitted.
+        max_bytes : int, keyword-only
+            Bound on temporary memory besides ``out``.
+
+        Returns
+        -------
+        ndarray, shape (nx, ny, nz)
+
+        See Also
+        --------
+        polyprims.gridpoly.GridPolynomial : the method, which also gives the polynomial of every grid line.
+        """
+        from .gridpoly import GridPolynomial
+
+        return GridPolynomial(self, xs, ys, zs, affine=affine).values(out=out, max_bytes=max_bytes)
+
+    # ------------------------------------------------------------------ change of variables
+    def compose_affine(self, a, b):
+        """The polynomial ``g(p) = f(A p + b)``: an exact change of variables.
+
+        Parameters
+        ----------
+        a : array_like, shape (3, 3)
+        b : array_like, shape (3,)
+
+        Notes
+        -----
+        Nested Horner in x, y, z where every step multiplies by a linear form in the new variables;
+        cost about ``T`` multiplications of ``(n+1)^3`` arrays for ``T`` terms (milliseconds up to order
+        10, a second or two at order 35).
+        """
+        a = np.asarray(a, dtype=np.float64).reshape(3, 3)
+        b = np.asarray(b, dtype=np.float64).reshape(3)
+        n = self._order
+        c = self._coeffs
+
+        def times_linear(poly, row):
+            res = b[row] * poly
+            res[1:] += a[row, 0] * poly[:-1]
+            res[:, 1:] += a[row, 1] * poly[:, :-1]
+            res[:, :, 1:] += a[row, 2] * poly[:, :, :-1]
+            return res
+
+        zero = np.zeros((n + 1,) * 3)
+        f = zero.copy()
+        for i in range(n, -1, -1):
+            g = zero.copy()
+            for j in range(n - i, -1, -1):
+                h = zero.copy()
+                for k in range(n - i - j, -1, -1):
+                    h = times_linear(h, 2)
+                    h[0, 0, 0] += c[i, j, k]
+                g = times_linear(g, 1) + h
+            f = times_linear(f, 0) + g
+        i, j, k = np.indices(f.shape)
+        f[i + j + k > n] = 0.0
+        return Polynomial(f, n)
+
+    def transformed(self, matrix):
+        """``f ∘ M⁻¹`` for a 4×4 object-to-world matrix ``M`` (column vectors): the world-space polynomial."""
+        m = np.asarray(matrix, dtype=np.float64).reshape(4, 4)
+        inv = np.linalg.inv(m)
+        return self.compose_affine(inv[:3, :3], inv[:3, 3])
+
+    # ------------------------------------------------------------------ arithmetic
+    def _binary_order(self, other, order):
+        if order > MAX_ORDER:
+            raise PolyprimsError(f"result order {order} exceeds the maximum {MAX_ORDER}")
+        return order
+
+    def __add__(self, other):
+        if not isinstance(other, Polynomial):
+            other = Polynomial.from_terms({(0, 0, 0): float(other)}, order=1)
+        n = max(self._order, other._order)
+        return Polynomial(self.padded(n)._coeffs + other.padded(n)._coeffs, n)
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return Polynomial(-self._coeffs, self._order)
+
+    def __sub__(self, other):
+        return self + (-other)
+
+    def __rsub__(self, other):
+        return (-self) + other
+
+    def __mul__(self, other):
+        if not isinstance(other, Polynomial):
+            return Polynomial(self._coeffs * float(other), self._order)
+        da, db = max(self.degree, 0), max(other.degree, 0)
+        n = self._binary_order(other, max(da + db, 1))
+        res = np.zeros((n + 1,) * 3)
+        m = da + 1
+        mine = self._coeffs[:m, :m, :m]
+        for (i, j, k), v in zip(*other._sparse):
+            res[i:i + m, j:j + m, k:k + m] += v * mine
+        return Polynomial(res, n)
+
+    __rmul__ = __mul__
+
+    def __pow__(self, k):
+        if not isinstance(k, (int, np.integer)) or k < 0:
+            raise PolyprimsError(f"polynomial power must be a non-negative integer, got {k!r}")
+        result = Polynomial.from_terms({(0, 0, 0): 1.0}, order=1)
+        for _ in range(int(k)):
+            result = result * self
+        return result
+
+    # ------------------------------------------------------------------ text
+    def equation(self, *, digits=6):
+        """A readable equation such as ``'x⁴ + 2x²y² − 3 = 0'`` (highest degree first)."""
+        exps, vals = self._sparse
+        if not len(vals):
+            return "0 = 0"
+        order = np.lexsort((-exps[:, 2], -exps[:, 1], -exps[:, 0], -exps.sum(axis=1)))
+        parts = []
+        for (i, j, k), v in zip(exps[order].tolist(), vals[order].tolist()):
+            mono = "".join(name + (str(e).translate(_SUPERSCRIPTS) if e > 1 else "")
+                           for name, e in (("x", i), ("y", j), ("z", k)) if e)
+            mag = f"{abs(v):.{digits}g}"
+            text = mono if (mag == "1" and mono) else mag + mono
+            sign = "−" if v < 0 else "+"
+            parts.append((sign, text))
+        first_sign, first = parts[0]
+        head = ("−" if first_sign == "−" else "") + first
+        return " ".join([head] + [f"{s} {t}" for s, t in parts[1:]]) + " = 0"
