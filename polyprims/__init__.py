@@ -7,5 +7,7 @@ package (``bl_ext.<repo>.polyprims.polyprims``).
 
 from .polynomial import Polynomial
 from .shapes import CSG, Poly, Shape
+from .meshing import mesh
+from .pov import Scene, dumps, load, loads
 
-__all__ = ["Polynomial", "Shape", "Poly", "CSG"]
+__all__ = ["Polynomial", "Shape", "Poly", "CSG", "mesh", "loads", "load", "dumps", "Scene"]

@@ -1,0 +1,167 @@
+"""Add ▸ Mesh ▸ POV Polynomial: new polyprim objects of every kind and from the named presets."""
+
+import bpy
+from bpy.props import EnumProperty, IntProperty
+from bpy_extras import object_utils
+
+from ..polyprims import presets as preset_lib
+from . import axes, remesh
+from .properties import FIXED_ORDER, KIND_ITEMS
+
+ADD_KINDS = [item for item in KIND_ITEMS if item[0] != "CSG"]
+
+
+def _preset_items(self, context):
+    items = [("NONE", "None", "Use the kind's default polynomial")]
+    items += [(p.name, p.label, p.description) for p in preset_lib.presets().values()]
+    return [(*item, n) for n, item in enumerate(items)]
+
+
+_PRESET_ITEMS = None
+
+
+def preset_items(self, context):
+    """Enum items of the presets (kept alive in a module global, as Blender requires)."""
+    global _PRESET_ITEMS
+    if _PRESET_ITEMS is None:
+        _PRESET_ITEMS = _preset_items(self, context)
+    return _PRESET_ITEMS
+
+
+def vector_for(kind, polynomial):
+    """The stored POV vector of ``polynomial`` for ``kind`` (order 1 for a plane)."""
+    order = FIXED_ORDER.get(kind, polynomial.order)
+    return polynomial.padded(order).to_pov_vector(), order
+
+
+def new_polyprim_object(context, name, *, kind, coefficients, order, bounds_pov, operator=None, link=True,
+                        settings=None):
+    """Create a mesh object carrying a polyprim (not yet meshed).
+
+    Parameters
+    ----------
+    context : bpy.types.Context
+    name : str
+    kind : str
+        'PLANE', 'QUADRIC', 'CUBIC', 'QUARTIC' or 'POLY'.
+    coefficients : sequence of float
+        The full POV vector of ``order`` (exact).
+    order : int
+    bounds_pov : ((x0, y0, z0), (x1, y1, z1))
+        The bounds box in POV object axes (converted here).
+    operator : bpy.types.Operator, optional
+        When given, placement (location, rotation, align) follows ``object_utils.object_data_add``.
+    link : bool
+        Link to the active collection (ignored with ``operator``, which always links).
+    settings : dict, optional
+        Extra attribute values for ``Object.polyprim`` (resolution, sturm, inverse, ...).
+    """
+    mesh = bpy.data.meshes.new(name)
+    if operator is not None:
+        obj = object_utils.object_data_add(context, mesh, operator=operator)
+    else:
+        obj = bpy.data.objects.new(name, mesh)
+        if link:
+            context.collection.objects.link(obj)
+    pg = obj.polyprim
+    pg.enabled = True
+    pg.set_polynomial(kind, coefficients, order)
+    lo, hi = axes.pov_to_blender_bounds(*bounds_pov)
+    pg.bounds_min, pg.bounds_max = lo, hi
+    for key, value in (settings or {}).items():
+        setattr(pg, key, value)
+    return obj
+
+
+class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectHelper):
+    """Add a POV-Ray polynomial primitive (plane, quadric, cubic, quartic, poly or a named surface)"""
+
+    bl_idname = "mesh.primitive_polyprim_add"
+    bl_label = "Add POV Polynomial"
+    bl_options = {"REGISTER", "UNDO"}
+
+    kind: EnumProperty(name="Kind", items=ADD_KINDS, default="QUARTIC")
+    preset: EnumProperty(name="Preset", items=preset_items)
+    order: IntProperty(name="Order", min=2, max=35, soft_max=7, default=5, description="Order of a Poly")
+    resolution: IntProperty(name="Resolution", min=4, max=2048, soft_max=512, default=96)
+
+    def draw(self, context):
+        layout = self.layout
+        layout.prop(self, "preset")
+        if self.preset == "NONE":
+            layout.prop(self, "kind")
+            if self.kind == "POLY":
+                layout.prop(self, "order")
+        layout.prop(self, "resolution")
+        layout.prop(self, "align")
+        layout.prop(self, "location")
+        layout.prop(self, "rotation")
+
+    def execute(self, context):
+        try:
+            if self.preset != "NONE":
+                preset = preset_lib.get(self.preset)
+                kind, poly, bounds, name = preset.kind, preset.polynomial, preset.bounds, preset.label
+            else:
+                kind = self.kind
+                poly, bounds = preset_lib.default_polynomial(kind, self.order if kind == "POLY" else None)
+                name = dict((k, label) for k, label, *_ in ADD_KINDS)[kind]
+            vector, order = vector_for(kind, poly)
+            obj = new_polyprim_object(context, name, kind=kind, coefficients=vector, order=order,
+                                      bounds_pov=bounds, operator=self,
+                                      settings={"resolution": self.resolution,
+                                                "preset": "" if self.preset == "NONE" else self.preset})
+            remesh.remesh_object(obj, reason="add")
+        except (remesh.MeshingError, ValueError, KeyError) as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        except Exception as exc:  # never a traceback for users
+            self.report({"ERROR"}, f"adding the polyprim failed: {exc}")
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class VIEW3D_MT_polyprim_presets(bpy.types.Menu):
+    """Named polynomial surfaces"""
+
+    bl_idname = "VIEW3D_MT_polyprim_presets"
+    bl_label = "Presets"
+
+    def draw(self, context):
+        for preset in preset_lib.presets().values():
+            op = self.layout.operator(MESH_OT_primitive_polyprim_add.bl_idname, text=preset.label)
+            op.preset = preset.name
+
+
+class VIEW3D_MT_polyprim_add(bpy.types.Menu):
+    """Add a POV-Ray polynomial primitive"""
+
+    bl_idname = "VIEW3D_MT_polyprim_add"
+    bl_label = "POV Polynomial"
+
+    def draw(self, context):
+        layout = self.layout
+        for kind, label, _desc, icon, _n in ADD_KINDS:
+            op = layout.operator(MESH_OT_primitive_polyprim_add.bl_idname, text=label, icon=icon)
+            op.kind = kind
+            op.preset = "NONE"
+        layout.separator()
+        layout.menu(VIEW3D_MT_polyprim_presets.bl_idname)
+
+
+def menu_func(self, context):
+    """Add ▸ Mesh entry."""
+    self.layout.menu(VIEW3D_MT_polyprim_add.bl_idname, icon="MESH_TORUS")
+
+
+CLASSES = (MESH_OT_primitive_polyprim_add, VIEW3D_MT_polyprim_presets, VIEW3D_MT_polyprim_add)
+
+
+def register_menus():
+    """Append the submenu to Add ▸ Mesh."""
+    bpy.types.VIEW3D_MT_mesh_add.append(menu_func)
+
+
+def unregister_menus():
+    """Remove the submenu from Add ▸ Mesh."""
+    bpy.types.VIEW3D_MT_mesh_add.remove(menu_func)

@@ -1,0 +1,86 @@
+"""The one place where POV-Ray axes become Blender axes and back.
+
+POV-Ray is left-handed with y up; Blender is right-handed with z up. POV ``(x, y, z)`` maps to
+Blender ``(x, z, y)``: a swap of the last two axes, which is a reflection, so it turns the
+left-handed frame into a right-handed one, and it is its own inverse. Because it is a reflection
+it also reverses the orientation of triangles, so face winding is flipped with it.
+
+Every conversion in the add-on goes through this module (points, normals, bounds, 4x4 matrices,
+face winding); nothing else in ``operators`` swaps axes by hand.
+"""
+
+import numpy as np
+
+#: Axis permutation POV -> Blender (and Blender -> POV, it is an involution).
+PERMUTATION = (0, 2, 1)
+
+#: The 4x4 homogeneous matrix of the swap; ``SWAP @ SWAP`` is the identity.
+SWAP = np.eye(4)[[0, 2, 1, 3]]
+
+
+def pov_to_blender_points(points):
+    """Convert points or vectors (normals too) from POV to Blender axes.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., 3)
+
+    Returns
+    -------
+    ndarray, shape (..., 3), float64
+        A new array; the conversion is an exact permutation (no rounding).
+    """
+    return np.asarray(points, dtype=np.float64)[..., PERMUTATION].copy()
+
+
+def blender_to_pov_points(points):
+    """Convert points or vectors from Blender to POV axes (shape (..., 3) -> (..., 3), exact)."""
+    return np.asarray(points, dtype=np.float64)[..., PERMUTATION].copy()
+
+
+def pov_to_blender_matrix(matrix):
+    """Convert a 4x4 POV object->world matrix (column vectors) into the Blender one.
+
+    Parameters
+    ----------
+    matrix : array_like, shape (4, 4)
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        ``SWAP @ matrix @ SWAP``: rows and columns permuted, exact.
+    """
+    return SWAP @ np.asarray(matrix, dtype=np.float64) @ SWAP
+
+
+def blender_to_pov_matrix(matrix):
+    """Convert a 4x4 Blender object->world matrix into the POV one (exact permutation)."""
+    return SWAP @ np.asarray(matrix, dtype=np.float64) @ SWAP
+
+
+def pov_to_blender_faces(faces):
+    """Reverse the winding of triangles, as the reflection between the frames requires.
+
+    Parameters
+    ----------
+    faces : array_like, shape (F, 3), integer
+
+    Returns
+    -------
+    ndarray, shape (F, 3)
+    """
+    return np.ascontiguousarray(np.asarray(faces)[:, ::-1])
+
+
+def blender_to_pov_bounds(bounds_min, bounds_max):
+    """Blender box corners -> POV box corners ``((x0, y0, z0), (x1, y1, z1))`` as tuples of floats."""
+    lo = blender_to_pov_points(bounds_min)
+    hi = blender_to_pov_points(bounds_max)
+    return tuple(float(v) for v in lo), tuple(float(v) for v in hi)
+
+
+def pov_to_blender_bounds(bounds_min, bounds_max):
+    """POV box corners -> Blender box corners (a permutation keeps min below max)."""
+    lo = pov_to_blender_points(bounds_min)
+    hi = pov_to_blender_points(bounds_max)
+    return tuple(float(v) for v in lo), tuple(float(v) for v in hi)

@@ -1,0 +1,312 @@
+"""``Object.polyprim``: what makes a Blender object a polynomial primitive, saved in the .blend file.
+
+The coefficients are kept exactly: Blender's ``FloatProperty`` is float32, so the full POV vector
+lives in an ID property double array (``coefficients_exact``) and is exposed as the Python
+sequence property ``coefficients`` (read and written as a list of floats, bit-identical). ID
+properties are saved with the file and follow duplication, linking, undo and redo like any other
+object data.
+
+Coefficient layout, for every kind, is POV-Ray's ``poly`` term order for the stored ``order``
+(x^n first ... constant last). A ``PLANE`` keeps order 1, ``[nx, ny, nz, -d]`` of
+``plane { <nx, ny, nz>, d }`` with the normal normalised as POV-Ray does (see :func:`plane_fixed_point`). A
+``QUADRIC`` keeps order 2 in poly order (a pure permutation of POV's quadric A..J).
+
+Bounds are in the object's local Blender axes; the coefficients are in POV's object axes
+(``operators.axes`` converts).
+"""
+
+import hashlib
+
+import bpy
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty,
+                       IntProperty, PointerProperty, StringProperty)
+
+from ..polyprims.polynomial import MAX_ORDER, Polynomial, pov_terms, term_count
+
+KIND_ITEMS = [
+    ("PLANE", "Plane", "plane { <A, B, C>, D }: the half-space below a plane", "MESH_PLANE", 0),
+    ("QUADRIC", "Quadric", "quadric: a surface of order 2", "MESH_UVSPHERE", 1),
+    ("CUBIC", "Cubic", "cubic: a surface of order 3 (20 coefficients)", "MESH_ICOSPHERE", 2),
+    ("QUARTIC", "Quartic", "quartic: a surface of order 4 (35 coefficients)", "MESH_TORUS", 3),
+    ("POLY", "Poly", "poly: a surface of any order from 2 to 35", "MESH_MONKEY", 4),
+    ("CSG", "Boolean", "a boolean (CSG) result of other polyprim objects", "MOD_BOOLEAN", 5),
+]
+FIXED_ORDER = {"PLANE": 1, "QUADRIC": 2, "CUBIC": 3, "QUARTIC": 4}
+FIXED_KIND = {v: k for k, v in FIXED_ORDER.items()}
+
+OPERATION_ITEMS = [
+    ("UNION", "Union", "Everything inside any operand"),
+    ("INTERSECT", "Intersect", "What is inside every operand"),
+    ("DIFFERENCE", "Difference", "The first operand minus the others"),
+    ("MERGE", "Merge", "A union without inner surfaces (the same solid as a union)"),
+]
+
+REFINE_ITEMS = [
+    ("AUTO", "Auto", "Double the grid while crossings detached from the mesh stay hidden between nodes"),
+    ("OFF", "Off", "Never refine (fastest; thin features may be missing)"),
+]
+
+#: resolution, sturm and refine of each accuracy preset.
+ACCURACY = {
+    "DRAFT": dict(resolution=48, sturm=False, refine="OFF"),
+    "STANDARD": dict(resolution=128, sturm=False, refine="AUTO"),
+    "EXACT": dict(resolution=256, sturm=True, refine="AUTO"),
+}
+ACCURACY_ITEMS = [
+    ("DRAFT", "Draft", "Coarse grid, no refinement: fast previews"),
+    ("STANDARD", "Standard", "Medium grid, refinement where needed"),
+    ("EXACT", "Exact", "Fine grid, Sturm root isolation, refinement where needed"),
+    ("CUSTOM", "Custom", "Settings chosen by hand"),
+]
+
+
+def plane_fixed_point(values):
+    """``[nx, ny, nz, -d]`` with the normal replaced by a unit vector that the core's normalisation keeps.
+
+    POV normalises plane normals; storing a vector that ``Polynomial.from_plane`` maps to itself (found by
+    repeating the normalisation, which settles in one to three steps for 99.7 % of vectors) makes
+    export and re-import bit-identical. A zero normal is kept as it is (meshing reports it).
+    """
+    normal, minus_d = [float(v) for v in values[:3]], float(values[3])
+    for _ in range(8):
+        try:
+            n, _d = Polynomial.from_plane(normal, 0.0).to_plane()
+        except ValueError:
+            break
+        n = [float(v) for v in n]
+        if n == normal:
+            break
+        normal = n
+    return [*normal, minus_d]
+
+
+def _tag(self, context=None):
+    """Any edit: tag the object so the depsgraph handler looks at it (the hash decides what remeshes)."""
+    obj = self.id_data
+    if obj is not None:
+        obj.update_tag()
+
+
+def _bounds_update(self, context):
+    from .bounds import place_empty  # the Empty follows typed bounds
+
+    obj = self.id_data
+    if obj is not None and self.bounds_empty is not None:
+        place_empty(obj)
+    _tag(self)
+
+
+def _remap(values, old_order, new_order):
+    """Move a POV vector of ``old_order`` to ``new_order`` by exponents, dropping terms above the new order."""
+    old = pov_terms(old_order)
+    new = {tuple(e): t for t, e in enumerate(pov_terms(new_order).tolist())}
+    out = [0.0] * term_count(new_order)
+    for (i, j, k), v in zip(old.tolist(), values):
+        t = new.get((i, j, k))
+        if t is not None:
+            out[t] = float(v)
+    return out
+
+
+def _order_update(self, context):
+    stored = int(self.get("coefficients_order", self.order))
+    if stored != self.order:
+        self._store(_remap(self.coefficients, stored, self.order), self.order)
+    _tag(self)
+
+
+def _kind_update(self, context):
+    if self.kind == "CSG":
+        if not self.operands:   # a primitive cannot become a boolean by hand: back to its natural kind
+            self.last_message = "use Polyprim Boolean (object.polyprim_boolean) to make a boolean result"
+            self["kind"] = [k[0] for k in KIND_ITEMS].index(FIXED_KIND.get(self.order, "POLY"))
+        _tag(self)
+        return
+    if "coefficients_exact" not in self:   # a boolean result turned into a primitive: start from zero
+        self._store([0.0] * term_count(self.order), self.order)
+    fixed = FIXED_ORDER.get(self.kind)
+    if fixed is not None and self.order != fixed:
+        self.order = fixed  # runs _order_update
+    elif self.kind == "POLY" and self.order < 2:
+        self.order = 2
+    _tag(self)
+
+
+def _accuracy_update(self, context):
+    values = ACCURACY.get(self.accuracy)
+    if values is None:
+        return
+    self["_applying_accuracy"] = True
+    try:
+        for key, value in values.items():
+            setattr(self, key, value)
+    finally:
+        self["_applying_accuracy"] = False
+    _tag(self)
+
+
+def _setting_update(self, context):
+    if not self.get("_applying_accuracy", False) and self.accuracy != "CUSTOM":
+        self["accuracy"] = 3  # CUSTOM, written raw so _accuracy_update does not run
+    _tag(self)
+
+
+def _term_index(self):
+    i, j, k = self.term_i, self.term_j, self.term_k
+    if i + j + k > self.order:
+        return None
+    return pov_terms(self.order).tolist().index([i, j, k])
+
+
+def _get_term_value(self):
+    t = _term_index(self)
+    return "0" if t is None else repr(self.coefficients[t])
+
+
+def _set_term_value(self, text):
+    try:
+        value = float(text)
+    except ValueError:
+        self.last_message = f"not a number: {text!r}"
+        return
+    self.set_term(self.term_i, self.term_j, self.term_k, value)
+
+
+class PolyprimOperand(bpy.types.PropertyGroup):
+    """One operand of a boolean result: another object carrying ``Object.polyprim``."""
+
+    object: PointerProperty(type=bpy.types.Object, name="Operand", update=_tag)
+
+
+class PolyprimSettings(bpy.types.PropertyGroup):
+    """The polynomial primitive carried by an object (see the module docstring for the layout)."""
+
+    enabled: BoolProperty(name="Polyprim", default=False, description="This object is a polynomial primitive")
+    kind: EnumProperty(name="Kind", items=KIND_ITEMS, default="QUARTIC", update=_kind_update)
+    order: IntProperty(name="Order", min=1, max=MAX_ORDER, default=4, update=_order_update,
+                       description="Order of the polynomial (Poly: 2..35)")
+    bounds_min: FloatVectorProperty(name="Bounds Min", size=3, subtype="XYZ", default=(-1.0, -1.0, -1.0),
+                                    update=_bounds_update, description="Lower corner of the meshed box (local axes)")
+    bounds_max: FloatVectorProperty(name="Bounds Max", size=3, subtype="XYZ", default=(1.0, 1.0, 1.0),
+                                    update=_bounds_update, description="Upper corner of the meshed box (local axes)")
+    resolution: IntProperty(name="Resolution", min=4, max=2048, soft_max=512, default=96, update=_setting_update,
+                            description="Grid nodes along the longest side of the bounds")
+    sturm: BoolProperty(name="Sturm", default=False, update=_setting_update,
+                        description="Use the slower, exact Sturm root isolation (POV's sturm keyword)")
+    tolerance: FloatProperty(name="Tolerance", min=0.0, max=1.0, default=0.0, precision=8, step=0.0001,
+                             update=_setting_update,
+                             description="Root tolerance, passed to the core as tol= when its mesher accepts it "
+                                         "(0: automatic; the current mesher places roots to float64 precision)")
+    refine: EnumProperty(name="Refine", items=REFINE_ITEMS, default="AUTO", update=_setting_update)
+    inverse: BoolProperty(name="Inverse", default=False, update=_tag,
+                          description="Swap inside and outside (POV's inverse keyword)")
+    live: BoolProperty(name="Live", default=True, update=_tag,
+                       description="Remesh automatically whenever something this object depends on changes")
+    accuracy: EnumProperty(name="Accuracy", items=ACCURACY_ITEMS, default="STANDARD", update=_accuracy_update)
+    operation: EnumProperty(name="Operation", items=OPERATION_ITEMS, default="UNION", update=_tag)
+    operands: CollectionProperty(type=PolyprimOperand)
+    bounds_empty: PointerProperty(type=bpy.types.Object, name="Bounds Empty",
+                                  description="Box-display empty whose box sets the bounds in the viewport")
+    preset: StringProperty(name="Preset", default="")
+
+    # Term editor: the term chosen by its exponents, its value as exact text.
+    term_i: IntProperty(name="x^", min=0, max=MAX_ORDER, default=0)
+    term_j: IntProperty(name="y^", min=0, max=MAX_ORDER, default=0)
+    term_k: IntProperty(name="z^", min=0, max=MAX_ORDER, default=0)
+    term_value: StringProperty(name="Coefficient", get=_get_term_value, set=_set_term_value,
+                               description="Coefficient of the chosen term (exact decimal)")
+
+    # Figures of the last meshing.
+    mesh_hash: StringProperty(default="", options={"HIDDEN"})
+    remesh_count: IntProperty(default=0, options={"HIDDEN"})
+    stat_time_ms: FloatProperty(name="Time (ms)", default=0.0)
+    stat_core_ms: FloatProperty(name="Core time (ms)", default=0.0)
+    stat_vertices: IntProperty(name="Vertices", default=0)
+    stat_triangles: IntProperty(name="Triangles", default=0)
+    stat_error: FloatProperty(name="Vertex error", default=0.0, precision=6)
+    stat_hidden: IntProperty(name="Hidden crossings", default=-1)
+    stat_detached: IntProperty(name="Detached hidden crossings", default=-1)
+    stat_resolution: IntProperty(name="Final resolution", default=0)
+    last_message: StringProperty(name="Message", default="")
+
+    # ------------------------------------------------------------------ exact coefficients
+    def _store(self, values, order):
+        if self.kind == "PLANE" and order == 1:
+            values = plane_fixed_point(values)
+        self["coefficients_exact"] = [float(v) for v in values]
+        self["coefficients_order"] = int(order)
+
+    def _get_coefficients(self):
+        data = self.get("coefficients_exact")
+        return [] if data is None else list(data)
+
+    def _set_coefficients(self, values):
+        vals = [float(v) for v in values]
+        need = term_count(self.order)
+        if len(vals) != need:
+            raise ValueError(f"a {self.kind.lower()} of order {self.order} needs {need} coefficients, got {len(vals)}")
+        self._store(vals, self.order)
+        _tag(self)
+
+    coefficients = property(_get_coefficients, _set_coefficients,
+                            doc="The full POV vector (poly term order of ``order``) as exact float64 values.")
+
+    def set_polynomial(self, kind, coefficients, order=None):
+        """Set kind, order and the full POV vector at once (exact).
+
+        Parameters
+        ----------
+        kind : {'PLANE', 'QUADRIC', 'CUBIC', 'QUARTIC', 'POLY'}
+        coefficients : sequence of float, length (n+1)(n+2)(n+3)/6
+        order : int, optional
+            Needed for 'POLY' only.
+        """
+        order = FIXED_ORDER.get(kind, order)
+        if order is None:
+            raise ValueError("a POLY needs its order")
+        vals = [float(v) for v in coefficients]
+        if len(vals) != term_count(order):
+            raise ValueError(f"a {kind.lower()} of order {order} needs {term_count(order)} coefficients, "
+                             f"got {len(vals)}")
+        self["kind"] = [k[0] for k in KIND_ITEMS].index(kind)   # raw: the kind update would remap
+        self._store(vals, order)
+        self.order = order
+        _tag(self)
+
+    def polynomial(self):
+        """The :class:`Polynomial` in POV object axes (for a plane: the raw ``n·p − d``, not normalised)."""
+        return Polynomial.from_pov_vector(self.coefficients, self.order)
+
+    def set_term(self, i, j, k, value):
+        """Set the coefficient of x^i y^j z^k (a POLY grows its order when needed; others report)."""
+        i, j, k = int(i), int(j), int(k)
+        if i + j + k > self.order:
+            if self.kind != "POLY":
+                self.last_message = f"x^{i} y^{j} z^{k} is above order {self.order}; make it a Poly first"
+                return False
+            self.order = i + j + k
+        vals = self.coefficients
+        vals[pov_terms(self.order).tolist().index([i, j, k])] = float(value)
+        self._store(vals, self.order)
+        _tag(self)
+        return True
+
+    def settings_key(self):
+        """Bytes identifying everything the mesh of this leaf depends on (not its transform)."""
+        parts = [self.kind, str(self.order), repr(self.coefficients), repr(tuple(self.bounds_min)),
+                 repr(tuple(self.bounds_max)), str(self.resolution), str(self.sturm), repr(self.tolerance),
+                 self.refine, str(self.inverse)]
+        return hashlib.sha1("|".join(parts).encode()).hexdigest()
+
+
+CLASSES = (PolyprimOperand, PolyprimSettings)
+
+
+def register_properties():
+    """Attach ``Object.polyprim`` (called after the classes are registered)."""
+    bpy.types.Object.polyprim = PointerProperty(type=PolyprimSettings, name="Polyprim")
+
+
+def unregister_properties():
+    """Remove ``Object.polyprim``."""
+    del bpy.types.Object.polyprim

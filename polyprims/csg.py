@@ -1,0 +1,622 @@
+"""CSG of polyprims shapes: leaf solids from the mesher, combined by manifold3d booleans.
+
+:func:`mesh_tree` walks a shape tree once. Every :class:`~polyprims.shapes.Poly` leaf is meshed, by
+:func:`polyprims.mesher.mesh_leaf`, as the closed solid ``{f < 0}`` within a box, with the transforms of
+all its ancestors composed into it; the tree is then applied with manifold3d: ``union`` and ``merge`` add,
+``intersection`` intersects, ``difference`` subtracts all later children from the first, ``inverse`` is
+the complement within the node's box, ``clipped_by`` intersects with the clipping solids and afterwards
+drops the faces that came from them (an open surface, as POV-Ray renders it), and ``bounded_by`` only
+limits the boxes.
+
+Boxes. The result is exact within the root box (the user's bounds, cut down to the tree's finite bounds).
+Every leaf is meshed on one lattice, the root box's grid (step = its longest side / (resolution - 1)),
+within its limit (the root box cut down by the padded finite bounds on its path) snapped outwards to the
+lattice and grown by one more step. So each operand, subtracted and inverted ones included, covers the
+whole region it acts on and its box faces lie strictly outside it; the faces beyond the root box are cut
+off by one final intersection with the exact root box. Equal leaves under equal limits get the same box,
+hence (from the cache) bit-identical meshes, which manifold3d resolves exactly: ``A ∪ A`` is ``A`` and
+``A − A`` is empty, without slivers.
+
+Sources. manifold3d keeps, for every output triangle, the id of the input mesh it came from (we reserve
+one per leaf) and its triangle index there, so each output face knows its leaf, hence its primitive
+(``Mesh.face_source`` indexes ``Mesh.sources``; -1 marks faces lying on a box).
+
+Normals are the exact gradients of each vertex's primitive (the vertices lie on the primitives'
+surfaces to the mesher's float64 accuracy), flipped on subtracted operands; area-weighted face normals
+on box faces and where the gradient vanishes.
+
+Limits. A clipped shape inside a union is the solid ``A ∩ S`` whose cut faces are dropped at the end, so
+another operand's surface inside ``A ∩ S`` is not shown through the opening (POV-Ray would show it).
+A squared factor (``(x²+y²+z²−1)²``) is meshed by its square-free part unless ``square_free=False``
+is passed (see the mesher); the message says so, since ``{f < 0}`` is then empty.
+
+Caching. Leaf solids are cached (:mod:`polyprims.leafcache`) by polynomial coefficients, transform,
+inverse, box, resolution and mesher options, so remeshing a tree after one leaf changed meshes only that
+leaf again; the booleans are always redone (they are the cheap part).
+
+Failures never escape as manifold3d exceptions: a leaf the mesher rejects or that manifold3d finds not
+manifold is treated as empty, empty and degenerate results give an empty mesh, and each such event adds
+a sentence to ``mesh.stats["messages"]``.
+"""
+
+from dataclasses import dataclass
+from time import perf_counter
+
+import manifold3d
+import numpy as np
+
+from .errors import PolyprimsError
+from .leafcache import default_cache
+
+_OK = manifold3d.Error.NoError
+_PAD_STEPS = 2.0  # finite bounds are padded by this many grid steps
+
+
+@dataclass
+class _Use:
+    """One leaf occurrence in the tree walk."""
+
+    poly: object  # world-space Poly (ancestor transforms composed in), or None for a box
+    mesh: object  # its leaf Mesh, or None for a box
+    clip: bool  # inside a clipped_by: its faces are dropped from the output
+    source: int  # index into the output sources, -1 for boxes and clipping leaves
+    label: str
+
+
+@dataclass
+class _LeafEntry:
+    """A cached leaf: the mesher's Mesh, its Manifold and the manifold3d original id of its triangles."""
+
+    mesh: object
+    manifold: object
+    original_id: int
+    status: str
+
+
+def _box(lo, hi):
+    return np.array([lo, hi], dtype=np.float64)
+
+
+def _intersect(a, b):
+    return _box(np.maximum(a[0], b[0]), np.minimum(a[1], b[1]))
+
+
+def _grow(box, d):
+    return _box(box[0] - d, box[1] + d)
+
+
+def is_empty_box(box):
+    """True when the box (2, 3) has no volume."""
+    return bool(np.any(box[1] <= box[0]))
+
+
+def check_bounds(bounds, what="bounds"):
+    """Validate user bounds and return them as a (2, 3) float64 array ``[lo, hi]``.
+
+    Raises
+    ------
+    PolyprimsError
+        When ``bounds`` is not two finite 3-vectors with ``lo < hi`` on every axis.
+    """
+    try:
+        b = np.array(bounds, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise PolyprimsError(f"{what} must be ((x0, y0, z0), (x1, y1, z1)), got {bounds!r}") from None
+    if b.shape != (2, 3) or not np.all(np.isfinite(b)):
+        raise PolyprimsError(f"{what} must be ((x0, y0, z0), (x1, y1, z1)) with finite numbers, got {bounds!r}")
+    if np.any(b[1] <= b[0]):
+        raise PolyprimsError(f"{what} must have x0 < x1, y0 < y1 and z0 < z1, got {b.tolist()}")
+    return b
+
+
+def check_resolution(resolution):
+    """Validate ``resolution`` (grid nodes along the longest side) and return it as an int."""
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or not 3 <= resolution <= 4096:
+        raise PolyprimsError(f"resolution must be an integer from 3 to 4096 (grid nodes along the longest side of "
+                             f"the bounds), got {resolution!r}")
+    return int(resolution)
+
+
+def root_bounds(shape, bounds, resolution):
+    """The box a shape is meshed in, and the grid step.
+
+    Parameters
+    ----------
+    shape : Shape
+    bounds : array_like, shape (2, 3), or None
+        User bounds; None takes the shape's own finite bounds, padded by two grid steps so that the
+        surface never touches the box.
+    resolution : int
+        Grid nodes along the longest side of ``bounds`` (of the padded finite bounds when None).
+
+    Returns
+    -------
+    box : ndarray, shape (2, 3)
+        ``[lo, hi]``: the user's bounds cut down to the shape's finite bounds (padded by two steps and
+        snapped outwards to the grid of the user's bounds). Empty (``lo >= hi`` on some axis) when the
+        bounds miss the shape.
+    step : float
+        ``longest side of bounds / (resolution - 1)``, the grid step of every leaf.
+
+    Raises
+    ------
+    PolyprimsError
+        When ``bounds`` is None and the shape is infinite, or the bounds or resolution are malformed.
+    """
+    resolution = check_resolution(resolution)
+    fb = shape.finite_bounds()
+    if bounds is None:
+        if fb is None:
+            raise PolyprimsError(f"shape {_label(shape)} is infinite (no clipped_by, bounded_by or finite CSG): "
+                                 f"pass bounds=((x0, y0, z0), (x1, y1, z1))")
+        fb = np.array(fb, dtype=np.float64)
+        size = max(float(np.max(fb[1] - fb[0])), 1e-9)
+        box = _grow(fb, _PAD_STEPS * size / max(resolution - 1 - 2 * _PAD_STEPS, 1))
+        return box, float(np.max(box[1] - box[0])) / (resolution - 1)
+    box = check_bounds(bounds)
+    step = float(np.max(box[1] - box[0])) / (resolution - 1)
+    if fb is not None:
+        fb = _grow(np.array(fb, dtype=np.float64), _PAD_STEPS * step)
+        lo = box[0] + np.floor((fb[0] - box[0]) / step + 1e-9) * step
+        hi = box[0] + np.ceil((fb[1] - box[0]) / step - 1e-9) * step
+        box = _box(np.maximum(box[0], lo), np.minimum(box[1], hi))
+    return box, step
+
+
+def grid_resolution(box, step):
+    """Grid nodes along the longest side of ``box`` for grid step ``step`` (at least 3)."""
+    return max(3, int(np.rint(float(np.max(box[1] - box[0])) / step)) + 1)
+
+
+def _label(shape):
+    name = getattr(shape, "name", None)
+    kind = getattr(shape, "op", None) or getattr(shape, "source", None) or getattr(shape, "kind", None)
+    return f"{kind} {name!r}" if name else str(kind or type(shape).__name__)
+
+
+def _float_key(a):
+    return np.ascontiguousarray(a, dtype=np.float64).tobytes()
+
+
+def _to_manifold(vertices, faces):
+    """A Manifold of one leaf mesh with its own original id; returns (manifold, id, status name)."""
+    if len(faces) == 0:
+        return manifold3d.Manifold(), -1, "NoError"
+    oid = manifold3d.Manifold.reserve_ids(1)
+    tri = np.ascontiguousarray(faces, dtype=np.uint64)
+    mesh = manifold3d.Mesh64(np.ascontiguousarray(vertices, dtype=np.float64), tri,
+                             run_index=np.array([0, tri.size], dtype=np.uint64),
+                             run_original_id=np.array([oid], dtype=np.uint32),
+                             face_id=np.arange(len(tri), dtype=np.uint64))
+    man = manifold3d.Manifold(mesh)
+    if man.status() != _OK and mesh.merge():
+        man = manifold3d.Manifold(mesh)
+    return man, oid, man.status().name
+
+
+def _box_manifold(box):
+    lo, hi = box
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    # vertex index = 4*ix + 2*iy + iz; outward-oriented (counter-clockwise seen from outside)
+    faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                      [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    man, oid, _ = _to_manifold(corners, faces)
+    return man, oid
+
+
+class _Walk:
+    """State of one :func:`mesh_tree` call: boxes, leaf uses, messages and timings."""
+
+    def __init__(self, root, step, cache, options):
+        from . import mesher  # imported here: the mesher may be patched by tests that count its calls
+
+        self.mesher = mesher
+        self.root = root
+        self.step = step
+        self.origin = root[0]
+        self.pad = _PAD_STEPS * self.step
+        self.cache = cache
+        self.options = options
+        self.options_key = repr(sorted(options.items()))
+        self.uses = {}  # manifold3d original id -> _Use
+        self.sources = []
+        self.messages = []
+        self.meshed = 0
+        self.reused = 0
+        self.seen_keys = set()
+        self.time_leaves = 0.0
+
+    def leaf_box(self, limit):
+        """The box leaves under ``limit`` are meshed in: ``limit`` snapped outwards to the grid lattice of
+        the root box, plus one grid step, so that its faces lie strictly outside ``limit``."""
+        lo = self.origin + (np.floor((limit[0] - self.origin) / self.step + 1e-9) - 1) * self.step
+        hi = self.origin + (np.ceil((limit[1] - self.origin) / self.step - 1e-9) + 1) * self.step
+        return _box(lo, hi)
+
+    def inverse_box(self, limit):
+        """The box an inverse is the complement within: half a step inside the leaves' boxes."""
+        return _grow(self.leaf_box(limit), -0.5 * self.step)
+
+    @staticmethod
+    def _empty(**stats):
+        from .meshdata import Mesh
+
+        return Mesh.empty(stats=stats)
+
+    def box_solid(self, box):
+        man, oid = _box_manifold(box)
+        self.uses[oid] = _Use(None, None, False, -1, "box")
+        return man
+
+    # -------------------------------------------------------------- leaves
+    def leaf(self, poly, box, *, clip, label):
+        res = grid_resolution(box, self.step)
+        key = (poly.polynomial.key(), _float_key(poly.transform), bool(poly.inverse), bool(getattr(poly, "sturm", 0)),
+               _float_key(box), res, self.options_key)
+        entry = self.cache.get(key) if self.cache is not None else None
+        if entry is None:
+            entry = self._mesh_leaf(poly, box, res, label)
+            if self.cache is not None:
+                size = sum(np.asarray(a).nbytes for a in (entry.mesh.vertices, entry.mesh.faces, entry.mesh.normals))
+                self.cache.put(key, entry, nbytes=3 * size)
+            self.meshed += 1
+        else:
+            self.reused += 1
+        for warning in entry.mesh.stats.get("warnings", ()):
+            self.messages.append(f"{label}: {warning}")
+        if entry.status != "NoError":
+            self.messages.append(f"{label}: manifold3d rejected its mesh ({entry.status}); treated as empty")
+            return manifold3d.Manifold()
+        man, oid = entry.manifold, entry.original_id
+        if key in self.seen_keys:
+            self.messages.append(f"{label}: the same solid as an earlier operand (coincident surfaces)")
+        self.seen_keys.add(key)
+        if oid in self.uses:  # the same cached solid twice in one tree: give this use its own id
+            man, oid, _ = _to_manifold(entry.mesh.vertices, entry.mesh.faces)
+        source = -1
+        if not clip:
+            source = len(self.sources)
+            self.sources.append(poly)
+        self.uses[oid] = _Use(poly, entry.mesh, clip, source, label)
+        if man.is_empty():
+            self.messages.append(f"{label}: empty within its box")
+        return man
+
+    def _mesh_leaf(self, poly, box, res, label):
+        t0 = perf_counter()
+        try:
+            mesh = self.mesher.mesh_leaf(poly, (tuple(box[0]), tuple(box[1])), res, **self.options)
+        except PolyprimsError as exc:  # kept in the cache entry, so that every use repeats the message
+            self.time_leaves += perf_counter() - t0
+            return _LeafEntry(self._empty(warnings=[f"not meshed ({exc}); treated as empty"]), manifold3d.Manifold(),
+                              -1, "NoError")
+        man, oid, status = _to_manifold(mesh.vertices, mesh.faces)
+        self.time_leaves += perf_counter() - t0
+        return _LeafEntry(mesh, man, oid, status)
+
+    # -------------------------------------------------------------- tree
+    def solid(self, shape, matrix, limit, *, clip, path, pigment=None):
+        """Manifold equal to ``shape``'s solid within ``limit`` (``shape`` in the frame ``matrix`` maps to world).
+
+        ``limit`` is the root box cut down by the (padded) finite bounds on the path from the root.
+        """
+        from .shapes import CSG, Poly
+
+        label = f"{path} ({_label(shape)})"
+        world = shape if np.array_equal(matrix, np.eye(4)) else shape.transformed(matrix)
+        fb = world.finite_bounds()
+        if fb is not None:
+            limit = _intersect(limit, _grow(np.array(fb, dtype=np.float64), self.pad))
+        if is_empty_box(limit):
+            return manifold3d.Manifold()
+        pigment = shape.pigment if getattr(shape, "pigment", None) is not None else pigment
+        if isinstance(shape, Poly):
+            leaf = world.copy()
+            leaf.clipped_by = []
+            leaf.bounded_by = None
+            if leaf.pigment is None:
+                leaf.pigment = pigment
+            result = self.leaf(leaf, self.leaf_box(limit), clip=clip, label=label)
+        elif isinstance(shape, CSG):
+            inner = matrix @ np.asarray(shape.transform, dtype=np.float64)
+            parts = [self.solid(child, inner, limit, clip=clip, path=f"{path}.{shape.op}[{i}]", pigment=pigment)
+                     for i, child in enumerate(shape.children)]
+            result = _combine(shape.op, parts)
+            if not parts:
+                self.messages.append(f"{label}: no children; empty")
+            if shape.inverse:
+                result = self.box_solid(self.inverse_box(limit)) - result
+        else:
+            raise PolyprimsError(f"{label}: cannot mesh a {type(shape).__name__}; expected Poly or CSG")
+        for i, clipper in enumerate(getattr(shape, "clipped_by", None) or ()):
+            result = result ^ self.solid(clipper, matrix, limit, clip=True, path=f"{path}.clipped_by[{i}]")
+        if getattr(shape, "bounded_by", None) is not None and not _inside(result, limit):
+            result = result ^ self.box_solid(limit)
+        return result
+
+
+def _combine(op, parts):
+    if not parts:
+        return manifold3d.Manifold()
+    if len(parts) == 1:
+        return parts[0]
+    if op in ("union", "merge"):
+        return manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
+    if op == "intersection":
+        return manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Intersect)
+    if op == "difference":
+        return manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Subtract)
+    raise PolyprimsError(f"unknown CSG operation {op!r}; expected union, intersection, difference or merge")
+
+
+def _inside(man, box):
+    if man.is_empty():
+        return True
+    bb = np.array(man.bounding_box(), dtype=np.float64).reshape(2, 3)
+    return bool(np.all(bb[0] >= box[0]) and np.all(bb[1] <= box[1]))
+
+
+def _face_normals(vertices, faces):
+    tri = vertices[faces]
+    return np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+
+
+def _area_weighted(vertices, faces, fn):
+    idx = faces.ravel()
+    return np.stack([np.bincount(idx, weights=np.repeat(fn[:, k], 3), minlength=len(vertices)) for k in range(3)],
+                    axis=1)
+
+
+def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=()):
+    """Unit vertex normals from the exact gradient of each vertex's source primitive.
+
+    Parameters
+    ----------
+    vertices : ndarray, shape (V, 3)
+    faces : ndarray, shape (F, 3)
+    face_source : ndarray, shape (F,)
+        Index into ``sources`` per face, -1 for box faces (whose vertices get no gradient normal).
+    face_sign : ndarray, shape (F,)
+        +1 where the face is outward for the source's ``+grad f`` (object-space ``f``), -1 where the
+        face was reversed (a subtracted operand) or the leaf is ``inverse``.
+    sources : list of Poly
+        World-space leaves (``transform`` maps object to world).
+    by_faces : collection of int, keyword-only
+        Sources whose gradient's sign is meaningless on the mesh (meshed by their square-free part): their
+        normals take the gradient's direction and the face's orientation.
+
+    Returns
+    -------
+    normals : ndarray, shape (V, 3)
+        Each vertex takes the source of one of its faces (at a crease, either surface's normal). Where the
+        gradient is tiny (a squared factor, a singular point) its direction still counts, oriented by the
+        face; zero rows where no gradient normal exists: no face, a box face, a zero gradient.
+    """
+    normals = np.zeros_like(vertices)
+    owner = np.full(len(vertices), -1, dtype=np.int64)
+    owner[faces.ravel()] = np.repeat(np.arange(len(faces)), 3)
+    vsrc = np.where(owner >= 0, face_source[np.maximum(owner, 0)], -1)
+    present = np.flatnonzero(np.bincount(vsrc + 1, minlength=len(sources) + 1)[1:])
+    for s in present:
+        poly = sources[s]
+        sel = np.flatnonzero(vsrc == s)
+        if np.array_equal(poly.transform, np.eye(4)):
+            g = _gradient(poly.polynomial, vertices[sel])
+        else:
+            a_inv, b_inv = _affine_inverse(poly.transform)
+            obj = vertices[sel] @ a_inv.T + b_inv
+            g = _gradient(poly.polynomial, obj) @ a_inv
+        gn = np.sqrt(np.einsum("ij,ij->i", g, g))
+        good = np.isfinite(gn) & (gn > 0)
+        sign = face_sign[owner[sel]]
+        # On a squared factor (meshed square-free) the gradient's size vanishes and its sign is noise, as
+        # near singular points: there, and only there, the owner face's orientation decides.
+        if s in by_faces:
+            tiny = good
+        else:
+            tiny = good & (gn < 1e-6 * np.median(gn[good])) if good.any() else good
+        if tiny.any():
+            tri = vertices[faces[owner[sel[tiny]]]]
+            fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            sign[tiny] = np.where(np.einsum("ij,ij->i", g[tiny], fn) < 0, -1.0, 1.0)
+        normals[sel[good]] = g[good] * (sign[good] / gn[good])[:, None]
+    return normals
+
+
+def _output_normals(vertices, faces, face_source, face_sign, sources, by_faces=()):
+    """Unit vertex normals of the boolean result: exact gradients (:func:`gradient_normals`), and
+    area-weighted face normals on box faces and where the gradient vanishes."""
+    normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces)
+    bad = ~(np.einsum("ij,ij->i", normals, normals) > 0.25)  # rows are unit or zero
+    if bad.any():
+        near = faces[bad[faces].any(axis=1)]
+        fallback = _area_weighted(vertices, near, _face_normals(vertices, near))[bad]
+        length = np.linalg.norm(fallback, axis=1)
+        ok = np.isfinite(length) & (length > 0)
+        fallback[ok] /= length[ok, None]
+        fallback[~ok] = (0.0, 0.0, 1.0)
+        normals[bad] = fallback
+    return normals
+
+
+def _affine_inverse(matrix):
+    """``(A⁻¹, −A⁻¹ b)`` of a 4×4 affine ``[A | b]``, by cofactors (tiny and free of LAPACK's threads)."""
+    m = np.asarray(matrix, dtype=np.float64)
+    r0, r1, r2 = m[0, :3], m[1, :3], m[2, :3]
+    cof = np.stack([np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)], axis=1)
+    det = float(r0 @ cof[:, 0])
+    if not np.isfinite(det) or det == 0:
+        raise PolyprimsError("a primitive's transform is singular (a zero scale?); it has no inverse")
+    a_inv = cof / det
+    return a_inv, -a_inv @ m[:3, 3]
+
+
+def _gradient(polynomial, points, *, chunk=1 << 15):
+    """Gradient (N, 3) of a polynomial at points (N, 3).
+
+    The three partial derivatives share their monomials: one table of the distinct monomials of the
+    derivatives (products of power tables) times a (monomials, 3) coefficient matrix. Chunked to bound
+    memory at about ``chunk * (monomials + 3 * order) * 8`` bytes.
+    """
+    rows = {}
+    for (i, j, k), c in polynomial.terms().items():
+        for axis, e in enumerate((i, j, k)):
+            if e:
+                mono = [i, j, k]
+                mono[axis] -= 1
+                rows.setdefault(tuple(mono), [0.0, 0.0, 0.0])[axis] += c * e
+    grad = np.zeros((len(points), 3))
+    if not rows:
+        return grad
+    monos = list(rows)
+    coeffs = np.array(list(rows.values()), dtype=np.float64)
+    n = max(max(max(m) for m in monos), 1)
+    for s0 in range(0, len(points), chunk):
+        p = points[s0:s0 + chunk].T
+        pw = np.empty((3, n + 1, p.shape[1]))
+        pw[:, 0] = 1.0
+        pw[:, 1] = p
+        for k in range(2, n + 1):
+            np.multiply(pw[:, k - 1], p, out=pw[:, k])
+        table = np.empty((len(monos), p.shape[1]))
+        for t, mono in enumerate(monos):  # each row multiplies only the powers it needs
+            parts = [pw[axis, e] for axis, e in enumerate(mono) if e]
+            if not parts:
+                table[t] = 1.0
+            elif len(parts) == 1:
+                table[t] = parts[0]
+            else:
+                np.multiply(parts[0], parts[1], out=table[t])
+                for extra in parts[2:]:
+                    table[t] *= extra
+        grad[s0:s0 + chunk] = (coeffs.T @ table).T
+    return grad
+
+
+def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
+    """Mesh a shape tree (CSG, or a Poly with clipped_by) with manifold3d booleans.
+
+    Parameters
+    ----------
+    shape : Shape
+        Any shape; ``Poly`` leaves, ``CSG`` nodes with transforms, ``inverse``, ``clipped_by`` and
+        ``bounded_by`` at any level.
+    bounds : array_like, shape (2, 3), or None
+        Root box ``((x0, y0, z0), (x1, y1, z1))``; it is cut down to the tree's finite bounds. None takes
+        the finite bounds (an infinite tree then raises).
+    resolution : int
+        Grid nodes along the longest side of the root box; every leaf is meshed with that grid step.
+    cache : LeafCache, False or None, keyword-only
+        Leaf cache; None uses the module-wide :data:`polyprims.leafcache.default_cache`, False none.
+    **options
+        Passed on to :func:`polyprims.mesher.mesh_leaf` (and part of the cache key).
+
+    Returns
+    -------
+    Mesh
+        Closed where no ``clipped_by`` is involved; ``face_source`` indexes ``sources`` (the world-space
+        leaves, clipping solids excluded), -1 for faces on the root box or an inverse's box. Vertices are
+        shared between faces. ``stats`` has ``messages`` (list of str: empty results, rejected or
+        coincident operands, the mesher's warnings), ``leaves``, ``leaves_meshed``, ``leaves_cached``,
+        ``time_leaves``, ``time_boolean``, ``time_output`` (seconds), ``genus`` (manifold3d's, ``1 - χ/2``
+        over all parts; None for an open result), ``status`` (manifold3d's), ``bounds`` (the root box),
+        ``resolution`` and ``step``.
+
+    Notes
+    -----
+    The accuracy is the mesher's: boolean cuts are straight within each triangle, so intersection
+    curves are accurate to the leaf meshes' deviation from their surfaces.
+    """
+    from .meshdata import Mesh
+
+    resolution = check_resolution(resolution)
+    root, step = root_bounds(shape, bounds, resolution)
+    cache = default_cache if cache is None else (None if cache is False else cache)
+    t0 = perf_counter()
+    walk = _Walk(root, step, cache, options)
+    if is_empty_box(root):
+        result = manifold3d.Manifold()
+        walk.messages.append("the bounds do not meet the shape's finite bounds; empty result")
+    else:
+        result = walk.solid(shape, np.eye(4), root, clip=False, path="root")
+    try:
+        if not _inside(result, root):
+            result = result ^ walk.box_solid(root)
+        status = result.status()
+        out = result.to_mesh64()
+    except RuntimeError as exc:  # manifold3d's C++ errors arrive as RuntimeError
+        walk.messages.append(f"manifold3d raised {exc}; empty result")
+        status, result = manifold3d.Error.InvalidConstruction, manifold3d.Manifold()
+    t1 = perf_counter()
+    if status != _OK:
+        walk.messages.append(f"manifold3d failed ({status.name}); empty result")
+        result = manifold3d.Manifold()
+        out = result.to_mesh64()
+    vertices = np.array(np.asarray(out.vert_properties)[:, :3], dtype=np.float64)  # a writable copy
+    faces = np.array(out.tri_verts, dtype=np.int64).reshape(-1, 3)
+    face_source, face_sign, keep = _face_sources(out, walk.uses, len(faces))
+    genus = int(result.genus()) if len(faces) else 0
+    by_faces = {u.source for u in walk.uses.values() if u.source >= 0 and u.mesh.stats.get("square_free")}
+    normals = _output_normals(vertices, faces, face_source, face_sign, walk.sources, by_faces)
+    if not keep.all():
+        faces = faces[keep]
+        face_source = face_source[keep]
+        vertices, normals, faces = _compact(vertices, normals, faces)
+        genus = None  # an open surface
+    if len(faces) == 0 and not any(m.endswith("empty result") for m in walk.messages):
+        walk.messages.append("the result is empty (disjoint, cancelling or empty operands); empty result")
+    t2 = perf_counter()
+    stats = {
+        "messages": walk.messages,
+        "leaves": walk.meshed + walk.reused,
+        "leaves_meshed": walk.meshed,
+        "leaves_cached": walk.reused,
+        "time_leaves": walk.time_leaves,
+        "time_boolean": t1 - t0 - walk.time_leaves,
+        "time_output": t2 - t1,
+        "genus": genus,
+        "status": status.name,
+        "bounds": root.tolist(),
+        "resolution": resolution,
+        "step": walk.step,
+    }
+    return Mesh(vertices=vertices, faces=faces, normals=normals, face_source=face_source, sources=walk.sources,
+                stats=stats)
+
+
+def _face_sources(out, uses, n_faces):
+    """Per output face: source index (-1 for boxes), gradient sign (see :func:`gradient_normals`) and
+    whether it is kept (False for faces of clipping solids)."""
+    face_source = np.full(n_faces, -1, dtype=np.int32)
+    face_sign = np.ones(n_faces)
+    keep = np.ones(n_faces, dtype=bool)
+    if n_faces == 0:
+        return face_source, face_sign, keep
+    starts = np.asarray(out.run_index, dtype=np.int64) // 3
+    ids = np.asarray(out.run_original_id, dtype=np.int64)
+    backside = np.asarray(out.run_flags, dtype=np.int64) & 1
+    face_id = None  # fetched only when a leaf has cap faces: reading it costs about as much as to_mesh64
+    for r, oid in enumerate(ids):
+        lo, hi = starts[r], starts[r + 1]
+        use = uses.get(int(oid))
+        if use is None or use.mesh is None:
+            continue
+        if use.clip:
+            keep[lo:hi] = False
+            continue
+        local_source = np.asarray(use.mesh.face_source)
+        if np.any(local_source < 0):
+            if face_id is None:
+                face_id = np.asarray(out.face_id)
+            face_source[lo:hi] = np.where(local_source[face_id[lo:hi]] >= 0, use.source, -1)
+        else:
+            face_source[lo:hi] = use.source
+        face_sign[lo:hi] = (-1.0 if backside[r] else 1.0) * (-1.0 if use.poly.inverse else 1.0)
+    return face_source, face_sign, keep
+
+
+def _compact(vertices, normals, faces):
+    used = np.zeros(len(vertices), dtype=bool)
+    used[faces.ravel()] = True
+    remap = np.cumsum(used) - 1
+    return vertices[used], normals[used], remap[faces]

@@ -1,0 +1,279 @@
+"""Triangle meshes of closed solids: the arrays the mesher returns, their measures, checks and file output.
+
+A :class:`Mesh` holds float64 vertices, int64 triangles wound counter-clockwise seen from outside
+(right-handed in the coordinates given, so :meth:`Mesh.volume` is positive for a solid), per-vertex
+normals and, for each triangle, the index of the primitive it lies on (``-1`` for triangles lying on
+the faces of the bounds box, the cut caps). It converts to and from :mod:`manifold3d` without losing
+float64 precision and writes ``.ply``, ``.obj`` and ``.stl``.
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import PolyprimsError
+
+__all__ = ["Mesh"]
+
+
+@dataclass
+class Mesh:
+    """A triangle mesh with provenance.
+
+    Attributes
+    ----------
+    vertices : ndarray, shape (V, 3), float64
+    faces : ndarray, shape (F, 3), int64
+        Vertex indices, counter-clockwise seen from outside.
+    normals : ndarray, shape (V, 3), float64
+        Unit outward normals (never NaN).
+    face_source : ndarray, shape (F,), int32
+        Index into ``sources`` of the surface each triangle lies on, ``-1`` for cut caps on the box.
+    sources : list
+        The primitives (:class:`polyprims.shapes.Poly`) that ``face_source`` refers to.
+    stats : dict
+        What the mesher measured (timings, counts, error estimates, warnings).
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray = None
+    face_source: np.ndarray = None
+    sources: list = field(default_factory=list)
+    stats: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64).reshape(-1, 3)
+        self.faces = np.ascontiguousarray(self.faces, dtype=np.int64).reshape(-1, 3)
+        if self.normals is None:
+            self.normals = self.face_normals_at_vertices()
+        self.normals = np.ascontiguousarray(self.normals, dtype=np.float64).reshape(-1, 3)
+        if self.face_source is None:
+            self.face_source = np.zeros(len(self.faces), dtype=np.int32)
+        self.face_source = np.ascontiguousarray(self.face_source, dtype=np.int32).reshape(-1)
+        if len(self.faces) and (self.faces.min() < 0 or self.faces.max() >= len(self.vertices)):
+            raise PolyprimsError("faces refer to vertices that do not exist")
+        if len(self.face_source) != len(self.faces) or len(self.normals) != len(self.vertices):
+            raise PolyprimsError("face_source must have one entry per face and normals one row per vertex")
+
+    @classmethod
+    def empty(cls, *, stats=None):
+        """A mesh with no vertices and no faces."""
+        return cls(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.int32),
+                   [], dict(stats or {}))
+
+    # ------------------------------------------------------------------ measures
+    def _corners(self):
+        v = self.vertices[self.faces]
+        return v[:, 0], v[:, 1], v[:, 2]
+
+    def face_areas(self):
+        """Triangle areas, shape (F,)."""
+        a, b, c = self._corners()
+        return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+    def area(self):
+        """Total surface area."""
+        return float(self.face_areas().sum())
+
+    def volume(self):
+        """Signed enclosed volume (divergence theorem); positive for an outward-wound closed mesh.
+
+        The vertices are centred on their mean first, which keeps the sum accurate for meshes far from
+        the origin.
+        """
+        if not len(self.faces):
+            return 0.0
+        centre = self.vertices.mean(axis=0)
+        v = self.vertices[self.faces] - centre
+        return float(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() / 6.0)
+
+    def face_normals_at_vertices(self):
+        """Area-weighted vertex normals from the triangles, unit length; (0, 0, 1) for isolated vertices."""
+        n = np.zeros((len(self.vertices), 3))
+        if len(self.faces):
+            a, b, c = self._corners()
+            fn = np.cross(b - a, c - a)
+            idx = self.faces.ravel()
+            for k in range(3):
+                n[:, k] = np.bincount(idx, weights=np.repeat(fn[:, k], 3), minlength=len(self.vertices))
+        return _unit_or(n, np.array([0.0, 0.0, 1.0]))
+
+    def edges(self):
+        """Unique undirected edges, shape (E, 2), smaller index first."""
+        e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        return np.unique(e, axis=0)
+
+    def euler(self):
+        """Euler characteristic V - E + F of the vertices used by faces."""
+        used = np.unique(self.faces)
+        return int(len(used) - len(self.edges()) + len(self.faces))
+
+    def component_labels(self):
+        """Per-face label of the edge-connected part it belongs to, shape (F,), and the number of parts."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        if not len(self.faces):
+            return np.zeros(0, np.int64), 0
+        nv, nf = len(self.vertices), len(self.faces)
+        rows = np.repeat(np.arange(nf), 3)
+        graph = coo_matrix((np.ones(3 * nf), (rows, nf + self.faces.ravel())), shape=(nf + nv, nf + nv))
+        count, labels = connected_components(graph, directed=False)
+        face_labels = labels[:nf]
+        uniq, face_labels = np.unique(face_labels, return_inverse=True)
+        return face_labels, len(uniq)
+
+    def components(self):
+        """Number of connected parts (through shared vertices)."""
+        return self.component_labels()[1]
+
+    def is_closed(self):
+        """True when every directed edge occurs once and its reverse once (closed and consistently oriented)."""
+        if not len(self.faces):
+            return True
+        e = self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+        nv = np.int64(len(self.vertices))
+        key = e[:, 0] * nv + e[:, 1]
+        rkey = e[:, 1] * nv + e[:, 0]
+        skey = np.sort(key)
+        if np.any(skey[1:] == skey[:-1]):
+            return False
+        pos = np.searchsorted(skey, rkey)
+        pos = np.minimum(pos, len(skey) - 1)
+        return bool(np.all(skey[pos] == rkey))
+
+    def degenerate_faces(self):
+        """Boolean mask of triangles with a repeated vertex index or zero area, shape (F,)."""
+        f = self.faces
+        repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
+        return repeated | (self.face_areas() == 0)
+
+    def genus(self):
+        """Total genus (sum over parts) of a closed mesh, or None when the mesh is not closed.
+
+        For closed orientable parts ``chi = 2 * parts - 2 * genus``.
+        """
+        if not self.is_closed():
+            return None
+        return (2 * self.components() - self.euler()) // 2
+
+    # ------------------------------------------------------------------ manifold3d
+    def to_manifold(self, *, source_offset=0):
+        """This mesh as a :class:`manifold3d.Manifold` (float64 positions).
+
+        Parameters
+        ----------
+        source_offset : int, keyword-only
+            Added to ``face_source`` before storing it as manifold3d's ``face_id`` (as ``face_source + 1
+            + source_offset`` for surface triangles, 0 for cut caps), so that meshes with different
+            source lists can be combined and told apart afterwards.
+
+        Returns
+        -------
+        manifold3d.Manifold
+            Check ``status()``: an invalid mesh gives an empty manifold, not an exception.
+        """
+        import manifold3d
+
+        face_id = np.where(self.face_source < 0, 0, self.face_source.astype(np.int64) + 1 + source_offset)
+        mesh = manifold3d.Mesh64(vert_properties=np.ascontiguousarray(self.vertices, dtype=np.float64),
+                                 tri_verts=np.ascontiguousarray(self.faces, dtype=np.uint64),
+                                 face_id=np.ascontiguousarray(face_id, dtype=np.uint64))
+        return manifold3d.Manifold(mesh)
+
+    @classmethod
+    def from_manifold(cls, manifold, *, sources=(), stats=None, normals=None):
+        """A mesh from a :class:`manifold3d.Manifold` in float64 (``to_mesh64``).
+
+        Parameters
+        ----------
+        manifold : manifold3d.Manifold
+        sources : sequence, keyword-only
+            The primitives that ``face_id - 1`` indexes (``face_id`` 0 marks cut caps, see :meth:`to_manifold`).
+        stats : dict, optional, keyword-only
+        normals : callable, optional, keyword-only
+            ``normals(vertices, face_source_per_vertex)``; the default uses area-weighted face normals.
+        """
+        m = manifold.to_mesh64()
+        verts = np.asarray(m.vert_properties, dtype=np.float64)[:, :3]
+        faces = np.asarray(m.tri_verts, dtype=np.int64).reshape(-1, 3)
+        fid = np.asarray(m.face_id, dtype=np.int64).reshape(-1)
+        if len(fid) != len(faces):
+            fid = np.ones(len(faces), np.int64)
+        out = cls(verts, faces, None, (fid - 1).astype(np.int32), list(sources), dict(stats or {}))
+        if normals is not None:
+            out.normals = normals(out.vertices, out.face_source)
+        return out
+
+    # ------------------------------------------------------------------ files
+    def write(self, path):
+        """Write the mesh to ``.ply`` (binary, float64 vertices), ``.obj`` (text) or ``.stl`` (binary).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The suffix picks the format; anything else raises PolyprimsError.
+        """
+        path = Path(path)
+        suffix = path.suffix.lower()
+        if suffix == ".ply":
+            self._write_ply(path)
+        elif suffix == ".obj":
+            self._write_obj(path)
+        elif suffix == ".stl":
+            self._write_stl(path)
+        else:
+            raise PolyprimsError(f"{path}: unknown mesh format {suffix!r}; use .ply, .obj or .stl")
+
+    def _write_ply(self, path):
+        header = (
+            "ply\nformat binary_little_endian 1.0\ncomment polyprims\n"
+            f"element vertex {len(self.vertices)}\nproperty double x\nproperty double y\nproperty double z\n"
+            "property double nx\nproperty double ny\nproperty double nz\n"
+            f"element face {len(self.faces)}\nproperty list uchar int vertex_indices\nend_header\n"
+        )
+        vdt = np.dtype([(c, "<f8") for c in ("x", "y", "z", "nx", "ny", "nz")])
+        v = np.empty(len(self.vertices), vdt)
+        for k, c in enumerate("xyz"):
+            v[c] = self.vertices[:, k]
+            v["n" + c] = self.normals[:, k]
+        fdt = np.dtype([("n", "u1"), ("i", "<i4", (3,))])
+        f = np.empty(len(self.faces), fdt)
+        f["n"] = 3
+        f["i"] = self.faces
+        with open(path, "wb") as fh:
+            fh.write(header.encode("ascii"))
+            fh.write(v.tobytes())
+            fh.write(f.tobytes())
+
+    def _write_obj(self, path):
+        with open(path, "w", encoding="ascii") as fh:
+            fh.write("# polyprims\n")
+            np.savetxt(fh, self.vertices, fmt="v %.17g %.17g %.17g")
+            np.savetxt(fh, self.normals, fmt="vn %.17g %.17g %.17g")
+            idx = self.faces + 1
+            np.savetxt(fh, np.repeat(idx, 2, axis=1), fmt="f %d//%d %d//%d %d//%d")
+
+    def _write_stl(self, path):
+        a, b, c = self._corners()
+        fn = _unit_or(np.cross(b - a, c - a), np.array([0.0, 0.0, 1.0]))
+        dt = np.dtype([("n", "<f4", (3,)), ("v", "<f4", (3, 3)), ("attr", "<u2")])
+        rec = np.zeros(len(self.faces), dt)
+        rec["n"] = fn
+        rec["v"] = self.vertices[self.faces]
+        with open(path, "wb") as fh:
+            fh.write(b"polyprims".ljust(80, b" "))
+            fh.write(np.uint32(len(self.faces)).tobytes())
+            fh.write(rec.tobytes())
+
+
+def _unit_or(vectors, fallback):
+    """Rows scaled to unit length; rows of zero (or non-finite) length become ``fallback``."""
+    norm = np.linalg.norm(vectors, axis=1)
+    ok = np.isfinite(norm) & (norm > 0)
+    out = np.empty_like(vectors, dtype=np.float64)
+    out[ok] = vectors[ok] / norm[ok, None]
+    out[~ok] = fallback
+    return out

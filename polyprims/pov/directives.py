@@ -1,0 +1,703 @@
+"""The token stream of the SDL parser, with POV-Ray's language directives applied as tokens are read.
+
+Like POV-Ray's own parser, directives are executed while tokens are fetched: ``#include`` pushes a
+file, a macro call pushes the macro's body with a new local symbol table, ``#if``/``#while``/
+``#for``/``#switch`` skip or rewind tokens, ``#declare``/``#local`` call back into the parser for
+their right-hand side. Loops, macro recursion and include nesting are bounded so that no input can
+hang the parser; every error is a :class:`~polyprims.errors.PovSyntaxError` naming file:line:col.
+"""
+
+import os
+
+from ..errors import PovSyntaxError
+from ..shapes import Shape
+from .lexer import EOF, ID, SYM, tokenize
+from .values import MacroDef, Opaque, PovArray
+
+__all__ = ["DirectiveEngine", "DEFAULT_INCLUDE_DIRS"]
+
+DEFAULT_INCLUDE_DIRS = (
+    "/usr/share/povray-3.7/include", "/usr/share/povray-3.8/include", "/usr/local/share/povray-3.7/include",
+)
+
+_OPENERS = {"if", "ifdef", "ifndef", "while", "for", "switch", "macro"}
+_DIRECTIVES = _OPENERS | {
+    "else", "elseif", "end", "case", "range", "break", "declare", "local", "undef", "include", "version",
+    "default", "debug", "warning", "error", "fopen", "fclose", "write", "read", "render", "statistics",
+}
+
+
+class _Frame:
+    """One source of tokens: a file or a running macro body."""
+
+    __slots__ = ("tokens", "pos", "end", "kind", "name", "scoped", "macro")
+
+    def __init__(self, tokens, pos, end, kind, name, scoped, macro=None):
+        self.tokens = tokens
+        self.pos = pos
+        self.end = end
+        self.kind = kind
+        self.name = name
+        self.scoped = scoped
+        self.macro = macro
+
+
+class _Cond:
+    """An open conditional or loop on the directive stack."""
+
+    __slots__ = ("kind", "frame", "token", "pos", "count", "var", "stop", "step", "value")
+
+    def __init__(self, kind, frame, token, pos=0, var=None, stop=0.0, step=1.0, value=0.0):
+        self.kind = kind
+        self.frame = frame
+        self.token = token
+        self.pos = pos
+        self.count = 0
+        self.var = var
+        self.stop = stop
+        self.step = step
+        self.value = value
+
+
+class DirectiveEngine:
+    """Token fetching with directives; mixed into :class:`polyprims.pov.parser.Parser`.
+
+    The parser methods it calls back are ``parse_float``, ``parse_expression``, ``parse_string``,
+    ``parse_rvalue`` and ``skip_block``.
+    """
+
+    max_loop_iterations = 1_000_000
+    max_macro_depth = 200
+    max_include_depth = 32
+    max_tokens = 20_000_000
+
+    def _init_stream(self, text, filename, include_path):
+        if isinstance(include_path, (str, os.PathLike)):
+            include_path = [include_path]
+        self.include_path = tuple(os.fspath(p) for p in include_path)
+        self.frames = []
+        self.conds = []
+        self.scopes = [{}]
+        self.warnings = []
+        self._warned = set()
+        self._file_cache = {}
+        self._last = None
+        self.pushback = []
+        self.token_count = 0
+        self.macro_depth = 0
+        self.version = 3.7
+        main = tokenize(text, filename)
+        self.main_name = filename
+        self.frames.append(_Frame(main, 0, len(main) - 1, "file", filename, False))
+
+    # -- errors and warnings ------------------------------------------------------------------
+
+    def error(self, message, token):
+        """Raise a PovSyntaxError located at ``token``."""
+        raise PovSyntaxError(message, token.filename, token.line, token.col)
+
+    def warn(self, message, token):
+        """Record a warning ``file:line:col: message`` once per location and message."""
+        key = (token.filename, token.line, token.col, message)
+        if key not in self._warned:
+            self._warned.add(key)
+            self.warnings.append(f"{token.where()}: {message}")
+
+    # -- symbol tables ------------------------------------------------------------------------
+
+    def lookup(self, name):
+        for scope in reversed(self.scopes):
+            if name in scope:
+                return scope[name]
+        return None
+
+    def is_declared(self, name):
+        return any(name in scope for scope in self.scopes)
+
+    # -- raw token access -----------------------------------------------------------------------
+
+    def _raw(self):
+        frame = self.frames[-1]
+        tok = frame.tokens[frame.pos]
+        if frame.pos < frame.end:
+            frame.pos += 1
+        return tok
+
+    def tok(self, expand=True):
+        """Return the next token, executing directives and expanding macro calls on the way."""
+        if self.pushback:
+            return self.pushback.pop()
+        while True:
+            frame = self.frames[-1]
+            if frame.pos >= frame.end and frame.kind == "macro":
+                self._end_frame(frame)
+                continue
+            tok = frame.tokens[frame.pos]
+            if tok.kind == EOF:
+                if len(self.frames) == 1:
+                    self._check_conds_closed(frame)
+                    return tok
+                self._end_frame(frame)
+                continue
+            pos_before = frame.pos
+            frame.pos += 1
+            self.token_count += 1
+            if self.token_count > self.max_tokens:
+                self.error(f"scene too long: more than {self.max_tokens} tokens processed", tok)
+            if tok.kind == SYM and tok.value == "#":
+                self._directive(tok)
+                continue
+            if expand and tok.kind == ID:
+                value = self.lookup(tok.value)
+                if isinstance(value, MacroDef):
+                    self._invoke_macro(value, tok)
+                    continue
+            self._last = (tok, frame, pos_before, frame.pos)
+            return tok
+
+    def unget(self, tok):
+        """Put ``tok`` back so that the next :meth:`tok` returns it again."""
+        last = self._last
+        if last is not None and last[0] is tok and self.frames[-1] is last[1] and last[1].pos == last[3]:
+            last[1].pos = last[2]
+            self._last = None
+        else:
+            self.pushback.append(tok)
+
+    def peek(self):
+        tok = self.tok()
+        self.unget(tok)
+        return tok
+
+    def _end_frame(self, frame):
+        self._check_conds_closed(frame)
+        self.frames.pop()
+        if frame.scoped:
+            self.scopes.pop()
+        if frame.kind == "macro":
+            self.macro_depth -= 1
+
+    def _check_conds_closed(self, frame):
+        if self.conds and self.conds[-1].frame is frame:
+            cond = self.conds[-1]
+            self.error(f"#{cond.kind if cond.kind != 'case' else 'switch'} has no matching #end", cond.token)
+
+    # -- skipping -----------------------------------------------------------------------------
+
+    def _skip(self, stop_at, opener):
+        """Skip raw tokens to a directive in ``stop_at`` at nesting depth 0; return its name and token.
+
+        ``#end`` always stops. Raises at end of file or macro body.
+        """
+        self.pushback.clear()
+        frame = self.frames[-1]
+        depth = 0
+        tokens = frame.tokens
+        while True:
+            if frame.pos >= frame.end:
+                self.error(f"#{opener.value if opener.kind == ID else 'if'} has no matching #end", opener)
+            tok = tokens[frame.pos]
+            frame.pos += 1
+            if not (tok.kind == SYM and tok.value == "#"):
+                continue
+            name_tok = tokens[frame.pos]
+            if name_tok.kind != ID:
+                continue
+            name = name_tok.value
+            if name in _OPENERS:
+                depth += 1
+                frame.pos += 1
+            elif name == "end":
+                frame.pos += 1
+                if depth == 0:
+                    return "end", name_tok
+                depth -= 1
+            elif depth == 0 and name in stop_at:
+                frame.pos += 1
+                return name, name_tok
+
+    def _skip_ends(self, count, opener):
+        """Skip raw tokens past ``count`` unmatched ``#end`` directives."""
+        for _ in range(count):
+            self._skip((), opener)
+
+    # -- directives ---------------------------------------------------------------------------
+
+    def _directive(self, hash_tok):
+        frame = self.frames[-1]
+        name_tok = frame.tokens[frame.pos]
+        if name_tok.kind != ID or name_tok.value not in _DIRECTIVES:
+            self.error(f"unknown directive #{name_tok.value if name_tok.kind in (ID, SYM) else ''}".rstrip(),
+                       name_tok if name_tok.kind != EOF else hash_tok)
+        frame.pos += 1
+        name = name_tok.value
+        getattr(self, "_d_" + name)(name_tok)
+
+    def _cond_top(self):
+        frame = self.frames[-1]
+        if self.conds and self.conds[-1].frame is frame:
+            return self.conds[-1]
+        return None
+
+    def _truth(self, value, tok):
+        if not isinstance(value, float):
+            self.error("condition must be a float", tok)
+        return abs(value) > 1e-10
+
+    def _paren_float(self):
+        """``( expression )``, as POV-Ray reads directive parameters: nothing after ')' is looked at."""
+        open_tok = self.expect_sym("(")
+        value = self.parse_expression()
+        self.expect_sym(")")
+        if not isinstance(value, float):
+            self.error("expected a float in the directive's parentheses", open_tok)
+        return value
+
+    def _parse_condition(self, tok):
+        return self._truth(self._paren_float(), tok)
+
+    def _d_if(self, tok):
+        if self._parse_condition(tok):
+            self.conds.append(_Cond("if", self.frames[-1], tok))
+            return
+        self._else_chain(tok)
+
+    def _else_chain(self, tok):
+        """After a false condition: find a true #elseif, an #else, or the #end."""
+        while True:
+            name, at = self._skip(("else", "elseif"), tok)
+            if name == "end":
+                return
+            if name == "else":
+                self.conds.append(_Cond("else", self.frames[-1], tok))
+                return
+            if self._parse_condition(at):
+                self.conds.append(_Cond("if", self.frames[-1], tok))
+                return
+
+    def _d_ifdef(self, tok, negate=False):
+        defined = self._parse_defined(tok)
+        if defined != negate:
+            self.conds.append(_Cond("if", self.frames[-1], tok))
+        else:
+            self._else_chain(tok)
+
+    def _d_ifndef(self, tok):
+        self._d_ifdef(tok, negate=True)
+
+    def _parse_defined(self, tok):
+        """Parse ``(NAME)`` or ``(NAME[i]...)`` without expanding it; True if it is defined."""
+        self.expect_sym("(")
+        name_tok = self.tok(expand=False)
+        if name_tok.kind != ID:
+            self.error(f"expected an identifier, found {name_tok.describe()}", name_tok)
+        defined = self.is_declared(name_tok.value)
+        indices = []
+        while self.peek().is_sym("["):
+            self.tok()
+            indices.append(self.parse_int("an array index"))
+            self.expect_sym("]")
+        self.expect_sym(")")
+        if indices:
+            array = self.lookup(name_tok.value)
+            if not isinstance(array, PovArray):
+                return False
+            try:
+                return array.data[array.flat_index(indices)] is not None
+            except IndexError as exc:
+                self.error(str(exc), name_tok)
+        return defined
+
+    def _d_else(self, tok):
+        cond = self._cond_top()
+        if cond is None:
+            self.error("#else without #if or #switch", tok)
+        if cond.kind == "case":
+            return
+        if cond.kind != "if":
+            self.error(f"#else inside #{cond.kind} without #if", tok)
+        self.conds.pop()
+        self._skip((), tok)
+
+    def _d_elseif(self, tok):
+        cond = self._cond_top()
+        if cond is None or cond.kind != "if":
+            self.error("#elseif without #if", tok)
+        self.conds.pop()
+        self._skip((), tok)
+
+    def _d_while(self, tok):
+        frame = self.frames[-1]
+        cond = _Cond("while", frame, tok, pos=frame.pos)
+        self._while_test(cond)
+
+    def _while_test(self, cond):
+        if self._parse_condition(cond.token):
+            cond.count += 1
+            if cond.count > self.max_loop_iterations:
+                self.error(f"#while loop ran more than {self.max_loop_iterations} times", cond.token)
+            self.conds.append(cond)
+        else:
+            self._skip((), cond.token)
+
+    def _d_for(self, tok):
+        self.expect_sym("(")
+        var_tok = self.tok(expand=False)
+        if var_tok.kind != ID:
+            self.error(f"expected the loop variable, found {var_tok.describe()}", var_tok)
+        self.expect_sym(",")
+        start = self.parse_float()
+        self.expect_sym(",")
+        stop = self.parse_float()
+        step = 1.0
+        if self.peek().is_sym(","):
+            self.tok()
+            step = self.parse_float()
+        self.expect_sym(")")
+        if step == 0.0:
+            self.error("#for step must not be zero", tok)
+        frame = self.frames[-1]
+        cond = _Cond("for", frame, tok, pos=frame.pos, var=var_tok.value, stop=stop, step=step, value=start)
+        self._for_test(cond)
+
+    def _for_test(self, cond):
+        if (cond.step > 0 and cond.value <= cond.stop + 1e-10) or (cond.step < 0 and cond.value >= cond.stop - 1e-10):
+            cond.count += 1
+            if cond.count > self.max_loop_iterations:
+                self.error(f"#for loop ran more than {self.max_loop_iterations} times", cond.token)
+            self._assign(cond.var, float(cond.value), local=True, tok=cond.token)  # local, as POV-Ray
+            self.conds.append(cond)
+        else:
+            self._skip((), cond.token)
+
+    def _d_switch(self, tok):
+        value = self._paren_float()
+        cond = _Cond("case", self.frames[-1], tok, value=value)
+        frame = self.frames[-1]
+        # Only #case/#range/#else (or #end) may follow a #switch.
+        while True:
+            nxt = frame.tokens[frame.pos]
+            after = frame.tokens[min(frame.pos + 1, len(frame.tokens) - 1)]
+            if not (nxt.is_sym("#") and after.kind == ID and after.value in ("case", "range", "else", "end")):
+                self.error("#switch must be followed by #case, #range, #else or #end", nxt)
+            frame.pos += 2
+            if after.value == "end":
+                return
+            if after.value == "else" or self._case_matches(after, value):
+                self.conds.append(cond)
+                return
+            name, at = self._skip(("case", "range", "else"), tok)
+            if name == "end":
+                return
+            frame.pos -= 2  # look at the directive again
+
+    def _case_matches(self, tok, value):
+        lo, hi = self._case_values(tok)
+        if tok.value == "range":
+            return lo <= value <= hi
+        return abs(lo - value) < 1e-10
+
+    def _case_values(self, tok):
+        self.expect_sym("(")
+        lo = hi = self._float_of(self.parse_expression(), tok)
+        if tok.value == "range":
+            self.expect_sym(",")
+            hi = self._float_of(self.parse_expression(), tok)
+        self.expect_sym(")")
+        return lo, hi
+
+    def _float_of(self, value, tok):
+        if not isinstance(value, float):
+            self.error(f"#{tok.value} needs a float", tok)
+        return value
+
+    def _d_case(self, tok):
+        cond = self._cond_top()
+        if cond is None or cond.kind != "case":
+            self.error(f"#{tok.value} outside #switch", tok)
+        self._case_values(tok)  # falling through from a matched case: read and ignore the value
+
+    _d_range = _d_case
+
+    def _d_break(self, tok):
+        frame = self.frames[-1]
+        levels = 0
+        for cond in reversed(self.conds):
+            if cond.frame is not frame:
+                break
+            levels += 1
+            if cond.kind in ("case", "while", "for"):
+                del self.conds[len(self.conds) - levels:]
+                self._skip_ends(levels, tok)
+                return
+        self.error("#break outside #switch or loop", tok)
+
+    def _d_end(self, tok):
+        cond = self._cond_top()
+        if cond is None:
+            self.error("#end without #if, #while, #for, #switch or #macro", tok)
+        self.conds.pop()
+        if cond.kind == "while":
+            cond.frame.pos = cond.pos
+            self.pushback.clear()
+            self._while_test(cond)
+        elif cond.kind == "for":
+            cond.value += cond.step
+            cond.frame.pos = cond.pos
+            self.pushback.clear()
+            self._for_test(cond)
+
+    def _d_declare(self, tok, local=False):
+        name_tok = self.tok(expand=False)
+        if name_tok.kind != ID:
+            self.error(f"expected an identifier after #{tok.value}, found {name_tok.describe()}", name_tok)
+        if name_tok.value in self.reserved_words:
+            self.error(f"'{name_tok.value}' is a reserved word and cannot be declared", name_tok)
+        indices = []
+        while self.peek().is_sym("["):
+            self.tok()
+            indices.append(self.parse_int("an array index"))
+            self.expect_sym("]")
+        self.expect_sym("=")
+        value = self.parse_rvalue(name_tok.value)
+        self._take_semicolon()
+        if indices:
+            target = self.lookup(name_tok.value)
+            if not isinstance(target, PovArray):
+                self.error(f"'{name_tok.value}' is not an array", name_tok)
+            try:
+                target.data[target.flat_index(indices)] = value
+            except IndexError as exc:
+                self.error(str(exc), name_tok)
+            return
+        self._assign(name_tok.value, value, local=local, tok=name_tok)
+
+    def _take_semicolon(self):
+        """Consume a ';' if it comes next, without running a directive that may follow instead."""
+        if self.pushback:
+            if self.pushback[-1].is_sym(";"):
+                self.pushback.pop()
+            return
+        frame = self.frames[-1]
+        if frame.pos < frame.end and frame.tokens[frame.pos].is_sym(";"):
+            frame.pos += 1
+            self._last = None
+
+    def _raw_next_is_id(self, name):
+        """True if the next token is the identifier ``name``, looking without running directives."""
+        if self.pushback:
+            return self.pushback[-1].is_id(name)
+        frame = self.frames[-1]
+        return frame.pos < frame.end and frame.tokens[frame.pos].is_id(name)
+
+    def _raw_next_is_sym(self, symbol):
+        """True if the next token is ``symbol``, looking without running directives."""
+        if self.pushback:
+            return self.pushback[-1].is_sym(symbol)
+        frame = self.frames[-1]
+        return frame.pos < frame.end and frame.tokens[frame.pos].is_sym(symbol)
+
+    def _d_local(self, tok):
+        self._d_declare(tok, local=True)
+
+    def _assign(self, name, value, *, local, tok):
+        """``#local`` writes the innermost table; ``#declare`` overwrites the identifier where it is found
+        (the innermost table that has it) or creates it in the global table (as POV-Ray's Parse_Declare)."""
+        scope = self.scopes[-1] if local else self.scopes[0]
+        if not local:
+            for table in reversed(self.scopes):
+                if name in table:
+                    scope = table
+                    break
+        if isinstance(value, Shape):
+            value.name = name
+        scope[name] = value
+
+    def _d_undef(self, tok):
+        name_tok = self.tok(expand=False)
+        if name_tok.kind != ID:
+            self.error(f"expected an identifier after #undef, found {name_tok.describe()}", name_tok)
+        for scope in reversed(self.scopes):
+            if name_tok.value in scope:
+                del scope[name_tok.value]
+                return
+        self.warn(f"#undef of undeclared '{name_tok.value}'", name_tok)
+
+    def _d_version(self, tok):
+        self.version = self.parse_float()
+        self._take_semicolon()
+
+    def _d_default(self, tok):
+        self.skip_block()
+
+    def _message(self, tok):
+        text = self.parse_string()
+        return text.strip()
+
+    def _d_debug(self, tok):
+        text = self._message(tok)
+        if text:
+            self.warn(f"#debug: {text}", tok)
+
+    def _d_warning(self, tok):
+        self.warn(f"#warning: {self._message(tok)}", tok)
+
+    def _d_error(self, tok):
+        self.error(f"#error: {self._message(tok)}", tok)
+
+    def _d_render(self, tok):
+        self._message(tok)
+
+    _d_statistics = _d_render
+
+    def _d_fopen(self, tok):
+        name_tok = self.tok(expand=False)
+        if name_tok.kind != ID:
+            self.error(f"expected a file identifier after #fopen, found {name_tok.describe()}", name_tok)
+        self.parse_string()
+        mode = self.tok()
+        if not mode.is_id() or mode.value not in ("read", "write", "append"):
+            self.error("#fopen mode must be read, write or append", mode)
+        self.warn("#fopen skipped: polyprims does no file I/O", tok)
+        self.scopes[0][name_tok.value] = Opaque("file")
+
+    def _d_fclose(self, tok):
+        self.tok(expand=False)
+
+    def _d_write(self, tok):
+        self._skip_parens(tok)
+
+    def _d_read(self, tok):
+        self.warn("#read skipped: polyprims does no file I/O", tok)
+        self._skip_parens(tok)
+
+    def _skip_parens(self, tok):
+        self.expect_sym("(")
+        depth = 1
+        while depth:
+            t = self.tok()
+            if t.kind == EOF:
+                self.error(f"unbalanced parentheses in #{tok.value}", tok)
+            if t.is_sym("("):
+                depth += 1
+            elif t.is_sym(")"):
+                depth -= 1
+
+    def _d_include(self, tok):
+        name = self.parse_string()
+        including = self.frames[-1].tokens[0].filename
+        path = self._resolve_include(name, including)
+        if path is None:
+            self.error(f'cannot find include file "{name}"', tok)
+        files = [f.name for f in self.frames if f.kind == "file"]
+        if len(files) > self.max_include_depth:
+            chain = " -> ".join(os.path.basename(f) for f in files[-4:])
+            self.error(f"include loop or nesting deeper than {self.max_include_depth}: {chain}", tok)
+        tokens = self._file_cache.get(path)
+        if tokens is None:
+            try:
+                with open(path, encoding="utf-8", errors="replace") as fh:
+                    text = fh.read()
+            except OSError as exc:
+                self.error(f'cannot read include file "{name}": {exc.strerror}', tok)
+            tokens = tokenize(text, path)
+            self._file_cache[path] = tokens
+        self.scopes.append({})
+        self.frames.append(_Frame(tokens, 0, len(tokens) - 1, "file", path, True))
+
+    def _resolve_include(self, name, including):
+        dirs = []
+        if including and including != "<string>":
+            dirs.append(os.path.dirname(os.path.abspath(including)))
+        else:
+            dirs.append(os.getcwd())
+        dirs.extend(self.include_path)
+        dirs.extend(d for d in DEFAULT_INCLUDE_DIRS if os.path.isdir(d))
+        if os.path.isabs(name):
+            return name if os.path.isfile(name) else None
+        for d in dirs:
+            path = os.path.join(d, name)
+            if os.path.isfile(path):
+                return os.path.normpath(path)
+            if "." not in os.path.basename(name):
+                for ext in (".inc", ".pov"):
+                    if os.path.isfile(path + ext):
+                        return os.path.normpath(path + ext)
+        return None
+
+    def _d_macro(self, tok):
+        frame = self.frames[-1]
+        name_tok = self._raw()
+        if name_tok.kind != ID:
+            self.error(f"expected the macro name, found {name_tok.describe()}", name_tok)
+        if name_tok.value in self.reserved_words:
+            self.error(f"'{name_tok.value}' is a reserved word and cannot name a macro", name_tok)
+        if not self._raw().is_sym("("):
+            self.error("expected '(' after the macro name", name_tok)
+        params, optional = [], []
+        while True:
+            t = self._raw()
+            if t.is_sym(")"):
+                break
+            opt = False
+            if t.is_id("optional"):
+                opt, t = True, self._raw()
+            if t.kind != ID:
+                self.error(f"expected a macro parameter name, found {t.describe()}", t)
+            params.append(t.value)
+            optional.append(opt)
+            t = self._raw()
+            if t.is_sym(")"):
+                break
+            if not t.is_sym(","):
+                self.error(f"expected ',' or ')' in the macro parameters, found {t.describe()}", t)
+        start = frame.pos
+        self._skip((), tok)
+        end = frame.pos - 2  # index of the '#' of the closing #end
+        self.scopes[0][name_tok.value] = MacroDef(name_tok.value, params, optional, frame.tokens, start, end,
+                                                  tok.where())
+
+    def _invoke_macro(self, macro, tok):
+        if self.macro_depth >= self.max_macro_depth:
+            self.error(f"macro recursion deeper than {self.max_macro_depth} (in {macro.name})", tok)
+        open_tok = self.tok()
+        if not open_tok.is_sym("("):
+            self.error(f"expected '(' after macro name {macro.name}", open_tok)
+        args = []
+        if self.peek().is_sym(")"):
+            self.tok()
+        else:
+            while True:
+                if self.peek().is_sym(",") or self.peek().is_sym(")"):
+                    args.append(None)
+                else:
+                    args.append(self.parse_rvalue(None))
+                t = self.tok()
+                if t.is_sym(")"):
+                    break
+                if not t.is_sym(","):
+                    self.error(f"expected ',' or ')' in the arguments of {macro.name}, found {t.describe()}", t)
+        if len(args) == 1 and args[0] is None and not macro.params:
+            args = []
+        if len(args) > len(macro.params):
+            self.error(f"macro {macro.name} takes {len(macro.params)} argument(s), {len(args)} given", tok)
+        scope = {}
+        for i, name in enumerate(macro.params):
+            value = args[i] if i < len(args) else None
+            if value is None:
+                if not macro.optional[i]:
+                    self.error(f"macro {macro.name}: missing argument '{name}'", tok)
+                continue
+            scope[name] = value
+        self.scopes.append(scope)
+        self.macro_depth += 1
+        self.frames.append(_Frame(macro.tokens, macro.start, macro.end, "macro", macro.name, True, macro))
+
+    # -- small helpers used everywhere ------------------------------------------------------------
+
+    def expect_sym(self, symbol):
+        t = self.tok()
+        if not t.is_sym(symbol):
+            self.error(f"expected '{symbol}', found {t.describe()}", t)
+        return t
+

@@ -1,0 +1,273 @@
+"""The recursive-descent SDL parser: top-level statements, declarations, and the public ``loads``/``load``.
+
+The parser is assembled from three mixins: :class:`~polyprims.pov.directives.DirectiveEngine` (tokens
+with directives applied), :class:`~polyprims.pov.expressions.ExpressionParser` and
+:class:`~polyprims.pov.objects.ObjectParser`. Parsing either returns a complete
+:class:`~polyprims.pov.scene.Scene` or raises one :class:`~polyprims.errors.PovSyntaxError`; nothing
+half-built escapes.
+"""
+
+import gzip
+import os
+import sys
+
+import numpy as np
+
+from ..errors import PolyprimsError, PovSyntaxError
+from ..shapes import Shape
+from .directives import DirectiveEngine
+from .expressions import CONSTANTS, FUNCTIONS, ExpressionParser
+from .lexer import EOF, ID, Token
+from .objects import MODELLED_OBJECTS, SKIPPED_OBJECTS, ObjectParser
+from .scene import Scene
+from .values import Opaque, Pigment, PovArray, SkippedObject, Texture, TransformValue
+
+__all__ = ["Parser", "loads", "load"]
+
+_SKIPPED_STATEMENTS = {"camera", "background", "fog", "sky_sphere", "rainbow", "global_settings", "media",
+                       "photons", "radiosity"}
+_OPAQUE_BLOCKS = {"finish", "normal", "interior", "media", "density", "color_map", "colour_map", "pigment_map",
+                  "normal_map", "slope_map", "texture_map", "density_map", "material_map", "camera", "fog",
+                  "rainbow", "sky_sphere", "spline", "photons", "radiosity", "interior_texture", "background"}
+_PATTERNS = {"agate", "aoi", "average", "boxed", "bozo", "brick", "bumps", "cells", "checker", "crackle",
+             "cylindrical", "density_file", "dents", "facets", "function", "gradient", "granite", "hexagon",
+             "image_map", "image_pattern", "julia", "leopard", "magnet", "mandel", "marble", "onion", "pavement",
+             "pigment_pattern", "planar", "quilted", "radial", "ripples", "slope", "spherical", "spiral1",
+             "spiral2", "spotted", "square", "tiling", "triangular", "waves", "wood", "wrinkles", "object",
+             "color_map", "colour_map", "pigment_map", "uv_mapping", "brick_size", "mortar"}
+_KEYWORDS = {"translate", "rotate", "scale", "matrix", "transform", "inverse", "sturm", "clipped_by", "bounded_by",
+             "pigment", "texture", "material", "finish", "normal", "interior", "open", "hollow", "no_shadow",
+             "no_image", "no_reflection", "double_illuminate", "array", "function", "xyz", "light_source",
+             "color", "colour", "rgb", "rgbf", "rgbt", "rgbft", "srgb", "srgbf", "srgbt", "srgbft", "red", "green",
+             "blue", "filter", "transmit", "version", "input_file_name", "optional"}
+
+
+class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
+    """Parses one SDL text (and what it includes) into a :class:`Scene`. Use :func:`loads`."""
+
+    reserved_words = (_KEYWORDS | MODELLED_OBJECTS | SKIPPED_OBJECTS | _SKIPPED_STATEMENTS | _OPAQUE_BLOCKS
+                      | set(CONSTANTS) | FUNCTIONS) - {"clock", "now"}
+    pattern_words = _PATTERNS
+
+    def __init__(self, text, filename=None, include_path=(), constants=None):
+        self._init_stream(text, filename or "<string>", include_path)
+        self.rand_streams = []
+        for name, value in (constants or {}).items():
+            self.scopes[0][name] = float(value) if np.ndim(value) == 0 else np.asarray(value, dtype=np.float64)
+
+    # -- top level ----------------------------------------------------------------------------
+
+    def parse_scene(self):
+        objects = []
+        while True:
+            t = self.tok()
+            if t.kind == EOF:
+                break
+            if t.is_sym(";"):
+                continue
+            if self.starts_object(t):
+                obj = self._use(self.parse_object(t), t, "")
+                if obj is not None:
+                    objects.append(obj)
+            elif t.kind == ID and t.value in _SKIPPED_STATEMENTS:
+                self.warn(f"skipped {t.value}", t)
+                self.skip_block()
+            elif t.kind == ID and not self.is_declared(t.value) and t.value not in self.reserved_words:
+                self.error(f"undeclared identifier '{t.value}'", t)
+            else:
+                self.error(f"expected an object or a directive, found {t.describe()}", t)
+        declared = {name: value for name, value in self.scopes[0].items() if isinstance(value, Shape)}
+        return Scene(objects, declared, list(self.warnings))
+
+    # -- declarations -------------------------------------------------------------------------
+
+    def parse_rvalue(self, name):
+        """The right-hand side of ``#declare``/``#local`` or a macro argument."""
+        t = self.tok()
+        if t.kind == EOF:
+            self.error("unexpected end of file: a value is missing", t)
+        if self.starts_string(t):
+            self.unget(t)
+            return self.parse_string()
+        if t.kind == ID:
+            w = t.value
+            if self.is_declared(w):
+                value = self.lookup(w)
+                if isinstance(value, Shape):
+                    return value.copy()
+                if isinstance(value, (Pigment, Opaque, SkippedObject, TransformValue)):
+                    return value
+                if isinstance(value, PovArray):
+                    element = self._identifier_value(t)
+                    if isinstance(element, (float, np.ndarray)):
+                        return self._additive(first=element)
+                    if element is value:
+                        copy = PovArray(value.dims)
+                        copy.data = list(value.data)
+                        return copy
+                    return element.copy() if isinstance(element, Shape) else element
+            elif w in MODELLED_OBJECTS or w in SKIPPED_OBJECTS:
+                return self.parse_object(t)
+            elif w == "pigment":
+                return Pigment(self.parse_pigment_block())
+            elif w in ("texture", "material"):
+                color = self.parse_texture_block()
+                while w == "texture" and self._raw_next_is_id("texture"):  # layered textures
+                    self.tok()
+                    layer = self.parse_texture_block()
+                    color = color if color is not None else layer
+                return Texture(color)
+            elif w == "transform":
+                return TransformValue(self.parse_transform())
+            elif w == "array":
+                return self._parse_array(t)
+            elif w == "function":
+                if self.peek().is_sym("("):
+                    self._skip_parens(t)
+                self.skip_block()
+                return Opaque("function")
+            elif w in _OPAQUE_BLOCKS:
+                self.skip_block()
+                return Opaque(w)
+        self.unget(t)
+        return self._additive()
+
+    def _parse_array(self, tok):
+        if self.peek().is_id("mixed"):
+            self.tok()
+        dims = []
+        while self._raw_next_is_sym("["):
+            self.tok()
+            dims.append(self.parse_int("an array size"))
+            self.expect_sym("]")
+        if not dims:
+            self.error("array needs a size, as in array[4]", tok)
+        size = 1
+        for d in dims:
+            if d < 1:
+                self.error(f"array sizes must be at least 1, found {d}", tok)
+            size *= d
+        if size > 1_000_000:
+            self.error(f"array of {size} elements is too large", tok)
+        array = PovArray(dims)
+        if self._raw_next_is_sym("{"):
+            array.data = self._array_init(dims, tok)
+        return array
+
+    def _array_init(self, dims, tok):
+        open_tok = self.expect_sym("{")
+        items = []
+        while True:
+            t = self.peek()
+            if t.is_sym("}"):
+                self.tok()
+                break
+            if t.kind == EOF:
+                self.error(f"missing '}}' in the array initialiser opened at {open_tok.where()}", t)
+            if len(dims) > 1:
+                items.extend(self._array_init(dims[1:], tok))
+            else:
+                items.append(self.parse_rvalue(None))
+            if self.peek().is_sym(","):
+                self.tok()
+        expected = int(np.prod(dims[1:])) * dims[0] if len(dims) > 1 else dims[0]
+        if len(items) != expected:
+            self.error(f"array initialiser has {len(items)} elements, the array has {expected}", open_tok)
+        return items
+
+    # -- helpers ----------------------------------------------------------------------------------
+
+    def skip_block(self, opened=False):
+        """Skip a ``{ ... }`` block (``opened``: the '{' was read already), running directives inside."""
+        open_tok = self.peek() if opened else self.expect_sym("{")
+        depth = 1
+        while depth:
+            t = self.tok()
+            if t.kind == EOF:
+                self.error(f"missing '}}' to close the block opened at {open_tok.where()}", t)
+            if t.is_sym("{"):
+                depth += 1
+            elif t.is_sym("}"):
+                depth -= 1
+
+    def _inside_call(self, t):
+        self.expect_sym("(")
+        o = self.tok()
+        if not self.starts_object(o):
+            self.error("inside() needs an object first", o)
+        obj = self.parse_object(o)
+        if not isinstance(obj, Shape):
+            self.error(f"inside(): {obj.kind} is not a polynomial object", o)
+        self.expect_sym(",")
+        p = self.to_vector(self.parse_expression(), 3, t)
+        self.expect_sym(")")
+        return float(obj.inside(p[None, :])[0])
+
+
+def loads(text, filename=None, include_path=(), *, constants=None):
+    """Parse POV-Ray SDL text.
+
+    Parameters
+    ----------
+    text : str
+        The scene description.
+    filename : str, optional
+        Name used in messages and as the folder searched first by ``#include``.
+    include_path : sequence of str
+        More folders for ``#include``; POV-Ray's installed include folder is searched last.
+    constants : dict, optional, keyword-only
+        Extra predeclared floats or vectors, such as ``{"frame_number": 5}`` (default built-ins:
+        ``clock = 0``, ``frame_number = 0``, ``image_width = 320``, ``image_height = 240``).
+
+    Returns
+    -------
+    Scene
+        ``objects`` (top-level shapes in file order), ``declared`` (every object in the global
+        symbol table at the end, by name) and ``warnings`` (``"file:line:col: message"``).
+
+    Raises
+    ------
+    PovSyntaxError
+        For any error in the text, located at file:line:col.
+    """
+    if not isinstance(text, str):
+        raise PolyprimsError(f"text must be a str, got {type(text).__name__}")
+    parser = None
+    old_limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old_limit, 20000))
+    try:
+        parser = Parser(text, filename, include_path, constants)
+        scene = parser.parse_scene()
+    except RecursionError:
+        tok = _current_token(parser)
+        raise PovSyntaxError("expressions or objects nested too deeply", tok.filename, tok.line, tok.col) from None
+    except PovSyntaxError:
+        raise
+    except PolyprimsError as exc:
+        tok = _current_token(parser)
+        raise PovSyntaxError(str(exc), tok.filename, tok.line, tok.col) from None
+    finally:
+        sys.setrecursionlimit(old_limit)
+    return scene
+
+
+def _current_token(parser):
+    if parser is None or not parser.frames:
+        return Token(EOF, None, "<string>", 0, 0)
+    frame = parser.frames[-1]
+    return frame.tokens[max(0, min(frame.pos, len(frame.tokens)) - 1)]
+
+
+def load(path, include_path=(), *, constants=None):
+    """Parse a POV-Ray scene file (``.gz`` too); see :func:`loads`. An unreadable file is a PovSyntaxError at 0:0."""
+    path = os.fspath(path)
+    try:
+        if path.endswith(".gz"):  # Debian ships some sample scenes gzipped
+            with gzip.open(path, "rt", encoding="utf-8", errors="replace") as fh:
+                text = fh.read()
+        else:
+            with open(path, encoding="utf-8", errors="replace") as fh:
+                text = fh.read()
+    except (OSError, EOFError) as exc:
+        raise PovSyntaxError(f"cannot read file: {getattr(exc, 'strerror', None) or exc}", path, 0, 0) from None
+    return loads(text, filename=path, include_path=include_path, constants=constants)

@@ -1,0 +1,25 @@
+"""The result of parsing a POV-Ray scene."""
+
+from dataclasses import dataclass, field
+
+__all__ = ["Scene"]
+
+
+@dataclass
+class Scene:
+    """A parsed POV-Ray scene.
+
+    Attributes
+    ----------
+    objects : list of Shape
+        The top-level objects, in file order.
+    declared : dict of str to Shape
+        Every object ``#declare``'d in the global symbol table when parsing ended (includes such as
+        ``shapesq.inc`` contribute theirs), by name.
+    warnings : list of str
+        ``"file:line:col: message"`` for each construct that was skipped, and ``#debug``/``#warning`` text.
+    """
+
+    objects: list = field(default_factory=list)
+    declared: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)

@@ -1,0 +1,86 @@
+"""Values that SDL identifiers can hold besides floats, vectors (NumPy arrays) and strings."""
+
+import numpy as np
+
+__all__ = ["Pigment", "Texture", "Opaque", "SkippedObject", "TransformValue", "PovArray", "MacroDef"]
+
+
+class Pigment:
+    """A declared pigment; ``color`` is its plain colour (r, g, b, filter, transmit) or None for a pattern."""
+
+    __slots__ = ("color",)
+
+    def __init__(self, color=None):
+        self.color = color
+
+
+class Texture(Pigment):
+    """A declared texture (or material); ``color`` is the colour of its plain pigment, if any."""
+
+    __slots__ = ()
+
+
+class Opaque:
+    """A declared item that is read and ignored (finish, normal, camera, function, spline...)."""
+
+    __slots__ = ("kind",)
+
+    def __init__(self, kind):
+        self.kind = kind
+
+
+class SkippedObject:
+    """A declared object of a type polyprims does not model (blob, mesh, text...); ``where`` is file:line:col."""
+
+    __slots__ = ("kind", "where")
+
+    def __init__(self, kind, where):
+        self.kind = kind
+        self.where = where
+
+
+class TransformValue:
+    """A declared ``transform {}``: ``matrix`` is 4x4, column convention."""
+
+    __slots__ = ("matrix",)
+
+    def __init__(self, matrix):
+        self.matrix = np.asarray(matrix, dtype=np.float64)
+
+
+class PovArray:
+    """An SDL ``array[n1][n2]...``: ``dims`` the sizes, ``data`` a flat list (None where undefined)."""
+
+    __slots__ = ("dims", "data")
+
+    def __init__(self, dims):
+        self.dims = list(dims)
+        size = 1
+        for d in self.dims:
+            size *= d
+        self.data = [None] * size
+
+    def flat_index(self, indices):
+        if len(indices) != len(self.dims):
+            raise IndexError(f"array has {len(self.dims)} dimension(s), {len(indices)} index(es) given")
+        flat = 0
+        for i, d in zip(indices, self.dims):
+            if not 0 <= i < d:
+                raise IndexError(f"array index {i} out of range 0..{d - 1}")
+            flat = flat * d + i
+        return flat
+
+
+class MacroDef:
+    """A ``#macro``: its parameters and where its body lies in its file's tokens."""
+
+    __slots__ = ("name", "params", "optional", "tokens", "start", "end", "where")
+
+    def __init__(self, name, params, optional, tokens, start, end, where):
+        self.name = name
+        self.params = params
+        self.optional = optional
+        self.tokens = tokens
+        self.start = start
+        self.end = end
+        self.where = where

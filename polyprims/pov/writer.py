@@ -1,0 +1,164 @@
+"""POV-Ray SDL output: :func:`dumps` writes shapes and scenes that POV-Ray parses and ``loads`` reads back.
+
+Coefficients are written with Python's shortest round-trip ``repr``, transforms as POV-Ray's
+``matrix`` (row-vector form, converted once), and written before ``clipped_by`` so the clipping
+shapes, already in world space, are not transformed again on reading. A shape with known finite
+bounds (a box, sphere, torus) gets a ``bounded_by { box }`` so the bounds survive the round trip.
+Trees are first made POV-safe (:func:`polyprims.pov.semantics.povray_safe`), so that POV-Ray's own
+meaning of ``inverse`` and ``difference`` gives the same solid.
+"""
+
+import re
+
+import numpy as np
+
+from .. import transforms
+from ..errors import PolyprimsError
+from ..polynomial import term_count
+from ..shapes import CSG, Poly, Shape
+from .scene import Scene
+from .semantics import povray_safe
+
+__all__ = ["dumps"]
+
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+def _f(v):
+    v = float(v)
+    if not np.isfinite(v):
+        raise PolyprimsError(f"cannot write a non-finite number ({v}) to POV-Ray SDL")
+    return repr(v)
+
+
+def _vec(values):
+    return "<" + ", ".join(_f(v) for v in values) + ">"
+
+
+def _matrix(m):
+    # -0.0 becomes 0.0: composing with the identity on reading may flip the sign of a zero
+    return "matrix " + _vec([v + 0.0 for v in transforms.to_pov_matrix(m)])
+
+
+def _poly_head(shape):
+    values = shape.pov_values() if shape.kind != "polynomial" else None
+    kind = shape.kind
+    if kind == "poly":
+        return f"poly {{ {shape.order}, {_vec(values)}"
+    if kind in ("cubic", "quartic"):
+        return f"{kind} {{ {_vec(values)}"
+    if kind == "quadric":
+        return f"quadric {{ {_vec(values[0:3])}, {_vec(values[3:6])}, {_vec(values[6:9])}, {_f(values[9])}"
+    if kind == "plane":
+        return f"plane {{ {_vec(values[:3])}, {_f(values[3])}"
+    terms = shape.polynomial.terms()
+    body = ", ".join(f"xyz({i},{j},{k}): {_f(c)}" for (i, j, k), c in sorted(terms.items(), reverse=True))
+    return f"polynomial {{ {shape.order}" + (", " + body if body else "")
+
+
+def _box_of(shape):
+    """``(lo, hi)`` if ``shape`` is an untransformed axis-aligned box (six planes, as ``box {}`` gives), else None."""
+    if not (isinstance(shape, CSG) and shape.op == "intersection" and len(shape.children) == 6):
+        return None
+    lo, hi = np.full(3, np.nan), np.full(3, np.nan)
+    for c in shape.children:
+        if not (isinstance(c, Poly) and c.kind == "plane" and not c.inverse and not c.clipped_by
+                and c.bounded_by is None and np.array_equal(c.transform, np.eye(4))):
+            return None
+        normal, d = c.polynomial.to_plane()
+        axis = int(np.argmax(np.abs(normal)))
+        if np.count_nonzero(normal) != 1 or abs(normal[axis]) != 1.0:
+            return None
+        if normal[axis] > 0:
+            hi[axis] = d
+        else:
+            lo[axis] = -d
+    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(hi <= lo):
+        return None
+    return lo, hi
+
+
+def _shape(shape, indent):
+    pad = " " * indent
+    lines = []
+    box = _box_of(shape)
+    if box is not None:
+        lines.append(pad + f"box {{ {_vec(box[0])}, {_vec(box[1])}")
+    elif isinstance(shape, Poly):
+        if shape.kind in ("poly", "cubic", "quartic") and len(shape.pov_values()) != term_count(shape.order):
+            raise PolyprimsError("poly coefficient count does not match its order")
+        lines.append(pad + _poly_head(shape))
+        if shape.sturm:
+            lines.append(pad + "  sturm")
+        if not np.array_equal(shape.transform, np.eye(4)):
+            lines.append(pad + "  " + _matrix(shape.transform))
+    elif isinstance(shape, CSG):
+        lines.append(pad + shape.op + " {")
+        for child in shape.children:
+            lines.extend(_shape(child, indent + 2))
+        if not np.array_equal(shape.transform, np.eye(4)):
+            lines.append(pad + "  " + _matrix(shape.transform))
+    else:
+        raise PolyprimsError(f"cannot write {type(shape).__name__} to POV-Ray SDL")
+    if shape.inverse:
+        lines.append(pad + "  inverse")
+    if shape.clipped_by:
+        lines.append(pad + "  clipped_by {")
+        for clip in shape.clipped_by:
+            lines.extend(_shape(clip, indent + 4))
+        lines.append(pad + "  }")
+    if shape.bounded_by is not None:
+        lines.append(pad + "  bounded_by {")
+        lines.extend(_shape(shape.bounded_by, indent + 4))
+        lines.append(pad + "  }")
+    elif shape.local_bounds is not None and box is None:
+        lo, hi = shape.local_bounds
+        if isinstance(shape, Poly):
+            lo, hi = transforms.transform_bounds((lo, hi), shape.transform)
+        if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo):
+            lines += [pad + "  bounded_by {", pad + f"    box {{ {_vec(lo)}, {_vec(hi)}", pad + "    }", pad + "  }"]
+    if shape.pigment is not None:
+        lines.append(pad + f"  pigment {{ color rgbft {_vec(shape.pigment)} }}")
+    lines.append(pad + "}")
+    return lines
+
+
+def dumps(obj):
+    """POV-Ray SDL text for a shape, a list of shapes, or a :class:`Scene`.
+
+    Parameters
+    ----------
+    obj : Shape, list of Shape, or Scene
+        For a Scene, every declared object is written as ``#declare NAME = ...`` and then every
+        top-level object.
+
+    Returns
+    -------
+    str
+        SDL text starting with ``#version 3.7;``.
+
+    Raises
+    ------
+    PolyprimsError
+        For a non-finite coefficient or a declared name that is not an SDL identifier.
+    """
+    lines = ["// written by polyprims", "#version 3.7;", ""]
+    if isinstance(obj, Scene):
+        for name, shape in obj.declared.items():
+            if not _IDENT.match(name):
+                raise PolyprimsError(f"declared name {name!r} is not an SDL identifier")
+            body = _shape(povray_safe(shape), 0)
+            lines.append(f"#declare {name} =")
+            lines.extend(body)
+            lines.append("")
+        shapes = obj.objects
+    elif isinstance(obj, Shape):
+        shapes = [obj]
+    else:
+        shapes = list(obj)
+    for shape in shapes:
+        if not isinstance(shape, Shape):
+            raise PolyprimsError(f"cannot write {type(shape).__name__} to POV-Ray SDL")
+        lines.extend(_shape(povray_safe(shape), 0))
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,305 @@
+"""Batched, certified real roots of univariate polynomials on an interval.
+
+This is what the mesher asks for every grid line: "how many distinct roots has ``f(o + t d)`` in
+``[lo, hi]``" (:func:`count_roots`) and "where are they" (:func:`real_roots`), for 1e5..1e6 rows
+at a time.  Coefficients are (M, n+1) float64, **highest degree first** (as ``numpy.roots`` and
+POV-Ray), n up to 35 (higher works, only slower).
+
+Pipeline (all vectorised over rows; loops run over degree or iterations only):
+
+1. *Preparation*.  The variable is scaled by a power of two so that the interval lies in
+   [-1, 1] and each row is scaled by a power of two so that its largest coefficient is in
+   [0.5, 1); both are exact in binary floating point (and make 1e-150 / 1e150 coefficients or
+   huge intervals harmless).  Leading coefficients below ``2**-60`` of the largest (after that
+   scaling, i.e. contributing less than one rounding of the evaluation anywhere on the interval)
+   are dropped: this is how a leading 0 or 1e-300 is handled.  All-zero rows are the *zero
+   polynomial*: :func:`count_roots` reports -1 for them and :func:`real_roots` gives no roots.
+2. *Degree 1* is solved directly (the quotient is correctly rounded); a root that lands exactly
+   on ``lo`` or ``hi`` is re-checked exactly.
+3. *Sturm path* (:mod:`polyprims.sturm`), per degree group: chains built for all rows at once,
+   sign variations at ``lo`` and ``hi`` (a root exactly at ``lo`` is added when ``p(lo)`` is
+   exactly zero; that is decided exactly when lo = 0, otherwise an ambiguous sign goes to the exact
+   path), bisection on sign-variation counts until each interval holds one root with a
+   certified sign change, then safeguarded Newton to ``tol`` (default: float64 precision).
+4. *Exact path* (:mod:`polyprims.exact_roots`, python-flint) for the rows the float path flags:
+   multiple roots, tight clusters, ambiguous signs at the ends.  It is exact for the float64
+   input and gives multiplicities.
+5. Optional *closed form* for degrees 2..4 (``method="closed"``, :mod:`polyprims.closed_form`)
+   with an accuracy check that sends ill-conditioned rows to the Sturm path.
+
+Accuracy: a simple root found by the float path is accurate to about
+``eps * sum_j |a_j| |x|^j / |p'(x)|`` (its condition number times eps), i.e. to a few ulps
+for well-separated roots (tests: within ``max(1e-12 |x|, 64 eps cond)`` of mpmath; the worst
+ratio seen is 5e-3 of that bound); roots from the exact path are within 1 ulp.  Multiplicities
+are 1 on the float path (a multiple root always makes the chain degenerate and goes exact).
+
+Exactness: counts are exact for the float64 input (after the documented degree drop) on every
+row the exact path handles, and on the float path wherever its chain check holds; see
+:mod:`polyprims.sturm` for what that check does and does not prove and for the validated range.
+Note that rounding matters: ``np.poly([0.3, 0.3, ...])`` does not hold a double root, and the
+exact answer for it is two roots ~1e-8 apart or none.  Write such inputs with integer or dyadic
+coefficients when a true multiple root is meant.
+
+Speed (``bench/bench_roots.py``, 100k N(0, 1) rows, ratios to companion matrix + batched
+``np.linalg.eigvals`` + real-root selection, measured side by side): see
+``bench/results/roots.md``.
+"""
+
+import numpy as np
+
+from . import bernstein, sturm
+from .exact_roots import exact_real_roots
+
+__all__ = ["real_roots", "count_roots", "first_root"]
+
+_DROP = 2.0**-60
+_METHODS = ("sturm", "closed", "exact")
+
+
+def _prepare(coeffs, lo, hi):
+    """Validate, scale and split rows; see the module docstring (step 1)."""
+    c = np.asarray(coeffs, dtype=np.float64)
+    if c.ndim == 1:
+        c = c[None, :]
+    if c.ndim != 2 or c.shape[1] < 1:
+        raise ValueError(f"coeffs must have shape (M, n+1) with n >= 0, got shape {np.shape(coeffs)}")
+    if not np.isfinite(c).all():
+        raise ValueError("coeffs must be finite (found inf or nan)")
+    M, n1 = c.shape
+    lo = np.broadcast_to(np.asarray(lo, dtype=np.float64), (M,)).copy()
+    hi = np.broadcast_to(np.asarray(hi, dtype=np.float64), (M,)).copy()
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        raise ValueError("lo and hi must be finite")
+    if (lo > hi).any():
+        raise ValueError("lo must be <= hi for every row")
+    _, k = np.frexp(np.maximum(np.abs(lo), np.abs(hi)))
+    powers = np.arange(n1 - 1, -1, -1)
+    mc, ec = np.frexp(c)
+    e = ec + k[:, None] * powers
+    e = np.where(c != 0, e, np.iinfo(np.int32).min // 2)
+    emax = e.max(axis=1)
+    zero = (c == 0).all(axis=1)
+    emax[zero] = 0
+    s = np.ldexp(mc, np.clip(e - emax[:, None], -2000, 0))
+    signif = np.abs(s) >= _DROP
+    first = np.where(zero, n1 - 1, signif.argmax(axis=1))
+    deg = np.where(zero, -1, n1 - 1 - first)
+    return c, s, lo, hi, k, deg
+
+
+def _exact_rows(c, deg, lo, hi, rows):
+    """Exact path for the given rows; returns counts and flat (row, root, mult) lists."""
+    n1 = c.shape[1]
+    counts, rr, xx, mm = [], [], [], []
+    for r in rows.tolist():
+        cnt, xs, ms = exact_real_roots(c[r, n1 - 1 - deg[r]:], lo[r], hi[r])
+        counts.append(cnt)
+        rr.extend([r] * len(xs))
+        xx.extend(xs)
+        mm.extend(ms)
+    return np.array(counts, dtype=np.int64), rr, xx, mm
+
+
+def _groups(deg):
+    """Yield (degree, rows) for every degree >= 2 present."""
+    for d in np.unique(deg[deg >= 2]).tolist():
+        yield d, np.flatnonzero(deg == d)
+
+
+def _group_chain(s, lo_s, hi_s, d, rows):
+    P = s[rows, s.shape[1] - 1 - d:]
+    C, bad = sturm.build_chain(P)
+    beta = 2 * (d + 1) * sturm.EPS * np.abs(P).sum(axis=1)
+    a = lo_s[rows]
+    b = hi_s[rows]
+    a0 = a[0] if (a == a[0]).all() else a
+    b0 = b[0] if (b == b[0]).all() else b
+    Vlo, Vhi, plo, phi, amb = sturm.sturm_counts(C, a0, b0, beta)
+    return P, C, beta, a, b, Vlo, Vhi, plo, phi, bad | amb
+
+
+def _linear(c, deg, lo, hi):
+    """Degree-1 rows: root -c1/c0 (correctly rounded); returns rows, roots, rows to re-check exactly."""
+    rows = np.flatnonzero(deg == 1)
+    n1 = c.shape[1]
+    a = c[rows, n1 - 2]
+    b = c[rows, n1 - 1]
+    x = -b / a
+    inside = (x > lo[rows]) & (x < hi[rows])
+    edge = (x == lo[rows]) | (x == hi[rows])
+    return rows[inside], x[inside], rows[edge]
+
+
+def count_roots(coeffs, lo, hi, *, method="sturm"):
+    """Number of distinct real roots of each polynomial in the closed interval [lo, hi].
+
+    Parameters
+    ----------
+    coeffs : (M, n+1) array_like of float
+        Coefficients, highest degree first (a 1-D array is one polynomial).
+    lo, hi : float or (M,) array_like
+        Interval ends, finite, ``lo <= hi``.
+    method : {"sturm", "exact"}
+        "sturm" (default): float64 Sturm counts, exact fallback for the rows it flags.
+        "exact": every row through python-flint (slow; for certainty or as a reference).
+
+    Returns
+    -------
+    (M,) int64
+        Distinct roots in [lo, hi] (a multiple root counts once); **-1 for the zero polynomial**
+        (every t is a root).  Rows the float64 Sturm count cannot decide are counted exactly.
+
+    Notes
+    -----
+    No root location is done: one chain per row and two chain evaluations.  The count is exact
+    for the input except for leading coefficients dropped as negligible (module docstring).
+    """
+    if method not in ("sturm", "exact"):
+        raise ValueError(f"method must be 'sturm' or 'exact', got {method!r}")
+    c, s, lo, hi, k, deg = _prepare(coeffs, lo, hi)
+    count = np.zeros(c.shape[0], dtype=np.int64)
+    count[deg < 0] = -1
+    if method == "exact":
+        ex = np.flatnonzero(deg >= 1)
+        count[ex] = _exact_rows(c, deg, lo, hi, ex)[0]
+        return count
+    lin_rows, _, lin_edge = _linear(c, deg, lo, hi)
+    count[lin_rows] = 1
+    exact = [lin_edge]
+    lo_s, hi_s = np.ldexp(lo, -k), np.ldexp(hi, -k)
+    for d, rows in _groups(deg):
+        P, _, _, a, b, Vlo, Vhi, plo, _, flag = _group_chain(s, lo_s, hi_s, d, rows)
+        count[rows] = Vlo - Vhi + (plo == 0)
+        f = np.flatnonzero(flag)
+        if f.size:
+            (br, *_), resolved = bernstein.isolate(P[f], a[f], b[f])
+            count[rows[f]] = np.bincount(br, minlength=f.size)
+            exact.append(rows[f[~resolved]])
+    ex = np.concatenate(exact)
+    if ex.size:
+        count[ex] = _exact_rows(c, deg, lo, hi, ex)[0]
+    return count
+
+
+def real_roots(coeffs, lo, hi, *, tol=None, method="sturm", return_multiplicity=False):
+    """Distinct real roots of each polynomial in [lo, hi], sorted, in one flat array.
+
+    Parameters
+    ----------
+    coeffs : (M, n+1) array_like of float
+        Coefficients, highest degree first (a 1-D array is one polynomial).
+    lo, hi : float or (M,) array_like
+        Interval ends, finite, ``lo <= hi``; roots exactly at an end are included.
+    tol : float, optional
+        Absolute tolerance on the roots; None (default) polishes as far as float64 allows.
+    method : {"sturm", "closed", "exact"}
+        "sturm": float64 Sturm with exact fallback for flagged rows.  "closed": closed-form
+        formulas for degrees 2..4 where their accuracy check passes, Sturm for the rest.
+        "exact": every row through python-flint (slow; a reference).
+    return_multiplicity : bool
+        Also return the multiplicity of every root.
+
+    Returns
+    -------
+    roots : (R,) float64
+        Roots of row m are ``roots[offsets[m]:offsets[m+1]]``, ascending.
+    offsets : (M+1,) int64
+    mult : (R,) int64, only with ``return_multiplicity=True``.
+
+    Notes
+    -----
+    The zero polynomial gives no roots here; use :func:`count_roots` (-1) to tell it apart.
+    Roots of the exact path that round to the same float64 are merged (multiplicities added).
+    """
+    if method not in _METHODS:
+        raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
+    if tol is not None and not (np.isfinite(tol) and tol >= 0):
+        raise ValueError(f"tol must be a finite number >= 0 or None, got {tol!r}")
+    c, s, lo, hi, k, deg = _prepare(coeffs, lo, hi)
+    M = c.shape[0]
+    out_row, out_x, out_m = [], [], []
+
+    def emit(r, x, m=None):
+        out_row.append(np.asarray(r, dtype=np.int64))
+        out_x.append(np.asarray(x, dtype=np.float64))
+        out_m.append(np.ones(len(out_row[-1]), dtype=np.int64) if m is None else np.asarray(m, dtype=np.int64))
+
+    if method == "exact":
+        exact = [np.flatnonzero(deg >= 1)]
+        todo = np.zeros(M, dtype=bool)
+    else:
+        lin_rows, lin_x, lin_edge = _linear(c, deg, lo, hi)
+        emit(lin_rows, lin_x)
+        exact = [lin_edge]
+        todo = deg >= 2
+    if method == "closed":
+        from .closed_form import closed_form_roots
+
+        cf = todo & (deg <= 4)
+        rows = np.flatnonzero(cf)
+        if rows.size:
+            ok, r, x = closed_form_roots(c, s, deg, lo, hi, k, rows)
+            emit(r, x)
+            todo[rows[ok]] = False
+    lo_s, hi_s = np.ldexp(lo, -k), np.ldexp(hi, -k)
+    scale = np.ldexp(1.0, k)
+    tol_s = 0.0 if tol is None else tol
+    for d, rows in _groups(np.where(todo, deg, -1)):
+        P, C, beta, a, b, Vlo, Vhi, plo, phi, flag = _group_chain(s, lo_s, hi_s, d, rows)
+        g = np.flatnonzero(~flag)
+        brackets, (erow, ex), flagged = sturm.isolate(
+            C[:, g], beta[g], a[g], b[g], Vlo[g], Vhi[g], plo[g], phi[g]
+        )
+        # rows the Sturm path flagged: certified Bernstein isolation first, exact for what it cannot decide
+        f = np.concatenate([np.flatnonzero(flag), g[flagged]])
+        if f.size:
+            (fr, fa, fb, fpa, fpb), resolved = bernstein.isolate(P[f], a[f], b[f])
+            exact.append(rows[f[~resolved]])
+            if fr.size:
+                rr = rows[f[fr]]
+                x = sturm.polish(P, f[fr], fa, fb, fpa, fpb, tol=tol_s / scale[rr], compensated=True)
+                emit(rr, np.clip(x * scale[rr], lo[rr], hi[rr]))
+        at_lo = g[(plo[g] == 0) & ~flagged]
+        emit(rows[at_lo], lo[rows[at_lo]])
+        emit(rows[g[erow]], np.clip(ex * scale[rows[g[erow]]], lo[rows[g[erow]]], hi[rows[g[erow]]]))
+        br, ba, bb, pa, pb = brackets
+        if br.size:
+            rr = rows[g[br]]
+            x = sturm.polish(P, g[br], ba, bb, pa, pb, tol=tol_s / scale[rr])
+            if tol is None:
+                x = sturm.refine(P, g[br], x, ba, bb)
+            emit(rr, np.clip(x * scale[rr], lo[rr], hi[rr]))
+    ex_rows = np.concatenate(exact) if exact else np.zeros(0, dtype=np.int64)
+    if ex_rows.size:
+        _, rr, xx, mm = _exact_rows(c, deg, lo, hi, ex_rows)
+        emit(rr, xx, mm)
+    row = np.concatenate(out_row) if out_row else np.zeros(0, dtype=np.int64)
+    xs = np.concatenate(out_x) if out_x else np.zeros(0)
+    ms = np.concatenate(out_m) if out_m else np.zeros(0, dtype=np.int64)
+    order = np.lexsort((xs, row))
+    row, xs, ms = row[order], xs[order], ms[order]
+    offsets = np.zeros(M + 1, dtype=np.int64)
+    np.cumsum(np.bincount(row, minlength=M), out=offsets[1:])
+    if return_multiplicity:
+        return xs, offsets, ms
+    return xs, offsets
+
+
+def first_root(coeffs, lo, hi):
+    """Smallest root of each polynomial in [lo, hi], NaN where there is none.
+
+    Parameters are those of :func:`real_roots`.  The zero polynomial gives ``lo``.
+
+    Returns
+    -------
+    (M,) float64
+    """
+    roots, offsets = real_roots(coeffs, lo, hi)
+    M = offsets.size - 1
+    out = np.full(M, np.nan)
+    has = offsets[1:] > offsets[:-1]
+    out[has] = roots[offsets[:-1][has]]
+    c = np.asarray(coeffs, dtype=np.float64).reshape(M, -1)
+    zero = (c == 0).all(axis=1)
+    out[zero] = np.broadcast_to(np.asarray(lo, dtype=np.float64), (M,))[zero]
+    return out

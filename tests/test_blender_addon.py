@@ -1,0 +1,400 @@
+"""The add-on in headless Blender: add every kind and preset, edit, live remesh, bounds Empty, save/reload.
+
+Each test runs in a fresh bpy process (see ``blender_fixtures``) and drives the real operators.
+Geometry is checked against the analytic surface: vertices not on the bounds box must satisfy
+``|f| / |∇f| < grid step`` after mapping Blender axes back to POV axes, and meshes must be closed
+with positive volume (the axis swap must flip the winding).
+"""
+
+import pytest
+
+pytest.importorskip("bpy")
+
+from blender_fixtures import run_addon  # noqa: E402
+
+CHECKS = """
+def refused(op, **kwargs):
+    # an operator that reports an error: bpy.ops raises RuntimeError("Error: ...") from scripts
+    try:
+        result = op(**kwargs)
+    except RuntimeError as exc:
+        return str(exc)
+    raise AssertionError(f"operator was not refused: {result}")
+
+def blender_arrays(obj):
+    me = obj.data
+    v = np.zeros(len(me.vertices) * 3); me.vertices.foreach_get("co", v)
+    f = np.zeros(len(me.polygons) * 3, dtype=np.int32); me.polygons.foreach_get("vertices", f)
+    src = np.zeros(len(me.polygons), dtype=np.int32)
+    if "polyprim_source" in me.attributes:
+        me.attributes["polyprim_source"].data.foreach_get("value", src)
+    return v.reshape(-1, 3), f.reshape(-1, 3), src
+
+def volume(v, f):
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6)
+
+def closed(f):
+    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(e, axis=0, return_counts=True)
+    return bool(np.all(counts == 2))
+
+def surface_error(obj):
+    # max |f| / |grad f| over vertices of faces on the surface (not on the bounds box), in POV axes
+    v, f, src = blender_arrays(obj)
+    on = np.unique(f[src >= 0])
+    pts = axes.blender_to_pov_points(v[on])
+    p = obj.polyprim.polynomial()
+    g = np.linalg.norm(p.gradient(pts), axis=1)
+    keep = g > 1e-6 * max(g.max(), 1e-300)
+    return float(np.max(np.abs(p(pts[keep])) / g[keep])) if keep.any() else 0.0
+
+def step(obj):
+    ext = np.subtract(obj.polyprim.bounds_max, obj.polyprim.bounds_min)
+    return float(ext.max()) / (obj.polyprim.resolution - 1)
+"""
+
+
+def test_add_every_kind_and_preset(tmp_path):
+    run_addon("""
+    from polyprims_addon.polyprims import presets
+    from polyprims_addon.polyprims.polynomial import term_count
+    clear_scene()
+    names = [("KIND", k) for k in ("PLANE", "QUADRIC", "CUBIC", "QUARTIC", "POLY")]
+    names += [("PRESET", p) for p in presets.presets()]
+    for what, name in names:
+        if what == "KIND":
+            ok(bpy.ops.mesh.primitive_polyprim_add(kind=name, preset="NONE", resolution=40))
+        else:
+            ok(bpy.ops.mesh.primitive_polyprim_add(preset=name, resolution=40))
+        obj = bpy.context.active_object
+        pg = obj.polyprim
+        assert pg.enabled and pg.remesh_count == 1, (name, pg.remesh_count)
+        if what == "KIND":
+            assert pg.kind == name
+        else:
+            assert pg.kind == presets.get(name).kind
+            assert pg.polynomial() == presets.get(name).polynomial, name
+        assert len(pg.coefficients) == term_count(pg.order), name
+        v, f, src = blender_arrays(obj)
+        assert len(f) > 100, (name, len(f))
+        assert closed(f), name
+        assert volume(v, f) > 0, (name, volume(v, f))
+        err = surface_error(obj)
+        assert err < 0.5 * step(obj), (name, err, step(obj))
+        assert obj.data.polygons[0].use_smooth and obj.data.has_custom_normals, name
+    assert len(bpy.data.objects) == len(names)
+    """, tmp_path, helpers=CHECKS)
+
+
+def test_sphere_volume_axes_and_normals(tmp_path):
+    run_addon("""
+    clear_scene()
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=64))
+    obj = bpy.context.active_object
+    v, f, src = blender_arrays(obj)
+    assert abs(volume(v, f) - 4 / 3 * np.pi) < 0.02, volume(v, f)
+    # An off-centre ellipsoid in POV axes: (x-0.2)^2 + 4 (y-0.3)^2 + (z+0.1)^2 - 0.25; POV y is Blender z.
+    from polyprims_addon.polyprims.polynomial import Polynomial
+    x, y, z = (Polynomial.from_terms({e: 1.0}) for e in ((1, 0, 0), (0, 1, 0), (0, 0, 1)))
+    p = (x - 0.2)**2 + (y - 0.3)**2 * 4.0 + (z + 0.1)**2 - 0.25
+    p = Polynomial(p.coeffs, 2)
+    obj.polyprim.set_polynomial("QUADRIC", p.to_pov_vector())
+    bpy.context.view_layer.update()
+    assert obj.polyprim.remesh_count == 2
+    v, f, src = blender_arrays(obj)
+    centre = (v.min(axis=0) + v.max(axis=0)) / 2
+    assert np.allclose(centre, [0.2, -0.1, 0.3], atol=0.01), centre
+    assert np.allclose(v.max(axis=0) - v.min(axis=0), [1.0, 1.0, 0.5], atol=0.03)
+    # custom normals are the core's gradient normals, converted to Blender axes
+    me = obj.data
+    n = np.zeros(len(me.loops) * 3); me.corner_normals.foreach_get("vector", n)
+    n = n.reshape(-1, 3)
+    li = np.zeros(len(me.loops), dtype=np.int32); me.loops.foreach_get("vertex_index", li)
+    pts = axes.blender_to_pov_points(v[li])
+    g = p.gradient(pts); g /= np.linalg.norm(g, axis=1, keepdims=True)
+    assert np.percentile(np.einsum("ij,ij->i", axes.pov_to_blender_points(g), n), 5) > 0.999
+    """, tmp_path, helpers=CHECKS)
+
+
+def test_coefficients_exact_save_reload_duplicate(tmp_path):
+    blend = tmp_path / "scene.blend"
+    run_addon(f"""
+    import math
+    clear_scene()
+    ok(bpy.ops.mesh.primitive_polyprim_add(kind="QUARTIC", preset="NONE", resolution=32))
+    obj = bpy.context.active_object
+    vals = list(obj.polyprim.coefficients)
+    vals[-1] = 0.1 + 1e-17 * 3          # not representable in float32
+    vals[-2] = 1 / 3
+    vals[-3] = math.pi * 1e-12
+    obj.polyprim.coefficients = vals
+    assert [a.hex() for a in obj.polyprim.coefficients] == [a.hex() for a in vals]
+    obj.polyprim.inverse = True
+    obj.polyprim.sturm = True
+    obj.polyprim.bounds_min = (-1.6, -1.6, -0.5)
+    bpy.context.view_layer.update()
+    dup = obj.copy(); dup.data = obj.data.copy(); bpy.context.collection.objects.link(dup)
+    assert list(dup.polyprim.coefficients) == vals
+    saved_mesh, saved_name = blender_arrays(obj), obj.name
+    bpy.ops.wm.save_as_mainfile(filepath={str(blend)!r})
+    bpy.ops.wm.open_mainfile(filepath={str(blend)!r})
+    assert len(bpy.data.objects) == 2
+    loaded = blender_arrays(bpy.data.objects[saved_name])
+    assert all(np.array_equal(a, b) for a, b in zip(saved_mesh, loaded))
+    bpy.context.view_layer.update()
+    assert bpy.data.objects[saved_name].polyprim.remesh_count == 2   # loading remeshes nothing
+    for o in bpy.data.objects:
+        pg = o.polyprim
+        assert [a.hex() for a in pg.coefficients] == [a.hex() for a in vals]
+        assert pg.kind == "QUARTIC" and pg.order == 4 and pg.inverse and pg.sturm
+        assert tuple(round(b, 6) for b in pg.bounds_min) == (-1.6, -1.6, -0.5)
+    # the handler survives loading: an edit after reload still remeshes, only that object
+    a, b = bpy.data.objects
+    before = (a.polyprim.remesh_count, b.polyprim.remesh_count)
+    a.polyprim.set_term(0, 0, 0, 0.5)
+    bpy.context.view_layer.update()
+    assert (a.polyprim.remesh_count, b.polyprim.remesh_count) == (before[0] + 1, before[1])
+    """, tmp_path, helpers=CHECKS)
+
+
+def test_edit_terms_live_toggle_and_only_changed_objects(tmp_path):
+    run_addon("""
+    clear_scene()
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=40))
+    sphere = bpy.context.active_object
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=40))
+    torus = bpy.context.active_object
+    bpy.context.view_layer.objects.active = sphere
+    # change the constant term through the term operator: radius 1 -> 0.5
+    ok(bpy.ops.object.polyprim_term_set(i=0, j=0, k=0, value="-0.25"))
+    bpy.context.view_layer.update()
+    v, f, _ = blender_arrays(sphere)
+    assert np.allclose(v.max(axis=0), 0.5, atol=0.01), v.max(axis=0)
+    assert sphere.polyprim.remesh_count == 2 and torus.polyprim.remesh_count == 1
+    # add a new term x*y (changes the shape), then remove it again
+    ok(bpy.ops.object.polyprim_term_set(i=1, j=1, k=0, value="0.5"))
+    bpy.context.view_layer.update()
+    assert sphere.polyprim.remesh_count == 3
+    ok(bpy.ops.object.polyprim_term_remove(i=1, j=1, k=0))
+    bpy.context.view_layer.update()
+    assert sphere.polyprim.remesh_count == 4
+    # a term above the order of a quadric is refused with a message, no traceback
+    msg = refused(bpy.ops.object.polyprim_term_set, i=3, j=0, k=0, value="1")
+    assert "above order 2" in msg, msg
+    # the term editor's text field reads and writes exact values
+    pg = sphere.polyprim
+    pg.term_i, pg.term_j, pg.term_k = 2, 0, 0
+    assert pg.term_value == "1.0"
+    pg.term_value = "0.1"
+    assert pg.coefficients[0] == 0.1
+    bpy.context.view_layer.update()
+    assert sphere.polyprim.remesh_count == 5
+    # moving an object does not remesh it (its mesh is in local axes)
+    torus.location.x += 3
+    bpy.context.view_layer.update()
+    assert torus.polyprim.remesh_count == 1
+    # live off: edits wait for the remesh operator
+    torus.polyprim.live = False
+    torus.polyprim.resolution = 30
+    bpy.context.view_layer.update()
+    assert torus.polyprim.remesh_count == 1
+    for o in bpy.context.selected_objects:
+        o.select_set(False)
+    torus.select_set(True); bpy.context.view_layer.objects.active = torus
+    ok(bpy.ops.object.polyprim_remesh())
+    assert torus.polyprim.remesh_count == 2
+    assert sphere.polyprim.remesh_count == 5
+    # Poly order grows when a higher term is set
+    ok(bpy.ops.mesh.primitive_polyprim_add(kind="POLY", order=4, preset="NONE", resolution=24))
+    poly = bpy.context.active_object
+    ok(bpy.ops.object.polyprim_term_set(i=0, j=6, k=0, value="0.01"))
+    assert poly.polyprim.order == 6 and poly.polyprim.polynomial().terms()[(0, 6, 0)] == 0.01
+    # accuracy presets set the settings; changing a setting by hand makes it Custom
+    pg = torus.polyprim
+    torus_terms = pg.polynomial().terms()
+    pg.accuracy = "DRAFT"
+    assert pg.resolution == 48 and pg.refine == "OFF"
+    pg.accuracy = "EXACT"
+    assert pg.resolution == 256 and pg.sturm and pg.refine == "AUTO"
+    pg.resolution = 100
+    assert pg.accuracy == "CUSTOM"
+    # changing the kind re-maps the vector by exponents (terms above the new order are dropped)
+    pg.kind = "POLY"
+    pg.order = 6
+    assert len(pg.coefficients) == 84 and pg.polynomial().terms() == torus_terms
+    pg.kind = "CUBIC"
+    assert pg.order == 3 and pg.polynomial().terms() == {e: c for e, c in torus_terms.items() if sum(e) <= 3}
+    pg.kind = "CSG"   # refused: booleans come from the boolean operator
+    assert pg.kind == "CUBIC" and "polyprim_boolean" in pg.last_message
+    """, tmp_path, helpers=CHECKS)
+
+
+def test_bounds_empty_and_errors(tmp_path):
+    run_addon("""
+    clear_scene()
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=40))
+    obj = bpy.context.active_object
+    ok(bpy.ops.object.polyprim_bounds_empty())
+    empty = obj.polyprim.bounds_empty
+    assert empty is not None and empty.empty_display_type == "CUBE" and empty.parent == obj
+    assert np.allclose(empty.scale, 1.2) and np.allclose(empty.location, 0)
+    # shrink the box in the viewport: the sphere is cut at z = 0.5 (Blender axes)
+    empty.scale.z = 0.25
+    empty.location.z = 0.25
+    bpy.context.view_layer.update()
+    assert np.allclose(obj.polyprim.bounds_max, (1.2, 1.2, 0.5), atol=1e-6)
+    assert np.allclose(obj.polyprim.bounds_min, (-1.2, -1.2, 0.0), atol=1e-6)
+    v, f, src = blender_arrays(obj)
+    assert abs(v[:, 2].max() - 0.5) < 1e-6 and abs(v[:, 2].min()) < 1e-6
+    assert (src == -1).any()  # cap faces on the box
+    # typing bounds moves the Empty
+    obj.polyprim.bounds_max = (1.2, 1.2, 1.2)
+    assert np.allclose(empty.location.z, 0.6) and np.allclose(empty.scale.z, 0.6)
+    # bad bounds: the remesh operator reports, returns CANCELLED, and the old mesh stays
+    n_before = len(obj.data.polygons)
+    obj.polyprim.live = False
+    obj.polyprim.bounds_min = (0, 0, 2)
+    for o in bpy.context.selected_objects:
+        o.select_set(False)
+    obj.select_set(True); bpy.context.view_layer.objects.active = obj
+    msg = refused(bpy.ops.object.polyprim_remesh)
+    assert "bounds max must exceed bounds min" in msg, msg
+    assert len(obj.data.polygons) == n_before
+    # the live handler never raises: the message lands on the object
+    obj.polyprim.live = True
+    bpy.context.view_layer.update()
+    assert "bounds max must exceed" in obj.polyprim.last_message
+    # a zero plane normal is reported
+    ok(bpy.ops.mesh.primitive_polyprim_add(kind="PLANE", preset="NONE", resolution=16))
+    plane = bpy.context.active_object
+    plane.polyprim.live = False
+    plane.polyprim.coefficients = [0, 0, 0, 1]
+    msg = refused(bpy.ops.object.polyprim_remesh)
+    assert "degenerate plane normal" in msg, msg
+    """, tmp_path, helpers=CHECKS)
+
+
+def test_linked_objects_keep_exact_coefficients(tmp_path):
+    lib = tmp_path / "library.blend"
+    run_addon(f"""
+    clear_scene()
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="KUMMER", resolution=24))
+    obj = bpy.context.active_object
+    vals = obj.polyprim.coefficients
+    bpy.ops.wm.save_as_mainfile(filepath={str(lib)!r})
+    bpy.ops.wm.read_homefile(use_empty=True)
+    with bpy.data.libraries.load({str(lib)!r}, link=True) as (src, dst):
+        dst.objects = ["Kummer Quartic"]
+    linked = dst.objects[0]
+    bpy.context.scene.collection.objects.link(linked)
+    bpy.context.view_layer.update()          # the live handler must leave linked data alone
+    assert linked.library is not None
+    assert [v.hex() for v in linked.polyprim.coefficients] == [v.hex() for v in vals]
+    assert len(linked.data.polygons) > 0
+    """, tmp_path)
+
+
+def test_background_job_and_cancel(tmp_path):
+    run_addon("""
+    clear_scene()
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=32))
+    obj = bpy.context.active_object
+    n0 = len(obj.data.polygons)
+    obj.polyprim.live = False
+    obj.polyprim.resolution = 80
+    job = remesh.start_job(obj, "test")
+    remesh.wait_jobs(timeout=60)
+    assert obj.polyprim.remesh_count == 2 and len(obj.data.polygons) > 2 * n0
+    assert job.progress() == 0.99 or job.done.is_set()
+    # a cancelled job leaves the mesh as it was
+    n1 = len(obj.data.polygons)
+    obj.polyprim.resolution = 40
+    job = remesh.start_job(obj, "test")
+    assert remesh.cancel_job(obj.name)
+    job.done.wait(60)
+    remesh._poll_jobs()
+    assert obj.polyprim.remesh_count == 2 and len(obj.data.polygons) == n1
+    # a job whose object changed meanwhile is discarded (a newer one takes over)
+    job = remesh.start_job(obj, "test")
+    obj.polyprim.resolution = 41
+    remesh.wait_jobs(timeout=60)
+    assert obj.polyprim.remesh_count == 2
+    # a core error in the worker thread becomes a message, not a traceback
+    obj.polyprim.coefficients = [0.0] * 35
+    remesh.start_job(obj, "test")
+    remesh.wait_jobs(timeout=60)
+    assert "zero" in remesh.JOB_ERRORS.get(obj.name, ""), remesh.JOB_ERRORS
+    assert "zero" in obj.polyprim.last_message and obj.polyprim.remesh_count == 2
+    """, tmp_path)
+
+
+def test_panel_and_menus_draw_and_register_cycle(tmp_path):
+    run_addon("""
+    from polyprims_addon.operators import panel, add_menu
+
+    class Layout:
+        # records what a draw() asks for and checks property and operator names exist
+        def __init__(self, log):
+            self.log = log
+        def __getattr__(self, name):
+            def call(*args, **kwargs):
+                if name == "prop":
+                    data, prop = args[0], args[1]
+                    assert prop in data.bl_rna.properties, prop
+                if name == "operator":
+                    mod, op = args[0].split(".")
+                    assert hasattr(getattr(bpy.ops, mod), op), args[0]
+                    getattr(getattr(bpy.ops, mod), op).get_rna_type()
+                if name == "menu":
+                    assert hasattr(bpy.types, args[0]), args[0]
+                self.log.append((name, args[1:] if name == "prop" else args))
+                return Layout(self.log)
+            return call
+
+    class Ctx:
+        pass
+
+    clear_scene()
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="HEART", resolution=24))
+    heart = bpy.context.active_object
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=24, location=(3, 0, 0)))
+    ball = bpy.context.active_object
+    heart.select_set(True)
+    ok(bpy.ops.object.polyprim_boolean(operation="UNION"))
+    result = bpy.context.active_object
+    heart.polyprim.stat_detached = 3   # shows the warning and the one-click fix
+    for obj in (heart, ball, result):
+        log = []
+        ctx = Ctx(); ctx.object = obj
+        methods = {k: v for k, v in vars(panel.OBJECT_PT_polyprim).items() if k.startswith("draw")}
+        p = type("PanelStandIn", (), methods)(); p.layout = Layout(log)
+        assert panel.OBJECT_PT_polyprim.poll(ctx)
+        p.draw(ctx)
+        ops = [a[0] for n, a in log if n == "operator"]
+        labels = " ".join(str(kw) for n, kw in log if n == "label")
+        if obj is heart:
+            assert "object.polyprim_fix_hidden" in ops and "object.polyprim_term_remove" in ops, ops
+        if obj is result:
+            assert "object.polyprim_boolean_apply" in ops
+    for menu in (add_menu.VIEW3D_MT_polyprim_add, add_menu.VIEW3D_MT_polyprim_presets):
+        log = []
+        p = Ctx(); p.layout = Layout(log)
+        menu.draw(p, None)
+        assert len(log) >= 5
+    # the fix operator itself
+    bpy.context.view_layer.objects.active = heart
+    before = heart.polyprim.remesh_count
+    heart.polyprim.refine = "OFF"
+    ok(bpy.ops.object.polyprim_fix_hidden())
+    pg = heart.polyprim
+    assert pg.refine == "AUTO" and pg.remesh_count > before and pg.stat_detached >= 0
+    assert pg.stat_detached == 0 or pg.resolution > 24   # it refines, then grows the grid while crossings remain
+    # unregister and register again
+    addon.unregister()
+    assert not hasattr(bpy.types.Object, "polyprim") and not hasattr(bpy.types, "OBJECT_PT_polyprim")
+    assert remesh.on_depsgraph_update not in bpy.app.handlers.depsgraph_update_post
+    addon.register()
+    assert hasattr(bpy.types, "IO_FH_polyprims_pov")
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=24))
+    """, tmp_path)

@@ -1,0 +1,425 @@
+"""CSG by manifold3d: analytic volumes and genus, coincident and degenerate operands, clipped_by, the leaf cache."""
+
+import numpy as np
+import pytest
+
+import polyprims
+from polyprims import csg, mesher
+from polyprims.errors import PolyprimsError
+from polyprims.leafcache import LeafCache
+from polyprims.polynomial import Polynomial
+from polyprims.shapes import CSG, Poly
+
+from csg_helpers import boundary_edges, box, plane, sphere, torus
+
+BIG = ((-2.0, -2.0, -2.0), (2.0, 2.0, 2.0))
+RES = 64
+SPHERE = 4.0 / 3.0 * np.pi
+
+
+def run(shape, bounds=BIG, resolution=RES, **options):
+    m = csg.mesh_tree(shape, bounds, resolution, cache=LeafCache(), **options)
+    assert m.stats["status"] == "NoError"
+    return m
+
+
+def check_solid(m, *, genus, volume, rtol):
+    """Closed, manifold for manifold3d, expected genus and volume, shared vertices, unit normals."""
+    assert m.is_closed()
+    man = m.to_manifold()
+    assert man.status().name == "NoError"
+    assert man.genus() == genus
+    assert m.stats["genus"] == genus
+    assert m.volume() == pytest.approx(volume, rel=rtol)
+    assert len(np.unique(m.vertices, axis=0)) == len(m.vertices), "vertices at the same position are merged"
+    assert np.allclose(np.linalg.norm(m.normals, axis=1), 1.0)
+    tri = m.vertices[m.faces]
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    agree = np.einsum("ij,ij->i", fn, m.normals[m.faces].sum(axis=1)) > 0
+    lo = np.full(len(m.vertices), np.iinfo(np.int32).max)
+    hi = np.full(len(m.vertices), np.iinfo(np.int32).min)
+    np.minimum.at(lo, m.faces.ravel(), np.repeat(m.face_source, 3))
+    np.maximum.at(hi, m.faces.ravel(), np.repeat(m.face_source, 3))
+    smooth = np.all(lo[m.faces] == hi[m.faces], axis=1)  # no corner on a crease between two surfaces
+    assert agree[smooth].all(), "vertex normals point out, like the faces"
+
+
+def lens(r, d):
+    """Volume of the intersection of two balls of radius r whose centres are d apart."""
+    return np.pi * (4 * r + d) * (2 * r - d) ** 2 / 12
+
+
+def test_sphere_union_sphere_volume_and_genus():
+    m = run(CSG("union", [sphere(), sphere(centre=(1, 0, 0))]))
+    check_solid(m, genus=0, volume=2 * SPHERE - lens(1, 1), rtol=5e-3)
+    assert m.components() == 1
+    assert set(np.unique(m.face_source)) == {0, 1}
+
+
+def test_volume_error_is_second_order_in_the_grid_step():
+    shape = CSG("union", [sphere(), sphere(centre=(1, 0, 0))])
+    exact = 2 * SPHERE - lens(1, 1)
+    coarse, fine = (abs(run(shape, resolution=r).volume() / exact - 1) for r in (32, 64))
+    assert fine < coarse / 3  # O(h^2): the inscribed facets, not the booleans, set the error
+
+
+def test_sphere_intersection_sphere_is_the_lens():
+    m = run(CSG("intersection", [sphere(), sphere(centre=(1, 0, 0))]))
+    check_solid(m, genus=0, volume=lens(1, 1), rtol=5e-3)
+
+
+@pytest.mark.parametrize("lo, hi, fraction", [((0, 0, 0), (2, 2, 2), 1 / 8), ((0, 0, -2), (2, 2, 2), 1 / 4),
+                                              ((0, -2, -2), (2, 2, 2), 1 / 2)])
+def test_sphere_intersection_box(lo, hi, fraction):
+    m = run(CSG("intersection", [sphere(), box(lo, hi)]))
+    check_solid(m, genus=0, volume=fraction * SPHERE, rtol=5e-3)
+    on_planes = m.face_source > 0
+    assert on_planes.any()
+    # faces from the box planes are flat on them: some coordinate is exactly 0 there
+    centres = m.vertices[m.faces[on_planes]].mean(axis=1)
+    assert np.all(np.min(np.abs(centres), axis=1) < 1e-9)
+
+
+def test_box_minus_sphere_is_a_frame_of_genus_five():
+    r = 1.2
+    cap = np.pi * (r - 1) ** 2 * (3 * r - (r - 1)) / 3
+    exact = 8 - (4 / 3 * np.pi * r**3 - 6 * cap)
+    m = run(CSG("difference", [box((-1, -1, -1), (1, 1, 1)), sphere(r)]))
+    check_solid(m, genus=5, volume=exact, rtol=1e-2)
+
+
+def test_box_minus_inner_sphere_leaves_a_cavity():
+    m = run(CSG("difference", [box((-1, -1, -1), (1, 1, 1)), sphere(0.5)]))
+    check_solid(m, genus=-1, volume=8 - SPHERE / 8, rtol=5e-3)  # two surfaces: chi = 4
+    assert m.components() == 2
+
+
+@pytest.mark.parametrize("normal, genus", [((1, 0, 0), 0), ((0, 1, 0), 1)])
+def test_torus_intersection_half_space(normal, genus):
+    big, small = 1.0, 0.3
+    m = run(CSG("intersection", [torus(big, small), plane(normal, 0.0)]), resolution=96)
+    check_solid(m, genus=genus, volume=np.pi**2 * big * small**2, rtol=1e-2)
+
+
+def test_transforms_at_every_level_scale_the_volume():
+    inner = CSG("union", [sphere(), sphere(centre=(1, 0, 0))]).scaled((0.5, 1.0, 1.0))
+    outer = CSG("union", [inner, sphere(0.25, centre=(0, 1.5, 0))]).translated((0.3, -0.2, 0.1))
+    m = run(outer)
+    expected = 0.5 * (2 * SPHERE - lens(1, 1)) + SPHERE * 0.25**3
+    check_solid(m, genus=-1, volume=expected, rtol=1e-2)  # manifold3d's genus 1 - chi/2 over two balls
+    assert m.components() == 2
+    lo, hi = m.vertices.min(axis=0), m.vertices.max(axis=0)
+    assert lo == pytest.approx([0.3 - 0.5, -1.2, -0.9], abs=0.03)
+    assert hi == pytest.approx([0.3 + 1.0, 1.55, 1.1], abs=0.03)
+
+
+def test_inverse_leaf_makes_a_shell():
+    m = run(CSG("intersection", [sphere(1.5), sphere(1.0).inverted()]))
+    check_solid(m, genus=-1, volume=SPHERE * (1.5**3 - 1), rtol=5e-3)
+
+
+def test_inverse_csg_is_the_complement_within_the_bounds():
+    pair = CSG("union", [sphere(0.5, centre=(-0.6, 0, 0)), sphere(0.5, centre=(0.6, 0, 0))], inverse=True)
+    m = run(CSG("intersection", [sphere(1.5), pair]))
+    check_solid(m, genus=-2, volume=SPHERE * (1.5**3 - 2 * 0.5**3), rtol=5e-3)
+
+
+def test_root_inverse_fills_the_bounds_with_box_faces():
+    m = run(CSG("union", [sphere()], inverse=True))
+    check_solid(m, genus=-1, volume=64 - SPHERE, rtol=5e-3)
+    assert set(np.unique(m.face_source)) == {-1, 0}
+    on_box = m.vertices[m.faces[m.face_source == -1]]
+    assert np.all(np.isclose(np.abs(on_box), 2.0).any(axis=2))
+
+
+def test_difference_subtracts_all_later_children():
+    shape = CSG("difference", [sphere(1.5), sphere(0.5, centre=(-0.7, 0, 0)), sphere(0.5, centre=(0.7, 0, 0))])
+    m = run(shape)
+    check_solid(m, genus=-2, volume=SPHERE * (1.5**3 - 2 * 0.5**3), rtol=5e-3)
+
+
+def test_merge_is_a_union():
+    parts = [sphere(), sphere(centre=(1, 0, 0))]
+    a, b = run(CSG("union", parts)), run(CSG("merge", parts))
+    assert a.volume() == pytest.approx(b.volume(), rel=1e-12)
+
+
+def test_nested_tree_volume():
+    ring = CSG("difference", [sphere(1.0), sphere(0.6)])
+    cut = CSG("intersection", [ring, plane((0, 1, 0), 0.0)])
+    tree = CSG("union", [cut, sphere(0.3, centre=(0, 0.8, 0))])
+    m = run(tree)
+    expected = SPHERE * (1 - 0.6**3) / 2 + SPHERE * 0.3**3
+    check_solid(m, genus=-1, volume=expected, rtol=1e-2)
+    assert m.components() == 2
+
+
+def test_sources_and_materials_follow_the_faces():
+    red, blue = (1, 0, 0, 0, 0), (0, 0, 1, 0, 0)
+    a = sphere(pigment=red)
+    b = sphere(centre=(1, 0, 0), pigment=blue)
+    m = run(CSG("union", [a, b]))
+    assert [s.pigment for s in m.sources] == [red, blue]
+    for i, centre in enumerate([(0, 0, 0), (1, 0, 0)]):
+        v = m.vertices[m.faces[m.face_source == i]]
+        assert np.all(np.abs(np.linalg.norm(v - centre, axis=2) - 1.0) < 1e-2)
+    # a child without pigment takes its parent's
+    m = run(CSG("union", [sphere(), sphere(centre=(1, 0, 0), pigment=blue)], pigment=red))
+    assert [s.pigment for s in m.sources] == [red, blue]
+
+
+def test_normals_are_exact_gradients_pointing_out():
+    m = run(CSG("difference", [sphere(1.0), sphere(0.5, centre=(1, 0, 0))]))
+    on_a = np.zeros(len(m.vertices), bool)
+    on_a[m.faces[m.face_source == 0].ravel()] = True
+    on_a[m.faces[m.face_source == 1].ravel()] = False
+    v = m.vertices[on_a]
+    assert np.allclose(m.normals[on_a], v / np.linalg.norm(v, axis=1)[:, None], atol=1e-9)
+    on_b = np.zeros(len(m.vertices), bool)
+    on_b[m.faces[m.face_source == 1].ravel()] = True
+    on_b[m.faces[m.face_source == 0].ravel()] = False
+    w = m.vertices[on_b] - (1, 0, 0)
+    assert np.allclose(m.normals[on_b], -w / np.linalg.norm(w, axis=1)[:, None], atol=1e-9)
+
+
+# ------------------------------------------------------------------ coincident, empty, degenerate
+
+
+def test_union_with_itself_is_the_shape():
+    alone = run(CSG("union", [sphere()]))
+    twice = run(CSG("union", [sphere(), sphere()]))
+    assert twice.volume() == pytest.approx(alone.volume(), rel=1e-12)
+    assert len(twice.faces) == len(alone.faces)
+    assert any("coincident" in msg for msg in twice.stats["messages"])
+
+
+def test_difference_with_itself_is_empty_with_a_message():
+    m = run(CSG("difference", [sphere(), sphere()]))
+    assert len(m.faces) == 0 and len(m.vertices) == 0
+    assert any("empty" in msg for msg in m.stats["messages"])
+
+
+def test_two_coincident_planes():
+    both = CSG("intersection", [CSG("union", [plane((1, 0, 0), 0.25), plane((1, 0, 0), 0.25)]), sphere()])
+    m = run(both)
+    h = 0.75  # cap beyond x = 0.25 is removed: ball minus the cap of height 0.75
+    check_solid(m, genus=0, volume=SPHERE - np.pi * h**2 * (3 - h) / 3, rtol=5e-3)
+
+
+def test_boxes_sharing_faces_subtract_cleanly():
+    # the second box shares four of its faces (same planes) with the first: the classic POV-Ray overlap
+    m = run(CSG("difference", [box((-1, -1, -1), (1, 1, 1)), box((0, -1, -1), (1, 1, 1))]), resolution=32)
+    check_solid(m, genus=0, volume=4.0, rtol=1e-12)
+    assert m.area() == pytest.approx(16.0, rel=1e-12)  # no hidden double walls on the shared planes
+    assert any("coincident" in msg for msg in m.stats["messages"])
+
+
+def test_nearly_coincident_faces_still_give_a_valid_mesh():
+    m = run(CSG("difference", [box((-1, -1, -1), (1, 1, 1)), box((0, -1 - 1e-13, -1), (1, 1 + 1e-13, 1))]),
+            resolution=32)
+    check_solid(m, genus=0, volume=4.0, rtol=1e-9)
+    assert m.area() == pytest.approx(16.0, rel=1e-9)
+
+
+def test_disjoint_intersection_is_empty():
+    m = run(CSG("intersection", [sphere(0.5, centre=(-1, 0, 0)), sphere(0.5, centre=(1, 0, 0))]))
+    assert len(m.faces) == 0
+    assert m.stats["messages"]
+
+
+def test_disjoint_finite_tree_without_bounds_is_empty_not_an_error():
+    m = polyprims.mesh(CSG("intersection", [sphere(0.5, centre=(-1, 0, 0)), sphere(0.5, centre=(1, 0, 0))]),
+                       resolution=16)
+    assert len(m.faces) == 0 and m.stats["messages"]
+
+
+def test_disjoint_union_has_two_parts():
+    m = run(CSG("union", [sphere(0.5, centre=(-1, 0, 0)), sphere(0.5, centre=(1, 0, 0))]), resolution=96)
+    check_solid(m, genus=-1, volume=2 * SPHERE / 8, rtol=5e-3)
+    assert m.components() == 2
+
+
+@pytest.mark.parametrize("bad", [Polynomial(np.zeros((3, 3, 3))),
+                                 Polynomial.from_terms({(2, 0, 0): 1, (0, 2, 0): 1, (0, 0, 2): 1, (0, 0, 0): -1}) ** 2,
+                                 Polynomial.from_terms({(0, 0, 0): 1.0}, order=2)])
+def test_degenerate_operand_gives_a_valid_mesh_and_a_message(bad):
+    m = run(CSG("union", [sphere(), Poly(bad, "poly")]), square_free=False, refine="off")
+    check_solid(m, genus=0, volume=SPHERE, rtol=5e-3)
+    assert m.stats["messages"]
+    m = run(CSG("intersection", [sphere(), Poly(bad, "poly")]), square_free=False, refine="off")
+    # {f < 0} is empty; a squared factor's rounding may leave specks of no volume, never an invalid mesh
+    assert m.is_closed() and m.volume() == pytest.approx(0.0, abs=1e-9) and m.stats["messages"]
+
+
+def test_squared_factor_is_meshed_square_free_with_a_message():
+    squared = Poly(Polynomial.from_terms({(2, 0, 0): 1, (0, 2, 0): 1, (0, 0, 2): 1, (0, 0, 0): -0.25}) ** 2, "poly")
+    m = run(CSG("intersection", [sphere(), squared]))
+    check_solid(m, genus=0, volume=SPHERE / 8, rtol=1e-2)
+    assert any("square-free" in msg for msg in m.stats["messages"])
+
+
+def test_empty_children_list():
+    m = run(CSG("union", []))
+    assert len(m.faces) == 0
+    assert any("no children" in msg for msg in m.stats["messages"])
+
+
+def test_bounds_missing_the_shape_give_an_empty_mesh():
+    m = csg.mesh_tree(sphere(0.5, centre=(5, 5, 5)), BIG, 16, cache=False)
+    assert len(m.faces) == 0 and m.stats["messages"]
+
+
+def test_infinite_shape_without_bounds_is_an_error():
+    with pytest.raises(PolyprimsError, match="infinite"):
+        polyprims.mesh(CSG("union", [plane((1, 0, 0), 0), sphere()]))
+    with pytest.raises(PolyprimsError, match="infinite"):
+        polyprims.mesh(plane((0, 1, 0), 0))
+
+
+@pytest.mark.parametrize("bounds, match", [(((0, 0, 0), (1, 1)), "bounds"), (((0, 0, 0), (1, 0, 1)), "x0 < x1"),
+                                           (((0, 0, 0), (np.inf, 1, 1)), "finite")])
+def test_bad_bounds_are_reported(bounds, match):
+    with pytest.raises(PolyprimsError, match=match):
+        polyprims.mesh(CSG("union", [sphere()]), bounds=bounds)
+
+
+@pytest.mark.parametrize("res", [2, 1.5, True, 10**6])
+def test_bad_resolution_is_reported(res):
+    with pytest.raises(PolyprimsError, match="resolution"):
+        polyprims.mesh(CSG("union", [sphere()]), bounds=BIG, resolution=res)
+
+
+def test_finite_tree_gets_its_own_bounds():
+    m = polyprims.mesh(CSG("intersection", [plane((0, 1, 0), 0), sphere(0.5, centre=(3, 0, 0))]), resolution=48)
+    assert m.volume() == pytest.approx(SPHERE * 0.125 / 2, rel=1e-2)
+    lo, hi = np.array(m.stats["bounds"])
+    assert lo[0] > 2.3 and hi[0] < 3.7
+
+
+def test_bounded_by_limits_the_bounds():
+    shape = CSG("union", [plane((0, 1, 0), 0)], bounded_by=sphere(1.0))
+    m = polyprims.mesh(shape, resolution=40)
+    assert m.is_closed()
+    lo, hi = m.vertices.min(axis=0), m.vertices.max(axis=0)
+    assert np.all(lo > -1.2) and np.all(hi < 1.2)
+    assert hi[1] == pytest.approx(0.0, abs=1e-9)
+
+
+# ------------------------------------------------------------------ clipped_by
+
+
+def test_clipped_by_plane_is_open_with_its_boundary_on_the_plane():
+    s = sphere()
+    s.clipped_by = [plane((1, 0, 0), 0.3)]
+    m = polyprims.mesh(s, bounds=BIG, resolution=RES)
+    assert not m.is_closed()
+    assert np.all(m.face_source == 0), "no faces from the clipping plane"
+    edges = boundary_edges(m.faces)
+    assert len(edges) > 20
+    assert np.allclose(m.vertices[edges.ravel(), 0], 0.3, atol=1e-9)
+    assert m.vertices[:, 0].max() <= 0.3 + 1e-9
+    assert np.all(np.abs(np.linalg.norm(m.vertices, axis=1) - 1) < 2e-2)
+
+
+def test_clipped_by_sphere_boundary_lies_on_the_clipping_sphere():
+    clip = sphere(0.8, centre=(0.9, 0, 0))
+    shape = CSG("union", [plane((0, 1, 0), 0.0)], clipped_by=[clip])
+    m = polyprims.mesh(shape, resolution=RES)
+    assert not m.is_closed()
+    assert np.all(m.face_source == 0)
+    assert np.allclose(m.vertices[:, 1], 0.0, atol=1e-9)  # only the plane's faces remain
+    edges = boundary_edges(m.faces)
+    d = np.linalg.norm(m.vertices[edges.ravel()] - (0.9, 0, 0), axis=1)
+    step = m.stats["step"]
+    assert np.all(np.abs(d - 0.8) < step**2)  # on the clipping sphere's mesh: within its sagitta
+    assert np.pi * 0.8**2 == pytest.approx(m.area(), rel=1e-2)
+
+
+def test_clipped_csg_drops_only_the_clip_faces():
+    body = CSG("difference", [sphere(1.0), sphere(0.5)])
+    body.clipped_by = [plane((0, 0, 1), 0.0)]
+    m = polyprims.mesh(body, bounds=BIG, resolution=RES)
+    assert not m.is_closed()
+    assert set(np.unique(m.face_source)) == {0, 1}
+    edges = boundary_edges(m.faces)
+    assert np.allclose(m.vertices[edges.ravel(), 2], 0.0, atol=1e-9)
+    area = 2 * np.pi * (1.0**2 + 0.5**2)  # two open hemispheres
+    assert m.area() == pytest.approx(area, rel=1e-2)
+
+
+# ------------------------------------------------------------------ leaf cache
+
+
+def test_changing_one_leaf_remeshes_only_that_leaf(monkeypatch):
+    calls = []
+    real = mesher.mesh_leaf
+
+    def counting(poly, bounds, resolution, **kw):
+        calls.append(poly)
+        return real(poly, bounds, resolution, **kw)
+
+    monkeypatch.setattr(mesher, "mesh_leaf", counting)
+    cache = LeafCache()
+    leaves = [sphere(0.5, centre=(x, 0, 0)) for x in (-1, 0, 1)]
+    tree = CSG("union", [CSG("difference", [leaves[0], leaves[1]]), leaves[2]])
+    first = csg.mesh_tree(tree, BIG, 32, cache=cache)
+    assert len(calls) == 3 and first.stats["leaves_meshed"] == 3
+    again = csg.mesh_tree(tree, BIG, 32, cache=cache)
+    assert len(calls) == 3 and again.stats["leaves_cached"] == 3
+    assert np.array_equal(first.faces, again.faces) and np.array_equal(first.vertices, again.vertices)
+    changed = CSG("union", [CSG("difference", [leaves[0], sphere(0.5, centre=(0, 0.1, 0))]), leaves[2]])
+    third = csg.mesh_tree(changed, BIG, 32, cache=cache)
+    assert len(calls) == 4, "only the changed leaf is meshed again"
+    assert third.stats["leaves_meshed"] == 1 and third.stats["leaves_cached"] == 2
+    csg.mesh_tree(tree, BIG, 40, cache=cache)  # a new resolution is a new key for every leaf
+    assert len(calls) == 7
+
+
+def test_leaf_cache_respects_its_byte_budget():
+    cache = LeafCache(max_bytes=100)
+    cache.put("a", 1, nbytes=60)
+    cache.put("b", 2, nbytes=60)
+    assert cache.get("a") is None and cache.get("b") == 2 and cache.nbytes == 60
+    cache.put("huge", 3, nbytes=1000)
+    assert cache.get("huge") is None and len(cache) == 1
+    tiny = LeafCache(max_bytes=0)
+    m = csg.mesh_tree(CSG("union", [sphere()]), BIG, 16, cache=tiny)
+    assert len(m.faces) and len(tiny) == 0
+
+
+# ------------------------------------------------------------------ the public dispatcher
+
+
+def test_mesh_sends_a_bare_primitive_to_the_mesher_and_trees_to_csg(monkeypatch):
+    seen = []
+    real_leaf, real_tree = mesher.mesh_leaf, csg.mesh_tree
+    monkeypatch.setattr(mesher, "mesh_leaf", lambda *a, **k: seen.append("leaf") or real_leaf(*a, **k))
+    monkeypatch.setattr(csg, "mesh_tree", lambda *a, **k: seen.append("tree") or real_tree(*a, **k))
+    m = polyprims.mesh(sphere(), resolution=40)  # finite: its own bounds
+    assert seen == ["leaf"] and m.is_closed()
+    assert m.volume() == pytest.approx(SPHERE, rel=5e-3)
+    seen.clear()
+    clipped = sphere()
+    clipped.clipped_by = [plane((0, 1, 0), 0.0)]
+    m = polyprims.mesh(clipped, resolution=40)
+    assert seen[0] == "tree" and not m.is_closed()
+    seen.clear()
+    polyprims.mesh(CSG("union", [sphere()]), bounds=BIG, resolution=24)
+    assert seen[0] == "tree"
+
+
+def test_mesh_of_a_primitive_uses_the_step_of_the_user_bounds():
+    m = polyprims.mesh(sphere(0.5), bounds=BIG, resolution=41)  # step 0.1, cut down to the sphere
+    assert m.stats["step"] == pytest.approx((0.1, 0.1, 0.1))
+    assert np.all(m.vertices.min(axis=0) > -0.6)
+
+
+@pytest.mark.parametrize("order", [1, 2, 4, 7])
+def test_normal_gradient_matches_the_polynomial_gradient(order):
+    rng = np.random.default_rng(order)
+    c = rng.normal(size=(order + 1,) * 3)
+    i, j, k = np.indices(c.shape)
+    c[i + j + k > order] = 0
+    p = Polynomial(c)
+    pts = rng.normal(size=(200, 3))
+    assert np.allclose(csg._gradient(p, pts), p.gradient(pts), rtol=1e-12, atol=1e-12 * np.abs(c).sum())

@@ -1,0 +1,121 @@
+"""The mesher on the hard cases of design.md §4: singular surfaces, thin features, surfaces on nodes and box faces."""
+
+import numpy as np
+import pytest
+
+from polyprims import presets
+from polyprims.mesher import mesh_leaf
+from polyprims.polynomial import Polynomial
+
+X = Polynomial.from_terms({(1, 0, 0): 1.0})
+Y = Polynomial.from_terms({(0, 1, 0): 1.0})
+Z = Polynomial.from_terms({(0, 0, 1): 1.0})
+ONE = Polynomial.from_terms({(0, 0, 0): 1.0})
+
+
+def tight(p):
+    return Polynomial(p.coeffs, max(p.degree, 1))
+
+
+def chebyshev7(t):
+    return t ** 7 * 64.0 - t ** 5 * 112.0 + t ** 3 * 56.0 - t * 7.0
+
+
+def torus(big, small):
+    return tight((X ** 2 + Y ** 2 + Z ** 2 + ONE * (big ** 2 - small ** 2)) ** 2 - (X ** 2 + Z ** 2) * (4 * big ** 2))
+
+
+def two_spheres(gap):
+    c = 1.0 + gap / 2
+    return tight(((X - ONE * c) ** 2 + Y ** 2 + Z ** 2 - ONE) * ((X + ONE * c) ** 2 + Y ** 2 + Z ** 2 - ONE))
+
+
+CASES = {
+    "kummer": (presets.get("KUMMER").polynomial, presets.get("KUMMER").bounds, None),
+    "barth": (presets.get("BARTH").polynomial, presets.get("BARTH").bounds, None),
+    "cayley": (presets.get("CAYLEY").polynomial, presets.get("CAYLEY").bounds, (5, 0)),
+    "clebsch": (presets.get("CLEBSCH").polynomial, presets.get("CLEBSCH").bounds, (1, 3)),
+    "roman": (presets.get("ROMAN").polynomial, presets.get("ROMAN").bounds, None),
+    "chmutov7": (tight(chebyshev7(X) + chebyshev7(Y) + chebyshev7(Z) + ONE), ((-1.1,) * 3, (1.1,) * 3), None),
+    "whitney": (tight(X ** 2 - Y ** 2 * Z), ((-1.0,) * 3, (1.0,) * 3), None),
+    "heart": (presets.get("HEART").polynomial, presets.get("HEART").bounds, (1, 0)),
+    "squared_sphere": (tight((X ** 2 + Y ** 2 + Z ** 2 - ONE) ** 2), ((-1.3,) * 3, (1.3,) * 3), (1, 0)),
+}
+
+
+def check_valid(m):
+    assert len(m.faces) > 0
+    assert m.is_closed()
+    assert m.volume() > 0
+    assert np.isfinite(m.vertices).all() and np.isfinite(m.normals).all()
+    assert np.allclose(np.linalg.norm(m.normals, axis=1), 1.0)
+    assert not m.degenerate_faces().any()
+    man = m.to_manifold()
+    assert man.status().name == "NoError"
+    assert man.volume() == pytest.approx(m.volume(), rel=1e-9)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_hard_surface_is_a_valid_manifold_on_the_surface(name):
+    poly, bounds, topology = CASES[name]
+    m = mesh_leaf(poly, bounds, 41, refine="off")
+    check_valid(m)
+    size = np.max(np.subtract(bounds[1], bounds[0]))
+    assert m.stats["max_vertex_error"] <= 1e-12 * size
+    if topology is not None:
+        assert (m.components(), m.genus()) == topology
+    # every vertex is within the box
+    assert np.all(m.vertices >= np.array(bounds[0])) and np.all(m.vertices <= np.array(bounds[1]))
+
+
+def test_singular_points_on_nodes_do_not_pinch():
+    # Cayley's nodes (1, 1, 1) ... are grid nodes here (step 1/15): the vertices there are kept apart
+    m = mesh_leaf(presets.get("CAYLEY").polynomial, ((-2.0,) * 3, (2.0,) * 3), 61, refine="off")
+    check_valid(m)
+    assert m.stats["nudged_vertices"] > 0
+    assert m.components() == 5 and m.genus() == 0
+
+
+def test_thin_torus_auto_refines_to_one_part_of_genus_one():
+    poly = torus(1.0, 0.01)
+    bounds = ((-1.05, -0.05, -1.05), (1.05, 0.05, 1.05))   # step 0.05 at 43 nodes
+    coarse = mesh_leaf(poly, bounds, 43, refine="off")
+    assert coarse.stats["hidden_detached"] > 0
+    assert any("detached" in w for w in coarse.stats["warnings"])
+    m = mesh_leaf(poly, bounds, 43)
+    check_valid(m)
+    assert m.stats["refinements"] >= 1 and m.stats["hidden_detached"] == 0
+    assert (m.components(), m.genus()) == (1, 1)
+    assert m.stats["max_vertex_error"] <= 1e-12
+
+
+def test_refinement_respects_the_node_budget():
+    poly = torus(1.0, 0.01)
+    bounds = ((-1.05, -0.05, -1.05), (1.05, 0.05, 1.05))
+    m = mesh_leaf(poly, bounds, 43, max_nodes=100_000)
+    assert m.stats["resolution"] == 85 and m.stats["hidden_detached"] > 0
+    assert any("max_nodes=100000" in w for w in m.stats["warnings"])
+
+
+def test_two_spheres_a_hair_apart():
+    poly = two_spheres(1e-3)
+    # the node plane x = 0 lies in the gap: two parts
+    m = mesh_leaf(poly, ((-2.1, -1.1, -1.1), (2.1, 1.1, 1.1)), 43, refine="off")
+    check_valid(m)
+    assert m.components() == 2 and m.genus() == 0
+    # shifted grid: no node in the gap, the parts fuse on the grid and the mesher says so
+    m = mesh_leaf(poly, ((-2.1, -1.1, -1.1), (2.13, 1.1, 1.1)), 43, refine="off")
+    check_valid(m)
+    assert m.stats["hidden_crossings"] > 0 and m.stats["hidden_detached"] > 0
+    assert any("detached" in w for w in m.stats["warnings"])
+
+
+def test_surface_on_a_box_face_and_tangent_to_node_planes():
+    full = mesh_leaf(tight(X - ONE), ((-1.0,) * 3, (1.0,) * 3), 21)    # x = 1 is the box face
+    check_valid(full)
+    assert full.volume() == pytest.approx(8.0, rel=1e-12)
+    # y = ±0.3 node planes are tangent to this torus along whole circles
+    m = mesh_leaf(torus(1.0, 0.3), ((-1.5,) * 3, (1.5,) * 3), 151, refine="off")
+    check_valid(m)
+    assert (m.components(), m.genus()) == (1, 1)
+    assert m.stats["hidden_tangencies"] > 0 and m.stats["hidden_detached"] == 0
