@@ -138,9 +138,12 @@ def main(argv=None):
             runs["ours"].append(time.perf_counter() - t0)
             assert result.stats["leaves_meshed"] == 0
         med = {k: float(np.median(v)) for k, v in runs.items()}
+        # ratios of runs adjacent in time (paired), robust to the machine's load drifting during the run
+        paired = {k: float(np.median(np.divide(runs["ours"], runs[k]))) for k in ("arrays", "boolean")}
         lines.append(f"| {op} | {len(result.faces):,} | {1e3 * med['arrays']:.1f} | {1e3 * med['boolean']:.1f} | "
-                     f"{1e3 * med['ours']:.1f} | {med['ours'] / med['arrays']:.2f}x | "
-                     f"{med['ours'] / med['boolean']:.2f}x |")
+                     f"{1e3 * med['ours']:.1f} | {paired['arrays']:.2f}x | {paired['boolean']:.2f}x |")
+    lines.append("")
+    lines.append("Ratios are medians of the per-round ratios (each round runs the three side by side).")
 
     # remeshing after one leaf change
     spheres = [sphere(0.35, (x, 0.0, 0.0)) for x in (-1.0, 0.0, 1.5)]

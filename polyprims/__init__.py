@@ -5,9 +5,12 @@ The pure core: NumPy, scikit-image and manifold3d only; it never imports ``bpy``
 package (``bl_ext.<repo>.polyprims.polyprims``).
 """
 
+from .errors import PolyprimsError, PovSyntaxError
 from .polynomial import Polynomial
 from .shapes import CSG, Poly, Shape
 from .meshing import mesh
 from .pov import Scene, dumps, load, loads
 
-__all__ = ["Polynomial", "Shape", "Poly", "CSG", "mesh", "loads", "load", "dumps", "Scene"]
+__all__ = [
+    "PolyprimsError", "PovSyntaxError", "Polynomial", "Shape", "Poly", "CSG", "mesh", "loads", "load", "dumps", "Scene",
+]

@@ -23,6 +23,8 @@ is within [-1, 1], coefficients normalised), which keeps the formulas in range.
 
 import numpy as np
 
+from .sturm import refine
+
 __all__ = ["closed_form_roots", "complex_roots_2_4"]
 
 _EPS = np.finfo(np.float64).eps
@@ -177,8 +179,12 @@ def closed_form_roots(c, s, deg, lo, hi, k, rows):
         ok[sel] = good
         inside = real & (x >= a) & (x <= b) & good[:, None]
         ri, ci = np.nonzero(inside)
+        xi = x[ri, ci]
+        # one Newton step on the compensated value: the last bits, as on the Sturm path
+        xr = refine(P, ri, xi, xi - margin[ri, ci], xi + margin[ri, ci])
+        xr = np.clip(xr, a[ri, 0], b[ri, 0])
         out_r.append(rr[ri])
-        out_x.append(np.ldexp(x[ri, ci], k[rr[ri]]))
+        out_x.append(np.ldexp(xr, k[rr[ri]]))
     if not out_r:
         return ok, np.zeros(0, dtype=np.int64), np.zeros(0)
     return ok, np.concatenate(out_r), np.concatenate(out_x)

@@ -408,18 +408,23 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
             g = _gradient(poly.polynomial, obj) @ a_inv
         gn = np.sqrt(np.einsum("ij,ij->i", g, g))
         good = np.isfinite(gn) & (gn > 0)
+        all_good = bool(good.all())
         sign = face_sign[owner[sel]]
         # On a squared factor (meshed square-free) the gradient's size vanishes and its sign is noise, as
         # near singular points: there, and only there, the owner face's orientation decides.
         if s in by_faces:
             tiny = good
         else:
-            tiny = good & (gn < 1e-6 * np.median(gn[good])) if good.any() else good
+            scale = gn.mean() if all_good else (gn[good].mean() if good.any() else 0.0)
+            tiny = good & (gn < 1e-6 * scale)
         if tiny.any():
             tri = vertices[faces[owner[sel[tiny]]]]
             fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
             sign[tiny] = np.where(np.einsum("ij,ij->i", g[tiny], fn) < 0, -1.0, 1.0)
-        normals[sel[good]] = g[good] * (sign[good] / gn[good])[:, None]
+        if all_good:
+            normals[sel] = g * (sign / gn)[:, None]
+        else:
+            normals[sel[good]] = g[good] * (sign[good] / gn[good])[:, None]
     return normals
 
 

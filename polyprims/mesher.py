@@ -10,7 +10,8 @@ Pipeline (:func:`mesh_leaf`):
    (so a plane through grid nodes is seen consistently). The class volume, padded by one layer of
    outside nodes so that the solid closes at the box, goes to scikit-image's classic marching cubes as
    values -1 / +1: topology from the signs only (consistent, watertight tables) and every vertex at an
-   edge midpoint, which names its grid edge without ambiguity.
+   edge midpoint, which names its grid edge without ambiguity. It runs on the index box of the inside
+   nodes grown by one layer only (cells outside it have no inside corner and give no triangles).
 3. *Exact vertices.* Each vertex moves, in float64, to the root of the edge's univariate polynomial
    inside the edge (the bracket is certified by the node signs). ``solver='sturm'`` or ``'closed'`` asks
    :func:`polyprims.roots.real_roots`; ``'auto'`` uses a safeguarded bracketed iteration (Newton with
@@ -304,12 +305,10 @@ def _mesh_grid(polynomial, affine, sign, axes, method, times, scan_hidden=True):
     big = np.abs(gp.local.coeffs).max()
     scale = sign * np.ldexp(1.0, -int(np.frexp(big)[1]))
     gp.local = Polynomial(gp.local.coeffs * scale, gp.local.order)
-    vol = np.ones((nx + 2, ny + 2, nz + 2), np.float32)
-    inner = vol[1:-1, 1:-1, 1:-1]
-    gp.values(out=inner)
-    inside = inner < 0
-    np.copyto(inner, np.float32(1.0))
-    np.copyto(inner, np.float32(-1.0), where=inside)
+    values = np.empty((nx, ny, nz), np.float32)
+    gp.values(out=values)
+    inside = values < 0
+    del values
     t1 = perf_counter()
     times["grid"] = times.get("grid", 0.0) + t1 - t0
     if not inside.any():
@@ -318,8 +317,21 @@ def _mesh_grid(polynomial, affine, sign, axes, method, times, scan_hidden=True):
         mesh.stats.update(max_vertex_error=0.0, ill_conditioned_vertices=0, singular_vertices=0, nudged_vertices=0,
                           flipped_slivers=0)
         return {"mesh": mesh, "hidden": hidden, "detached": detached, "tangencies": tangencies}
+    # Cells with no inside corner give no triangles: marching cubes runs only on the index box of the
+    # inside nodes grown by one layer, padded with outside values where that box reaches the bounds.
+    proj = inside.any(axis=2)
+    xs, ys = np.flatnonzero(proj.any(axis=1)), np.flatnonzero(proj.any(axis=0))
+    x0, x1, y0, y1 = xs[0], xs[-1] + 1, ys[0], ys[-1] + 1
+    zs = np.flatnonzero(inside[x0:x1, y0:y1].any(axis=(0, 1)))
+    z0, z1 = zs[0], zs[-1] + 1
+    lo = np.maximum(np.array([x0, y0, z0]) - 1, 0)
+    hi = np.minimum(np.array([x1, y1, z1]) + 1, [nx, ny, nz])
+    vol = np.ones(tuple(hi - lo + 2), np.float32)
+    block = inside[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
+    vol[1:-1, 1:-1, 1:-1][block] = -1.0
     verts, faces, _, _ = marching_cubes(vol, 0.0, method="lorensen", allow_degenerate=True)
-    del vol, inner
+    verts = verts.astype(np.float64) + lo            # padded index units of the full grid
+    del vol, block
     t2 = perf_counter()
     times["marching_cubes"] = times.get("marching_cubes", 0.0) + t2 - t1
     lines = [gp.line_coeffs(a) for a in range(3)]
@@ -345,14 +357,14 @@ def _mesh_grid(polynomial, affine, sign, axes, method, times, scan_hidden=True):
 
 
 def _place_vertices(verts, axes, gp, lines, method):
-    """Exact float64 vertex positions from marching-cubes midpoints.
+    """Exact float64 vertex positions from marching-cubes midpoints (``verts`` in padded index units).
 
     Returns (vertices (V, 3), weld keys (V,) int64 (node index for vertices on a node, else unique),
     on_surface (V,) bool (False for cap vertices on edges into the padding), nudge (V, 3): for a surface
     vertex that landed on a node, the vector along its edge to the edge's other end, else zero).
     """
     shape = np.array([len(a) for a in axes])
-    v2 = np.rint(verts.astype(np.float64) * 2.0).astype(np.int64)
+    v2 = np.rint(verts * 2.0).astype(np.int64)
     odd = (v2 & 1).astype(bool)
     axis = np.argmax(odd, axis=1)
     node = (v2 - odd) // 2 - 1          # start node of the edge, unpadded (may be -1 on the edge axis)

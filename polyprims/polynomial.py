@@ -173,10 +173,11 @@ class Polynomial:
             "degenerate plane normal" when the normal is zero (or not finite).
         """
         nrm = np.asarray(normal, dtype=np.float64).reshape(3)
-        length = float(np.sqrt(nrm @ nrm))
-        if not np.isfinite(length) or length == 0.0:
+        big = float(np.abs(nrm).max())
+        if not np.isfinite(big) or big == 0.0:
             raise PolyprimsError(f"degenerate plane normal <{nrm[0]:g}, {nrm[1]:g}, {nrm[2]:g}>")
-        nrm = nrm / length
+        scaled = nrm / big  # avoids underflow of the squared length for normals such as <0, 0, 1e-178>
+        nrm = scaled / float(np.sqrt(scaled @ scaled))
         c = np.zeros((2, 2, 2))
         c[1, 0, 0], c[0, 1, 0], c[0, 0, 1] = nrm
         c[0, 0, 0] = -float(d)
@@ -265,9 +266,13 @@ class Polynomial:
         return f"Polynomial(order={self._order}, {self.equation()!r})"
 
     # ------------------------------------------------------------------ evaluation
-    def _powers(self, v, n=None):
-        n = self._order if n is None else n
-        return v[:, None] ** np.arange(n + 1)
+    def _powers(self, v):
+        # Successive products: far cheaper than pow() and within a few ulps of it for n <= 35.
+        out = np.empty((len(v), self._order + 1))
+        out[:, 0] = 1.0
+        for e in range(1, self._order + 1):
+            np.multiply(out[:, e - 1], v, out=out[:, e])
+        return out
 
     def evaluate(self, points, *, chunk=65536):
         """Values at points.

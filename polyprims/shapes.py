@@ -252,7 +252,12 @@ class Poly(Shape):
     @property
     def world_to_object(self):
         """The (3, 4) affine ``[A | b]`` mapping world points to object space."""
-        return np.linalg.inv(self.transform)[:3]
+        key = self.transform.tobytes()
+        cached = self.__dict__.get("_inverse_cache")
+        if cached is None or cached[0] != key:
+            cached = (key, np.linalg.inv(self.transform)[:3])
+            self._inverse_cache = cached
+        return cached[1]
 
     def world_polynomial(self):
         """The world-space polynomial ``±f ∘ M⁻¹`` (negated when ``inverse``): inside where negative."""

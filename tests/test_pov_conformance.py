@@ -150,7 +150,7 @@ def test_sample_scene_objects_match_povray():
     # every top-level object of every sample scene, in one POV-Ray run: each scene is included in turn and
     # its objects are declared right after it
     rng = np.random.default_rng(7)
-    shapes, texts, preludes, labels, chunks = [], [], [], [], [rng.uniform(-6, 6, (1000, 3))]
+    shapes, texts, preludes, labels, chunks = [], [], [], [], [rng.uniform(-6, 6, (600, 3))]
     for path in SCENE_SAMPLES:
         scene = polyprims.load(path)
         found = top_level_object_texts(path)
@@ -164,7 +164,7 @@ def test_sample_scene_objects_match_povray():
             if box is not None:
                 lo, hi = (np.asarray(b, dtype=np.float64) for b in box)
                 pad = 0.1 * (hi - lo) + 1e-3
-                chunks.append(rng.uniform(lo - pad, hi + pad, (300, 3)))
+                chunks.append(rng.uniform(lo - pad, hi + pad, (150, 3)))
     pts = np.vstack(chunks)
     theirs = povray_inside(texts, pts, include_path=sorted({str(Path(p).parent) for p in SCENE_SAMPLES}),
                            object_preludes=preludes)

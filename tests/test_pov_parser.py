@@ -379,3 +379,9 @@ def test_arrays_of_objects():
     """)
     assert len(scene.objects) == 2 and len(scene.objects[0].children) == 3
     assert scene.objects[1].inside([[0.4, 0.4, 0.4], [0.6, 0, 0]]).tolist() == [True, False]
+
+
+def test_error_inside_a_macro_names_the_call():
+    err = error_of("#macro Bad(N)\n  quartic { <N> }\n#end\n\nBad(1)\n")
+    assert (err.line, err.col) == (2, 13)
+    assert "quartic needs 35 coefficients, found 1 (in macro Bad called at t.pov:5:1)" in err.message

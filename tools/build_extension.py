@@ -9,7 +9,7 @@ NumPy is never bundled: Blender ships its own.
 Usage::
 
     python tools/build_extension.py                  # all four platforms, the wheels the core needs -> dist/
-    python tools/build_extension.py --full           # scikit-image's whole declared closure (adds scipy, ...)
+    python tools/build_extension.py --full           # scikit-image's whole declared closure (adds pillow, ...)
     python tools/build_extension.py --no-wheels      # one zip without wheels (tests: deps come from the venv)
 
 The committed ``blender_manifest.toml`` stays valid without wheels; the generated copy lives in the staging
@@ -46,9 +46,6 @@ PYTHONS = {
     "3.11": ROOT / "requirements" / "py311.txt",
     "3.13": ROOT / "requirements" / "py313.txt",
 }
-
-#: What the extension needs beyond Blender's own Python and NumPy (``--full`` bundles their whole closure).
-REQUIREMENTS = ["scikit-image", "manifold3d"]
 
 #: Import name -> distribution, for every third-party module the add-on may import. The default build
 #: bundles exactly the distributions that ``polyprims/`` and ``operators/`` import (found by reading their
@@ -158,7 +155,8 @@ def download_wheels(platform: str, python: str, *, cache: Path, minimal: bool) -
     """Download (or reuse from ``cache``) the wheels for one Blender platform and one Python version.
 
     Returns the wheel paths, NumPy excluded. With ``minimal`` only ``bundled_distributions()`` are fetched
-    (``--no-deps``), pinned to the versions in the requirements file for ``python``.
+    (``--no-deps``), pinned to the versions in the requirements file for ``python``; otherwise those and their
+    whole declared dependency closure.
     """
     label = "-".join(bundled_distributions()) if minimal else "full"
     dest = cache / f"{label}-cp{python.replace('.', '')}-{platform}"
@@ -175,7 +173,7 @@ def download_wheels(platform: str, python: str, *, cache: Path, minimal: bool) -
             cmd += ["--no-deps"] + [f"{name}=={pins[_normalise(name)]}" if _normalise(name) in pins else name
                                     for name in bundled_distributions()]
         else:
-            cmd += ["--constraint", str(PYTHONS[python])] + REQUIREMENTS
+            cmd += ["--constraint", str(PYTHONS[python])] + bundled_distributions()
         print(f"build_extension: pip download for {platform}, Python {python}", flush=True)
         subprocess.run(cmd, check=True)
         done.write_text("ok\n")

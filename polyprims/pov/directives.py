@@ -30,16 +30,16 @@ _DIRECTIVES = _OPENERS | {
 class _Frame:
     """One source of tokens: a file or a running macro body."""
 
-    __slots__ = ("tokens", "pos", "end", "kind", "name", "scoped", "macro")
+    __slots__ = ("tokens", "pos", "end", "kind", "name", "scoped", "call")
 
-    def __init__(self, tokens, pos, end, kind, name, scoped, macro=None):
+    def __init__(self, tokens, pos, end, kind, name, scoped, call=None):
         self.tokens = tokens
         self.pos = pos
         self.end = end
         self.kind = kind
         self.name = name
         self.scoped = scoped
-        self.macro = macro
+        self.call = call
 
 
 class _Cond:
@@ -93,7 +93,10 @@ class DirectiveEngine:
     # -- errors and warnings ------------------------------------------------------------------
 
     def error(self, message, token):
-        """Raise a PovSyntaxError located at ``token``."""
+        """Raise a PovSyntaxError located at ``token`` (naming the macro call it happened in, if any)."""
+        calls = [f for f in self.frames if f.kind == "macro"]
+        if calls:
+            message += f" (in macro {calls[-1].name} called at {calls[-1].call.where()})"
         raise PovSyntaxError(message, token.filename, token.line, token.col)
 
     def warn(self, message, token):
@@ -691,7 +694,7 @@ class DirectiveEngine:
             scope[name] = value
         self.scopes.append(scope)
         self.macro_depth += 1
-        self.frames.append(_Frame(macro.tokens, macro.start, macro.end, "macro", macro.name, True, macro))
+        self.frames.append(_Frame(macro.tokens, macro.start, macro.end, "macro", macro.name, True, tok))
 
     # -- small helpers used everywhere ------------------------------------------------------------
 

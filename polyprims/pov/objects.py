@@ -3,8 +3,11 @@
 ``poly``, ``cubic``, ``quartic``, ``quadric``, ``polynomial`` and ``plane`` become :class:`~polyprims.shapes.Poly`
 leaves as written. ``sphere`` and ``torus`` become a unit quadric/quartic with a transform (which keeps
 their coefficients well scaled wherever they are), ``box`` an intersection of six planes, ``cylinder`` and
-``cone`` a quadric intersected with two planes (or, when ``open``, clipped by them so the ends stay open).
-Other object types (blob, mesh, text...) are skipped with a warning naming their location.
+``cone`` a quadric intersected with two planes (or, when ``open``, clipped by them so the ends stay open;
+such a leaf is marked ``pov_solid_clips = 2`` because POV-Ray's ``inside()`` still sees the closed solid).
+``inverse`` and ``difference`` follow POV-Ray exactly, also over clipped shapes (see
+:mod:`polyprims.pov.semantics`). Other object types (blob, mesh, text...) are skipped with a warning naming
+their location.
 """
 
 import numpy as np
