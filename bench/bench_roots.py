@@ -104,8 +104,7 @@ def run_case(n, lo, hi, m, repeat, rng, loop_m):
     t_loop, (rl, ol) = best_time(lambda: numpy_roots_loop(sub, lo, hi), 1)
     bad, err = compare(rl, ol, exact_roots, range(loop_m))
     res.append((f"numpy.roots loop ({loop_m} rows, extrapolated)", t_loop * m / loop_m, bad * m / loop_m, err))
-    exact_share = None
-    return res, t_eig, t_eig_only, exact_share
+    return res, t_eig, t_eig_only
 
 
 def main(argv=None):
@@ -117,11 +116,13 @@ def main(argv=None):
     args = ap.parse_args(argv)
     rng = np.random.default_rng(0)
     lines = [f"Random polynomials, N(0, 1) coefficients, M = {args.m:,} per case, best of {args.repeat}, one run "
-             f"(2-core machine). Counts and errors against the exact answer (python-flint) for every row.", ""]
+             f"(2-core machine). Counts and errors against the exact answer (python-flint) for every row. "
+             f"Ratios moved by up to ~20 % between runs on the shared machine; compare columns within a table.",
+             ""]
     plot = []
     for n in (4, 7):
         for lo, hi in ((0.0, 1.0), (-2.0, 2.0)):
-            res, t_eig, t_eig_only, _ = run_case(n, lo, hi, args.m, args.repeat, rng, min(args.loop_m, args.m))
+            res, t_eig, t_eig_only = run_case(n, lo, hi, args.m, args.repeat, rng, min(args.loop_m, args.m))
             lines += [f"### degree {n}, interval [{lo:g}, {hi:g}]", "",
                       "| method | µs / polynomial | time / (companion + eigvals + filter) | time / eigvals only "
                       "| count errors | max abs root error |",

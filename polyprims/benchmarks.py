@@ -183,7 +183,7 @@ def peak_memory_512(resolution=512):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def targets(rows, *, repeat=5, log=print):
+def targets(rows, *, repeat=7, log=print):
     """The torus targets at 151 nodes a side, measured again side by side (interleaved, best of ``repeat``)."""
     poly, bounds = surfaces()["torus"]
     times = {"baseline": math.inf, "polyprims": math.inf, "no_scan": math.inf}
@@ -192,8 +192,10 @@ def targets(rows, *, repeat=5, log=print):
         baseline(poly, bounds, 151)
         times["baseline"] = min(times["baseline"], time.perf_counter() - t0)
         t0 = time.perf_counter()
-        m = mesh_leaf(poly, bounds, 151, refine="off")
-        times["polyprims"] = min(times["polyprims"], time.perf_counter() - t0)
+        run_mesh = mesh_leaf(poly, bounds, 151, refine="off")
+        elapsed = time.perf_counter() - t0
+        if elapsed < times["polyprims"]:
+            times["polyprims"], m = elapsed, run_mesh
         t0 = time.perf_counter()
         mesh_leaf(poly, bounds, 151, refine="off", scan_hidden=False)
         times["no_scan"] = min(times["no_scan"], time.perf_counter() - t0)
@@ -236,7 +238,7 @@ def write_results(rows, target, memory, directory=_RESULTS):
         lines.append(f"- manifold3d level_set: {target['level_set_s']:.2f} s, "
                      f"{target['speedup_over_level_set']:.0f}x slower than polyprims (target >= 20x)")
     stages = ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in target["stages"].items())
-    lines.append(f"- polyprims stages: {stages}")
+    lines.append(f"- polyprims stages (fastest run): {stages}")
     if memory is not None:
         lines.append(f"- torus quartic at 512 nodes a side: {memory[0]:.1f} s, peak RSS {memory[1] / 2**30:.2f} GiB "
                      f"(target < 4 GiB), {memory[2]} triangles, vertex error {memory[3]:.1e}")
@@ -284,7 +286,7 @@ def main(argv=None):
     args = parser.parse_args([] if argv is None else argv)
     resolutions = (41, 81) if args.quick else (41, 81, 151)
     rows = run(resolutions=resolutions, repeat=2 if args.quick else 3)
-    target = targets(rows, repeat=3 if args.quick else 5)
+    target = targets(rows, repeat=3 if args.quick else 7)
     memory = None
     if not args.no_memory:
         memory = peak_memory_512()

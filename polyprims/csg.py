@@ -34,9 +34,10 @@ Caching. Leaf solids are cached (:mod:`polyprims.leafcache`) by polynomial coeff
 inverse, box, resolution and mesher options, so remeshing a tree after one leaf changed meshes only that
 leaf again; the booleans are always redone (they are the cheap part).
 
-Failures never escape as manifold3d exceptions: a leaf the mesher rejects or that manifold3d finds not
-manifold is treated as empty, empty and degenerate results give an empty mesh, and each such event adds
-a sentence to ``mesh.stats["messages"]``.
+Failures never escape as manifold3d exceptions: a degenerate leaf (zero polynomial, singular transform)
+or one whose mesh manifold3d finds not manifold is treated as empty, empty results give an empty mesh,
+and each such event (and every warning of the mesher) adds a sentence to ``mesh.stats["messages"]``.
+Bad parameters and a grid over the mesher's memory budget still raise :class:`PolyprimsError`.
 """
 
 from dataclasses import dataclass
@@ -284,12 +285,11 @@ class _Walk:
 
     def _mesh_leaf(self, poly, box, res, label):
         t0 = perf_counter()
-        try:
-            mesh = self.mesher.mesh_leaf(poly, (tuple(box[0]), tuple(box[1])), res, **self.options)
-        except PolyprimsError as exc:  # kept in the cache entry, so that every use repeats the message
-            self.time_leaves += perf_counter() - t0
-            return _LeafEntry(self._empty(warnings=[f"not meshed ({exc}); treated as empty"]), manifold3d.Manifold(),
-                              -1, "NoError")
+        degenerate = _degenerate(poly)
+        if degenerate:  # kept in the cache entry, so that every use repeats the message
+            return _LeafEntry(self._empty(warnings=[f"{degenerate}; treated as empty"]), manifold3d.Manifold(), -1,
+                              "NoError")
+        mesh = self.mesher.mesh_leaf(poly, (tuple(box[0]), tuple(box[1])), res, **self.options)
         man, oid, status = _to_manifold(mesh.vertices, mesh.faces)
         self.time_leaves += perf_counter() - t0
         return _LeafEntry(mesh, man, oid, status)
@@ -333,6 +333,17 @@ class _Walk:
         if getattr(shape, "bounded_by", None) is not None and not _inside(result, limit):
             result = result ^ self.box_solid(limit)
         return result
+
+
+def _degenerate(poly):
+    """Why a leaf has no solid to mesh (a zero polynomial, a singular transform), or None."""
+    if poly.polynomial.is_zero:
+        return "the polynomial is zero everywhere (no inside, f < 0 nowhere)"
+    m = np.asarray(poly.transform, dtype=np.float64)
+    det = np.linalg.det(m[:3, :3])
+    if not np.isfinite(det) or abs(det) <= 1e-300:
+        return "its transform is singular (a zero scale?)"
+    return None
 
 
 def _combine(op, parts):

@@ -2,8 +2,8 @@
 
 The float64 Sturm path in :mod:`polyprims.sturm` flags a row when its chain is numerically
 degenerate (multiple or tightly clustered roots), when the sign of ``p`` at an interval end is
-below the rounding-error bound, or when bisection cannot separate roots.  Only those rows come
-here.
+below the rounding-error bound, or when bisection cannot separate roots; the certified Bernstein
+tier (:mod:`polyprims.bernstein`) then settles most of them.  Only what is left comes here.
 
 Why python-flint: every float64 coefficient is a dyadic rational, so scaling a row by a power of
 two gives an *integer* polynomial that is exactly the input.  FLINT then does everything exactly

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PolyprimsError
+from .graphs import connected_components
 
 __all__ = ["Mesh"]
 
@@ -112,15 +113,11 @@ class Mesh:
 
     def component_labels(self):
         """Per-face label of the edge-connected part it belongs to, shape (F,), and the number of parts."""
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-
         if not len(self.faces):
             return np.zeros(0, np.int64), 0
         nv, nf = len(self.vertices), len(self.faces)
         rows = np.repeat(np.arange(nf), 3)
-        graph = coo_matrix((np.ones(3 * nf), (rows, nf + self.faces.ravel())), shape=(nf + nv, nf + nv))
-        count, labels = connected_components(graph, directed=False)
+        count, labels = connected_components(nf + nv, np.stack([rows, nf + self.faces.ravel()], axis=1))
         face_labels = labels[:nf]
         uniq, face_labels = np.unique(face_labels, return_inverse=True)
         return face_labels, len(uniq)

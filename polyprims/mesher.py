@@ -55,6 +55,7 @@ import numpy as np
 
 from . import roots as _roots
 from .errors import PolyprimsError
+from .graphs import connected_components
 from .gridpoly import GridPolynomial
 from .meshdata import Mesh, _unit_or
 from .polynomial import Polynomial
@@ -383,14 +384,14 @@ def _place_vertices(verts, axes, gp, lines, method):
     sel = np.flatnonzero(on_surface)
     ax = axis[sel]
     i = idx[sel, ax]
-    coeffs = np.empty((sel.size, lines[0].shape[0]))
+    columns = np.empty((lines[0].shape[0], sel.size))       # edge polynomials, one column each
     lo, hi = np.empty(sel.size), np.empty(sel.size)
     for a in range(3):
         mine = np.flatnonzero(ax == a)
         others = [b for b in range(3) if b != a]
-        coeffs[mine] = lines[a][:, idx[sel[mine], others[0]], idx[sel[mine], others[1]]].T
+        columns[:, mine] = lines[a][:, idx[sel[mine], others[0]], idx[sel[mine], others[1]]]
         lo[mine], hi[mine] = gp.params[a][i[mine]], gp.params[a][i[mine] + 1]
-    s = _edge_roots(coeffs, lo, hi, method)
+    s = _edge_roots(columns, lo, hi, method)
     world = gp.centre[ax] + gp.half[ax] * s
     for a in range(3):
         mine = np.flatnonzero(ax == a)
@@ -418,39 +419,44 @@ def _horner(c, x):
     return out
 
 
-def _edge_roots(coeffs, lo, hi, method, *, iterations=100):
-    """A root of each row's polynomial in [lo, hi] where the ends have opposite classes.
+def _edge_roots(columns, lo, hi, method, *, iterations=100):
+    """A root of each polynomial in [lo, hi] where the ends have opposite classes.
 
-    ``method`` 'sturm' / 'closed' asks :func:`polyprims.roots.real_roots` and takes the first root in the
-    edge; rows without one there (the node classes come from a separately rounded evaluation) and
-    method 'auto' use a bracketed Newton iteration. Returns (M,) parameters in [lo, hi].
+    ``columns`` (n+1, M) holds one polynomial per column, highest degree first. ``method`` 'sturm' /
+    'closed' asks :func:`polyprims.roots.real_roots` and takes the first root in the edge; polynomials
+    without one there (the node classes come from a separately rounded evaluation) and method 'auto'
+    use Newton steps with a certificate, then a bracketed Newton iteration for the rest. Returns (M,)
+    parameters in [lo, hi].
     """
-    out = np.full(len(coeffs), np.nan)
+    out = np.full(columns.shape[1], np.nan)
     if method in ("sturm", "closed"):
-        r, off = _roots.real_roots(coeffs, lo, hi, method=method)
+        r, off = _roots.real_roots(columns.T, lo, hi, method=method)
         has = off[1:] > off[:-1]
         out[has] = r[off[:-1][has]]
     todo = np.flatnonzero(np.isnan(out))
-    if todo.size:
-        x, ok = _fast_newton(coeffs[todo], lo[todo], hi[todo])
+    if todo.size == out.size:
+        x, ok = _fast_newton(columns, lo, hi)
+        out[ok] = x[ok]
+        todo = np.flatnonzero(~ok)
+    elif todo.size:
+        x, ok = _fast_newton(columns[:, todo], lo[todo], hi[todo])
         out[todo[ok]] = x[ok]
         todo = todo[~ok]
     if todo.size:
-        out[todo] = _bracketed_newton(coeffs[todo], lo[todo], hi[todo], iterations=iterations)
+        out[todo] = _bracketed_newton(columns[:, todo].T, lo[todo], hi[todo], iterations=iterations)
     return out
 
 
-def _fast_newton(c, lo, hi, *, steps=3):
+def _fast_newton(ct, lo, hi, *, steps=3):
     """A few plain Newton steps from the regula-falsi point, then a check.
 
     A row is accepted when the ends bracket a root, its last Newton step is within four ulps and the
     polynomial changes sign across the result (at the neighbouring floats), or when the value is exactly
-    zero; the others go to :func:`_bracketed_newton`. Coefficients are handled
-    column-wise (contiguous) for speed.
+    zero; the others go to :func:`_bracketed_newton`. ``ct`` is (n+1, M), one polynomial a column
+    (contiguous rows keep Horner's rule fast).
     Returns (x (M,), accepted (M,) bool).
     """
-    n = c.shape[1] - 1
-    ct = np.ascontiguousarray(c.T)
+    n = ct.shape[0] - 1
     dct = ct[:-1] * np.arange(n, 0, -1)[:, None]
 
     def horner(t, x):
@@ -570,16 +576,16 @@ def _merge(vertices, faces, keys, flags, n_nodes):
     bad = np.zeros(0, np.int64)
     if np.all(counts == 1):
         return vertices, faces, flags, bad, rep
-    f = rep[faces]
-    keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])
-    f = f[keep]
+    member = np.zeros(nv, bool)                      # vertices of groups with more than one member
+    member[shared[counts[inverse] > 1]] = True
+    touch = member[faces].any(axis=1)
+    local = rep[faces[touch]]
+    local = local[(local[:, 0] != local[:, 1]) & (local[:, 1] != local[:, 2]) & (local[:, 2] != local[:, 0])]
+    local = _drop_opposite_pairs(local)
     merged = np.zeros(nv, bool)
     merged[shared[first][counts > 1]] = True
-    touch = merged[f].any(axis=1)
-    if touch.any():
-        local = _drop_opposite_pairs(f[touch])
-        bad = _non_manifold_vertices(local, merged, nv)
-        f = np.concatenate([f[~touch], local])
+    bad = _non_manifold_vertices(local, merged, nv) if len(local) else bad
+    f = np.concatenate([faces[~touch], local])
     used = np.zeros(nv, bool)
     used[f.ravel()] = True
     remap = np.cumsum(used) - 1
@@ -588,9 +594,6 @@ def _merge(vertices, faces, keys, flags, n_nodes):
 
 def _non_manifold_vertices(faces, candidate, nv):
     """Candidate vertices on a directed edge used twice or whose link is not one cycle (a pinch)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     bad = np.zeros(nv, bool)
     e = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     key = e[:, 0] * nv + e[:, 1]
@@ -607,8 +610,7 @@ def _non_manifold_vertices(faces, candidate, nv):
         ids, inv = np.unique(ends, return_inverse=True)
         inv = inv.ravel()
         m = len(corners)
-        graph = coo_matrix((np.ones(m), (inv[:m], inv[m:])), shape=(len(ids), len(ids)))
-        _, label = connected_components(graph, directed=False)
+        _, label = connected_components(len(ids), np.stack([inv[:m], inv[m:]], axis=1))
         owner = ids // nv
         pairs = np.unique(np.stack([owner, label], axis=1), axis=0)
         parts = np.bincount(pairs[:, 0], minlength=nv)
@@ -695,8 +697,8 @@ def _normals_and_errors(mesh, polynomial, affine, sign, on_surface, size):
     stats = {"max_vertex_error": 0.0, "ill_conditioned_vertices": 0, "singular_vertices": 0}
     sel = np.flatnonzero(on_surface)
     if sel.size:
-        a, b = affine[:, :3], affine[:, 3]
-        obj = mesh.vertices[sel] @ a.T + b
+        a, b = np.ascontiguousarray(affine[:, :3]), affine[:, 3]
+        obj = mesh.vertices[sel] @ np.ascontiguousarray(a.T) + b
         value, grad = _value_and_gradient(polynomial, obj)
         grad = (grad @ a) * sign
         gnorm = np.linalg.norm(grad, axis=1)
@@ -859,7 +861,7 @@ def _hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
         # Bernstein coefficients of every line on every segment, one matrix product: (S, n+1, L). A
         # segment with at most one sign variation has at most one root, which its end classes then show,
         # so only segments with two or more variations can hold a hidden crossing.
-        bern = (mats.reshape(-1, n + 1) @ coeffs).reshape(len(starts), n + 1, -1)
+        bern = (np.ascontiguousarray(mats.reshape(-1, n + 1)) @ coeffs).reshape(len(starts), n + 1, -1)
         neg = bern < 0
         var = (neg[:, 1:] != neg[:, :-1]).sum(axis=1, dtype=np.int16)
         seg, line = np.nonzero(var >= 2)

@@ -18,20 +18,28 @@ Pipeline (all vectorised over rows; loops run over degree or iterations only):
    on ``lo`` or ``hi`` is re-checked exactly.
 3. *Sturm path* (:mod:`polyprims.sturm`), per degree group: chains built for all rows at once,
    sign variations at ``lo`` and ``hi`` (a root exactly at ``lo`` is added when ``p(lo)`` is
-   exactly zero; that is decided exactly when lo = 0, otherwise an ambiguous sign goes to the exact
-   path), bisection on sign-variation counts until each interval holds one root with a
-   certified sign change, then safeguarded Newton to ``tol`` (default: float64 precision).
-4. *Exact path* (:mod:`polyprims.exact_roots`, python-flint) for the rows the float path flags:
-   multiple roots, tight clusters, ambiguous signs at the ends.  It is exact for the float64
-   input and gives multiplicities.
-5. Optional *closed form* for degrees 2..4 (``method="closed"``, :mod:`polyprims.closed_form`)
-   with an accuracy check that sends ill-conditioned rows to the Sturm path.
+   exactly zero; that is decided exactly when lo = 0, otherwise an ambiguous sign is flagged),
+   bisection on sign-variation counts until each interval holds one root with a certified sign
+   change, then safeguarded Newton and one Newton step on a compensated (doubly accurate)
+   value of ``p``.  Rows whose chain or signs are numerically doubtful are *flagged*.
+4. *Bernstein tier* (:mod:`polyprims.bernstein`) for the flagged rows: certified isolation by
+   Descartes' rule on Bernstein coefficients with rigorous error bounds (most flagged rows owe
+   their flag to something harmless, such as a nearly double complex pair), polished with
+   compensated Horner.
+5. *Exact path* (:mod:`polyprims.exact_roots`, python-flint) for what neither decides: multiple
+   roots, clusters below float64 resolution, roots on an interval end.  It is exact for the
+   float64 input and gives multiplicities.
+6. Optional *closed form* for degrees 2..4 (``method="closed"``, :mod:`polyprims.closed_form`)
+   with an accuracy check that sends ill-conditioned rows to the Sturm path.  In this NumPy
+   implementation it is *not* faster than the Sturm path on [0, 1] (complex arithmetic for all
+   n roots against Sturm work only where roots are); it is offered for POV-Ray parity.
 
-Accuracy: a simple root found by the float path is accurate to about
-``eps * sum_j |a_j| |x|^j / |p'(x)|`` (its condition number times eps), i.e. to a few ulps
-for well-separated roots (tests: within ``max(1e-12 |x|, 64 eps cond)`` of mpmath; the worst
-ratio seen is 5e-3 of that bound); roots from the exact path are within 1 ulp.  Multiplicities
-are 1 on the float path (a multiple root always makes the chain degenerate and goes exact).
+Accuracy: thanks to the compensated final step, a simple root is accurate to about
+``eps * (1 + eps * cond)`` with ``cond = sum_j |a_j| |x|^j / |x p'(x)|``: the largest error
+against the exact roots over the validation batches (random and clustered, degrees 2..35) was
+2e-15; the tests assert the looser
+``max(1e-12 |x|, 64 eps cond)`` against mpmath.  Roots from the exact path are within 1 ulp.
+Multiplicities are 1 on the float tiers (a multiple root never passes their checks).
 
 Exactness: counts are exact for the float64 input (after the documented degree drop) on every
 row the exact path handles, and on the float path wherever its chain check holds; see
@@ -40,9 +48,13 @@ Note that rounding matters: ``np.poly([0.3, 0.3, ...])`` does not hold a double 
 exact answer for it is two roots ~1e-8 apart or none.  Write such inputs with integer or dyadic
 coefficients when a true multiple root is meant.
 
-Speed (``bench/bench_roots.py``, 100k N(0, 1) rows, ratios to companion matrix + batched
-``np.linalg.eigvals`` + real-root selection, measured side by side): see
-``bench/results/roots.md``.
+Speed (``bench/bench_roots.py``, 100k N(0, 1) rows, measured side by side with companion
+matrix + batched ``np.linalg.eigvals`` + real-root selection; see ``bench/results/roots.md``):
+``real_roots`` took 0.3..0.4x of that baseline's time on [0, 1] and 0.7..0.9x on [-2, 2] for
+degrees 4 and 7; ``count_roots`` 0.2..0.3x.  Surfaces that make *every* line degenerate, such as
+a squared sphere, send all lines that meet them to the exact path (0.1..0.5 ms a row; 0.13 ms
+a row on average over grid lines through a box around a squared sphere), and so do rows of high
+degree with clustered roots (milliseconds a row at degree 20..35).
 """
 
 import numpy as np

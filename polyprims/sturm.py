@@ -2,7 +2,7 @@
 
 Everything here works on one *group* of K polynomials of the same degree d >= 2, already
 prepared by :mod:`polyprims.roots`: coefficients highest degree first, nonzero leading
-coefficient, largest coefficient 1, and the search interval inside [-1, 1].  All loops run over
+coefficient, largest coefficient in [0.5, 1), and the search interval inside [-1, 1].  All loops run over
 the degree or over bisection/Newton iterations; the batch dimension is always vectorised.
 
 Failure detection (rows are *flagged* and handed to the exact path instead of being guessed):
@@ -50,7 +50,7 @@ def build_chain(P):
     Parameters
     ----------
     P : (K, d+1) float64
-        Coefficients, highest degree first, nonzero leading coefficient, ``max |P| = 1`` per row.
+        Coefficients, highest degree first, nonzero leading coefficient, ``max |P|`` in [0.5, 1].
 
     Returns
     -------

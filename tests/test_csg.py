@@ -423,3 +423,23 @@ def test_normal_gradient_matches_the_polynomial_gradient(order):
     p = Polynomial(c)
     pts = rng.normal(size=(200, 3))
     assert np.allclose(csg._gradient(p, pts), p.gradient(pts), rtol=1e-12, atol=1e-12 * np.abs(c).sum())
+
+
+def test_a_leaf_manifold3d_rejects_is_reported_and_skipped(monkeypatch):
+    real = mesher.mesh_leaf
+
+    def open_mesh(poly, bounds, resolution, **kw):
+        m = real(poly, bounds, resolution, **kw)
+        if poly.polynomial.degree == 1:  # break the plane's solid: drop one triangle
+            m.faces, m.face_source = m.faces[1:], m.face_source[1:]
+        return m
+
+    monkeypatch.setattr(mesher, "mesh_leaf", open_mesh)
+    m = run(CSG("union", [sphere(), plane((1, 0, 0), -1.5)]), resolution=24)
+    check_solid(m, genus=0, volume=SPHERE, rtol=3e-2)
+    assert any("rejected" in msg and "NotManifold" in msg for msg in m.stats["messages"])
+
+
+def test_resource_errors_of_the_mesher_are_not_swallowed():
+    with pytest.raises(PolyprimsError, match="max_bytes"):
+        csg.mesh_tree(CSG("union", [sphere()]), BIG, 64, cache=False, max_bytes=1000)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import polyprims
-from polyprims.shapes import Poly
+from polyprims.shapes import CSG, Poly
 
 from csg_helpers import parity_inside, torus
 from povray_oracle import POVRAY_SKIP_REASON, povray_available, povray_inside
@@ -107,3 +107,29 @@ def test_mesh_containment_matches_povray_inside(scenes, name):
     bad = np.flatnonzero(ours != ref)
     assert bad.size == 0, (f"{name}: {bad.size} of {keep.sum()} points disagree with POV-Ray, first at "
                            f"{points[keep][bad[0]]} (POV-Ray says inside={ref[bad[0]]})")
+
+
+@pytest.mark.parametrize("name", ["Clipped_Torus", "Clipped_Bounded"])
+def test_clipped_surface_separates_povray_inside_from_outside(scenes, name):
+    """Just off each face of our open clipped surface, POV-Ray's inside() differs between the two sides."""
+    shapes, prelude = scenes
+    files = polyprims.load(DATA / "csg.pov")
+    shape = files.declared[name]
+    mesh = polyprims.mesh(shape, resolution=RESOLUTION)
+    assert not mesh.is_closed() and len(mesh.faces) > 100
+    step = float(np.max(mesh.stats["step"]))
+    tri = mesh.vertices[mesh.faces]
+    centre = tri.mean(axis=1)
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    fn /= np.linalg.norm(fn, axis=1)[:, None]
+    # faces away from the clipping surfaces, so that both probes stay inside the clipping solids
+    clips = [leaf for c in shape.clipped_by for leaf in leaves_with_clips(c)]
+    probes = np.concatenate([centre + 0.5 * step * fn, centre - 0.5 * step * fn])
+    interior = ~near_any_surface(CSG("union", clips), probes, 1.5 * step)
+    pick = np.flatnonzero(interior[:len(centre)] & interior[len(centre):])
+    pick = pick[np.random.default_rng(3).permutation(len(pick))[:300]]
+    assert len(pick) > 50
+    ref = povray_inside(f"object {{ {name} }}", np.concatenate([probes[pick], probes[len(centre) + pick]]),
+                        include_path=[DATA], prelude=prelude)
+    outside, inside = ref[:len(pick)], ref[len(pick):]
+    assert not outside.any() and inside.all(), f"{name}: {np.sum(outside) + np.sum(~inside)} probes on the wrong side"

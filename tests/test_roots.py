@@ -12,7 +12,7 @@ import mpmath
 from mpmath.libmp.libhyper import NoConvergence
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from polyprims import roots as R
@@ -109,7 +109,9 @@ def reference(coeffs, lo, hi):
         try:  # square-free inputs converge directly; multiple roots do not (or with a large error): Yun
             fm = [mpmath.mpf(x.numerator) / x.denominator for x in cs[::-1]]
             zs, err = mpmath.polyroots(fm, maxsteps=200, extraprec=4 * DPS, asc=True, error=True)
-            if err < mpmath.mpf(10) ** -60:
+            zl = zs if isinstance(zs, list) else [zs]
+            close = any(abs(u - v) < mpmath.mpf(10) ** -40 for i, u in enumerate(zl) for v in zl[i + 1:])
+            if err < mpmath.mpf(10) ** -60 and not close:  # a multiple root can converge too, as a pair
                 factors = [(None, 1)]
         except NoConvergence:
             pass
@@ -412,13 +414,16 @@ def test_property_roots_come_back(rs, scale, method):
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.integers(-64, 64), min_size=1, max_size=7), st.lists(st.integers(1, 3), min_size=7, max_size=7))
 def test_property_exact_multiplicities(ks, ms):
-    # dyadic roots k/64 with multiplicities: exact float64 coefficients (bits stay below 53 here)
+    # dyadic roots k/64 with multiplicities, kept only where float64 holds the coefficients exactly
     ks = sorted(set(ks))[:4]
     ms = ms[: len(ks)]
     c = np.array([1.0])
+    exact = [Fraction(1)]
     for k, m in zip(ks, ms):
         for _ in range(m):
             c = np.polymul(c, [1.0, -k / 64])
+            exact = [a - Fraction(k, 64) * b for a, b in zip(exact + [Fraction(0)], [Fraction(0)] + exact)]
+    assume(all(Fraction(float(x)) == e for x, e in zip(c, exact)))
     r, o, mult = R.real_roots(c, -1, 1, return_multiplicity=True)
     assert list(mult) == ms
     for x, k, m in zip(r, ks, ms):
@@ -485,3 +490,47 @@ def test_triple_cluster_regression():
     rs = [0.63805053, 0.81068677, 0.87438488, 0.87610931, 0.87610934, 0.87611049, 0.90622294]
     check_rows([poly(*rs), poly(0.64549746, 0.6454975, 0.7316046, 0.97463842, 0.99940669, 1.01069026, 1.05099445)],
                0, 1)
+
+
+def test_grid_lines_through_hard_surfaces_match_exact():
+    # what the mesher asks: lines along x through a box, t in [0, 1]; counts exact, roots to a few ulps
+    from polyprims.polynomial import Polynomial
+
+    r2 = {(2, 0, 0): 1.0, (0, 2, 0): 1.0, (0, 0, 2): 1.0}
+    q = Polynomial.from_terms({**r2, (0, 0, 0): 1 - 0.09})
+    torus = q * q - Polynomial.from_terms({(2, 0, 0): 4.0, (0, 0, 2): 4.0})
+    cayley = Polynomial.from_terms({**r2, (1, 1, 1): -2.0, (0, 0, 0): -1.0})
+    steiner = Polynomial.from_terms({(2, 2, 0): 1.0, (0, 2, 2): 1.0, (2, 0, 2): 1.0, (1, 1, 1): -1.0})
+    rng = np.random.default_rng(21)
+    for f in (torus, cayley, steiner):
+        o = rng.uniform(-1.5, 1.5, (400, 3))
+        o[:, 0] = -1.5
+        o[:50, 1:] = np.round(o[:50, 1:] * 8) / 8  # grid-like nodes, some on the surfaces' special lines
+        d = np.zeros((400, 3))
+        d[:, 0] = 3.0
+        c = f.restrict(o, d)
+        count = R.count_roots(c, 0, 1)
+        roots, offsets, mult = R.real_roots(c, 0, 1, return_multiplicity=True)
+        for m in range(400):
+            n, xs, ms = exact_real_roots(c[m], 0.0, 1.0)
+            assert count[m] == n
+            got = roots[offsets[m]:offsets[m + 1]]
+            assert got.size == len(xs) and list(mult[offsets[m]:offsets[m + 1]]) == ms
+            assert np.all(np.abs(got - xs) <= 8 * EPS * np.maximum(1.0, np.abs(got)))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.integers(-3, 3), min_size=2, max_size=9), st.sampled_from([(0.0, 1.0), (-1.0, 1.0), (0.5, 2.0)]))
+def test_property_small_integer_polynomials(cs, interval):
+    # small integer coefficients: full of degenerate cases (roots at 0, +-1, 1/2, multiple roots, zero polynomial)
+    lo, hi = interval
+    c = np.array(cs, dtype=np.float64)
+    count = R.count_roots(c, lo, hi)[0]
+    roots, offsets, mult = R.real_roots(c, lo, hi, return_multiplicity=True)
+    if not c.any():
+        assert count == -1 and roots.size == 0
+        return
+    ref = reference(c, lo, hi)  # mpmath + exact square-free factorisation, independent of flint
+    assert count == len(ref) and list(mult) == [m for _, m in ref]
+    xs = np.array([float(x) for x, _ in ref])
+    assert np.all(np.abs(roots - xs) <= 8 * EPS * np.maximum(1.0, np.abs(roots)))
