@@ -214,4 +214,9 @@ def main(argv=None, *, stdout=None, stderr=None):
         err.write(f"{exc}\n")
     except (PolyprimsError, _UsageError) as exc:
         err.write(f"polyprims: error: {exc}\n")
+    except OSError as exc:
+        if isinstance(exc, BrokenPipeError):  # the reader (e.g. `| head`) went away: not an error of ours
+            sys.stdout = None
+            return 0
+        err.write(f"polyprims: error: {exc.strerror or exc}: {exc.filename or ''}\n")
     return 2
