@@ -5,6 +5,7 @@
 #                   where a Python 3.13 exists (skipped, and said so, where none does)
 #   make lint       ruff
 #   make demo       import examples/*.pov with the add-on, mesh, save out/demo.blend, render out/demo.png
+#   make gallery    render the README gallery (presets and a boolean, Cycles on the CPU) to docs/gallery/*.png
 #   make extension  build the split-platform extension zips with bundled wheels into dist/
 #
 # Variables: PYTEST_ARGS (extra pytest arguments; PYTEST_ARGS313 for the 3.13 leg, default the same),
@@ -29,7 +30,7 @@ define run_pytest
 	if [ $$rc -eq 5 ]; then echo "pytest: no tests were collected ($(1))"; rc=0; fi; exit $$rc
 endef
 
-.PHONY: all venv venv313 test test311 test313 lint format demo extension clean
+.PHONY: all venv venv313 test test311 test313 lint format demo gallery extension clean
 
 all: test
 
@@ -60,6 +61,9 @@ format: venv
 
 demo: venv
 	$(VENV)/bin/python tools/demo.py
+
+gallery: venv
+	$(VENV)/bin/python tools/gallery.py
 
 extension: venv
 	$(VENV)/bin/python tools/build_extension.py

@@ -3,23 +3,27 @@
 import bpy
 from bpy.props import IntProperty
 
+from ..polyprims.polynomial import monomial as _monomial
 from ..polyprims.polynomial import pov_terms
 from . import remesh
+from .properties import ACCURACY
 
-SUPERSCRIPT = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 MAX_LISTED_TERMS = 60
 
 
 def monomial(i, j, k):
     """'x²yz³' for exponents (2, 1, 3); '1' for the constant."""
-    text = "".join(n + (str(e).translate(SUPERSCRIPT) if e > 1 else "") for n, e in (("x", i), ("y", j), ("z", k))
-                   if e)
-    return text or "1"
+    return _monomial(i, j, k) or "1"
 
 
-def _active_polyprim(context):
+def _active_polyprim(context, *, report=None):
+    """The active object when it is a polyprim, else None (after an error through ``report`` when given)."""
     obj = context.object
-    return obj if obj is not None and obj.polyprim.enabled else None
+    if obj is not None and obj.polyprim.enabled:
+        return obj
+    if report is not None:
+        report({"ERROR"}, "the active object is not a polyprim")
+    return None
 
 
 class OBJECT_OT_polyprim_term_pick(bpy.types.Operator):
@@ -54,9 +58,8 @@ class OBJECT_OT_polyprim_term_remove(bpy.types.Operator):
     k: IntProperty()
 
     def execute(self, context):
-        obj = _active_polyprim(context)
+        obj = _active_polyprim(context, report=self.report)
         if obj is None:
-            self.report({"ERROR"}, "the active object is not a polyprim")
             return {"CANCELLED"}
         pg = obj.polyprim
         if self.i + self.j + self.k > pg.order:
@@ -80,9 +83,8 @@ class OBJECT_OT_polyprim_term_set(bpy.types.Operator):
                                     description="Exact decimal value (parsed as a float64)")
 
     def execute(self, context):
-        obj = _active_polyprim(context)
+        obj = _active_polyprim(context, report=self.report)
         if obj is None:
-            self.report({"ERROR"}, "the active object is not a polyprim")
             return {"CANCELLED"}
         try:
             value = float(self.value)
@@ -104,9 +106,8 @@ class OBJECT_OT_polyprim_fix_hidden(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        obj = _active_polyprim(context)
+        obj = _active_polyprim(context, report=self.report)
         if obj is None:
-            self.report({"ERROR"}, "the active object is not a polyprim")
             return {"CANCELLED"}
         pg = obj.polyprim
         for _attempt in range(3):
@@ -220,7 +221,6 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
         box = layout.box()
         box.prop(pg, "accuracy", expand=True)
         if pg.stat_core_ms > 0 and pg.resolution > 0:
-            from .properties import ACCURACY
             col = box.column(align=True)
             for name, values in ACCURACY.items():
                 est = pg.stat_core_ms * (values["resolution"] / pg.resolution) ** 2

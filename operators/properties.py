@@ -22,6 +22,7 @@ from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProp
                        IntProperty, PointerProperty, StringProperty)
 
 from ..polyprims.polynomial import MAX_ORDER, Polynomial, pov_terms, term_count
+from .bounds import place_empty
 
 KIND_ITEMS = [
     ("PLANE", "Plane", "plane { <A, B, C>, D }: the half-space below a plane", "MESH_PLANE", 0),
@@ -31,6 +32,7 @@ KIND_ITEMS = [
     ("POLY", "Poly", "poly: a surface of any order from 2 to 35", "MESH_MONKEY", 4),
     ("CSG", "Boolean", "a boolean (CSG) result of other polyprim objects", "MOD_BOOLEAN", 5),
 ]
+KIND_NUMBER = {item[0]: item[4] for item in KIND_ITEMS}   # the raw value of each kind (for self["kind"] = ...)
 FIXED_ORDER = {"PLANE": 1, "QUADRIC": 2, "CUBIC": 3, "QUARTIC": 4}
 FIXED_KIND = {v: k for k, v in FIXED_ORDER.items()}
 
@@ -88,11 +90,9 @@ def _tag(self, context=None):
 
 
 def _bounds_update(self, context):
-    from .bounds import place_empty  # the Empty follows typed bounds
-
     obj = self.id_data
     if obj is not None and self.bounds_empty is not None:
-        place_empty(obj)
+        place_empty(obj)  # the Empty follows typed bounds
     _tag(self)
 
 
@@ -119,7 +119,7 @@ def _kind_update(self, context):
     if self.kind == "CSG":
         if not self.operands:   # a primitive cannot become a boolean by hand: back to its natural kind
             self.last_message = "use Polyprim Boolean (object.polyprim_boolean) to make a boolean result"
-            self["kind"] = [k[0] for k in KIND_ITEMS].index(FIXED_KIND.get(self.order, "POLY"))
+            self["kind"] = KIND_NUMBER[FIXED_KIND.get(self.order, "POLY")]
         _tag(self)
         return
     if "coefficients_exact" not in self:   # a boolean result turned into a primitive: start from zero
@@ -151,11 +151,16 @@ def _setting_update(self, context):
     _tag(self)
 
 
+def term_position(order, i, j, k):
+    """Index of x^i y^j z^k in the POV vector of ``order`` (i + j + k <= order)."""
+    return pov_terms(order).tolist().index([i, j, k])
+
+
 def _term_index(self):
     i, j, k = self.term_i, self.term_j, self.term_k
     if i + j + k > self.order:
         return None
-    return pov_terms(self.order).tolist().index([i, j, k])
+    return term_position(self.order, i, j, k)
 
 
 def _get_term_value(self):
@@ -268,7 +273,7 @@ class PolyprimSettings(bpy.types.PropertyGroup):
         if len(vals) != term_count(order):
             raise ValueError(f"a {kind.lower()} of order {order} needs {term_count(order)} coefficients, "
                              f"got {len(vals)}")
-        self["kind"] = [k[0] for k in KIND_ITEMS].index(kind)   # raw: the kind update would remap
+        self["kind"] = KIND_NUMBER[kind]   # raw: the kind update would remap
         self._store(vals, order)
         self.order = order
         _tag(self)
@@ -286,7 +291,7 @@ class PolyprimSettings(bpy.types.PropertyGroup):
                 return False
             self.order = i + j + k
         vals = self.coefficients
-        vals[pov_terms(self.order).tolist().index([i, j, k])] = float(value)
+        vals[term_position(self.order, i, j, k)] = float(value)
         self._store(vals, self.order)
         _tag(self)
         return True

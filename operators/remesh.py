@@ -12,6 +12,7 @@ mesh, and remeshes only the objects whose hash changed. Heavy objects are meshed
 thread polled by a timer (``object.polyprim_remesh`` shows progress and Esc cancels).
 """
 
+import functools
 import hashlib
 import threading
 import time
@@ -21,8 +22,10 @@ import numpy as np
 from bpy.app.handlers import persistent
 
 from .. import polyprims as core
+from ..polyprims import transforms as core_transforms
 from ..polyprims.meshdata import Mesh
 from . import axes
+from .bounds import sync_empties
 
 #: Estimated grid cells above which meshing runs in the background (about 0.5 s of core time).
 HEAVY_CELLS = 160**3
@@ -115,11 +118,7 @@ def solid_shape(obj, frame, *, _depth=0):
     pg = obj.polyprim
     matrix = relative_matrix(obj, frame)
     if pg.kind == "CSG":
-        parts = [solid_shape(o, obj, _depth=_depth + 1) for o in operand_objects(obj)]
-        if not parts:
-            raise MeshingError(f"{obj.name}: a boolean result needs at least one operand")
-        shape = core.CSG(OPS[pg.operation], [p for p, _ in parts])
-        bounds = combine_bounds(pg.operation, [b for _, b in parts])
+        shape, bounds = boolean_shape(obj, _depth=_depth + 1)
     else:
         bounds = local_bounds_pov(obj)
         shape = leaf_shape(obj)
@@ -136,12 +135,19 @@ def solid_shape(obj, frame, *, _depth=0):
     return shape, bounds
 
 
+def boolean_shape(obj, *, _depth=0):
+    """``(CSG of the operands' solids, its box or None)`` of a boolean result, in its own POV axes."""
+    parts = [solid_shape(o, obj, _depth=_depth) for o in operand_objects(obj)]
+    if not parts:
+        raise MeshingError(f"{obj.name}: a boolean result needs at least one operand")
+    shape = core.CSG(OPS[obj.polyprim.operation], [p for p, _ in parts])
+    return shape, combine_bounds(obj.polyprim.operation, [b for _, b in parts])
+
+
 def transform_bounds(bounds, matrix):
-    """Axis-aligned box around the 8 corners of ``bounds`` mapped by the 4x4 ``matrix``."""
-    lo, hi = np.asarray(bounds[0], float), np.asarray(bounds[1], float)
-    corners = np.array([[(lo, hi)[(n >> a) & 1][a] for a in range(3)] for n in range(8)])
-    mapped = corners @ matrix[:3, :3].T + matrix[:3, 3]
-    return tuple(mapped.min(axis=0)), tuple(mapped.max(axis=0))
+    """Axis-aligned box around the 8 corners of ``bounds`` mapped by the 4x4 ``matrix``, as two tuples."""
+    lo, hi = core_transforms.transform_bounds(bounds, np.asarray(matrix, dtype=np.float64))
+    return tuple(lo), tuple(hi)
 
 
 def combine_bounds(operation, boxes):
@@ -167,11 +173,7 @@ def mesh_job(obj):
     """
     pg = obj.polyprim
     if pg.kind == "CSG":
-        parts = [solid_shape(o, obj) for o in operand_objects(obj)]
-        if not parts:
-            raise MeshingError(f"{obj.name}: a boolean result needs at least one operand")
-        shape = core.CSG(OPS[pg.operation], [p for p, _ in parts])
-        bounds = combine_bounds(pg.operation, [b for _, b in parts])
+        shape, bounds = boolean_shape(obj)
         resolution = int(pg.resolution)   # one grid step for the whole tree (set from the operands at creation)
         if bounds is None:
             return shape, None, resolution, {}
@@ -190,7 +192,9 @@ def mesh_options(pg):
     return {k: v for k, v in opts.items() if k in _mesher_options()}
 
 
+@functools.cache
 def _mesher_options():
+    """Keyword names ``mesh_leaf`` accepts (read once: ``inspect.signature`` is not free)."""
     import inspect
 
     from ..polyprims import mesher
@@ -246,15 +250,17 @@ def write_mesh(obj, m):
     Notes
     -----
     Arrays go in through generic attributes (``position``, ``.corner_vert``), a memory copy, rather
-    than ``MeshVertex.co`` collections. The normals are the core's gradient normals, written as
-    Blender's free custom normals (a float vector ``custom_normal`` attribute on points, Blender
-    4.5+), or through ``normals_split_custom_set_from_vertices`` on older versions. Blender keeps
-    positions and normals in float32.
+    than ``MeshVertex.co`` collections. The normals are the core's gradient normals per corner
+    (``Mesh.corner_normals``: sharp where two surfaces or a surface and a cut face meet), written as
+    Blender's free custom normals (a float vector ``custom_normal`` attribute on corners, Blender
+    4.5+), or through ``normals_split_custom_set`` on older versions. Blender keeps positions and
+    normals in float32.
     """
     me = obj.data
     verts = axes.pov_to_blender_points(m.vertices).astype(np.float32)
     faces = axes.pov_to_blender_faces(m.faces).astype(np.int32)
-    normals = axes.pov_to_blender_points(m.normals).astype(np.float32)
+    # Corner order follows the reversed winding of pov_to_blender_faces.
+    normals = axes.pov_to_blender_points(m.corner_normals()[:, ::-1].reshape(-1, 3)).astype(np.float32)
     n_v, n_f = len(verts), len(faces)
     me.clear_geometry()
     me.vertices.add(n_v)
@@ -269,8 +275,8 @@ def write_mesh(obj, m):
     if n_f:
         me.shade_smooth()
         if not _set_attribute(me, "custom_normal", normals.ravel(), key="vector", data_type="FLOAT_VECTOR",
-                              domain="POINT"):
-            me.normals_split_custom_set_from_vertices(normals)
+                              domain="CORNER"):
+            me.normals_split_custom_set(normals)
         _set_attribute(me, "polyprim_source", np.asarray(m.face_source, dtype=np.int32), key="value",
                        data_type="INT", domain="FACE")
     me.update()
@@ -498,8 +504,6 @@ def on_depsgraph_update(scene, depsgraph):
     # few coefficient vectors costs microseconds, and only objects whose hash changed remesh.
     _BUSY[0] = True
     try:
-        from .bounds import sync_empties
-
         sync_empties()
         sync()
     finally:

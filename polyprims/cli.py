@@ -127,7 +127,7 @@ def _read_points(path):
         pts = np.array([parts for _, parts in rows], dtype=np.float64).reshape(-1, 3)
     except ValueError:
         for n, parts in rows:
-            for parts_i, field in enumerate(parts):
+            for field in parts:
                 try:
                     float(field)
                 except ValueError:

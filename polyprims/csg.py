@@ -48,6 +48,7 @@ import numpy as np
 
 from .errors import PolyprimsError
 from .leafcache import default_cache
+from .meshdata import Mesh, _unit_or, area_weighted_normals
 
 _OK = manifold3d.Error.NoError
 _PAD_STEPS = 2.0  # finite bounds are padded by this many grid steps
@@ -240,8 +241,6 @@ class _Walk:
 
     @staticmethod
     def _empty(**stats):
-        from .meshdata import Mesh
-
         return Mesh.empty(stats=stats)
 
     def box_solid(self, box):
@@ -367,17 +366,6 @@ def _inside(man, box):
     return bool(np.all(bb[0] >= box[0]) and np.all(bb[1] <= box[1]))
 
 
-def _face_normals(vertices, faces):
-    tri = vertices[faces]
-    return np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-
-
-def _area_weighted(vertices, faces, fn):
-    idx = faces.ravel()
-    return np.stack([np.bincount(idx, weights=np.repeat(fn[:, k], 3), minlength=len(vertices)) for k in range(3)],
-                    axis=1)
-
-
 def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=()):
     """Unit vertex normals from the exact gradient of each vertex's source primitive.
 
@@ -446,12 +434,7 @@ def _output_normals(vertices, faces, face_source, face_sign, sources, by_faces=(
     bad = ~(np.einsum("ij,ij->i", normals, normals) > 0.25)  # rows are unit or zero
     if bad.any():
         near = faces[bad[faces].any(axis=1)]
-        fallback = _area_weighted(vertices, near, _face_normals(vertices, near))[bad]
-        length = np.linalg.norm(fallback, axis=1)
-        ok = np.isfinite(length) & (length > 0)
-        fallback[ok] /= length[ok, None]
-        fallback[~ok] = (0.0, 0.0, 1.0)
-        normals[bad] = fallback
+        normals[bad] = _unit_or(area_weighted_normals(vertices, near)[bad], np.array([0.0, 0.0, 1.0]))
     return normals
 
 
@@ -543,8 +526,6 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     The accuracy is the mesher's: boolean cuts are straight within each triangle, so intersection
     curves are accurate to the leaf meshes' deviation from their surfaces.
     """
-    from .meshdata import Mesh
-
     resolution = check_resolution(resolution)
     root, step = root_bounds(shape, bounds, resolution)
     cache = default_cache if cache is None else (None if cache is False else cache)
@@ -573,6 +554,7 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     face_source, face_sign, keep = _face_sources(out, walk.uses, len(faces))
     genus = int(result.genus()) if len(faces) else 0
     by_faces = {u.source for u in walk.uses.values() if u.source >= 0 and u.mesh.stats.get("square_free")}
+    snapped = _snap_creases(vertices, faces, face_source, walk.sources, max_move=walk.step)
     normals = _output_normals(vertices, faces, face_source, face_sign, walk.sources, by_faces)
     if not keep.all():
         faces = faces[keep]
@@ -595,9 +577,90 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         "bounds": root.tolist(),
         "resolution": resolution,
         "step": walk.step,
+        "crease_vertices_snapped": snapped,
     }
     return Mesh(vertices=vertices, faces=faces, normals=normals, face_source=face_source, sources=walk.sources,
                 stats=stats)
+
+
+def _world_value_gradient(poly, points):
+    """Value and world gradient (N, 3) of a leaf's polynomial at world points."""
+    a_inv, b_inv = _affine_inverse(poly.transform)
+    obj = points @ a_inv.T + b_inv
+    return poly.polynomial.evaluate(obj), _gradient(poly.polynomial, obj) @ a_inv
+
+
+def _snap_creases(vertices, faces, face_source, sources, *, max_move, iterations=4):
+    """Move the vertices where two primitives' surfaces meet onto both surfaces, in place.
+
+    manifold3d cuts one faceted surface with the other, so a crease vertex lies on both meshes but on
+    neither exact surface (off by up to the chordal error), and the crease zigzags at the facet scale.
+    Minimum-norm Gauss-Newton steps on ``(f1, f2) = 0`` move it onto the true intersection curve.
+    A move is kept only where it converged (both ``|f|/|grad f|`` below 1e-9 of ``max_move``) and stayed
+    shorter than ``max_move`` (a grid step) and turned no triangle over; vertices touching a box face
+    or three sources are left.
+
+    Returns
+    -------
+    int
+        How many vertices moved.
+    """
+    if not len(faces):
+        return 0
+    corner_v = faces.ravel()
+    corner_s = np.repeat(face_source.astype(np.int64), 3)
+    pairs = np.unique(np.stack([corner_v, corner_s], axis=1), axis=0)
+    count = np.bincount(pairs[:, 0], minlength=len(vertices))
+    lo = np.full(len(vertices), np.iinfo(np.int64).max)
+    hi = np.full(len(vertices), -2, dtype=np.int64)
+    np.minimum.at(lo, pairs[:, 0], pairs[:, 1])
+    np.maximum.at(hi, pairs[:, 0], pairs[:, 1])
+    crease = np.flatnonzero((count == 2) & (lo >= 0))
+    original = vertices.copy()
+    moved = 0
+    for s1, s2 in np.unique(np.stack([lo[crease], hi[crease]], axis=1), axis=0).tolist():
+        idx = crease[(lo[crease] == s1) & (hi[crease] == s2)]
+        start = vertices[idx]
+        p = start.copy()
+        for _ in range(iterations):
+            f1, g1 = _world_value_gradient(sources[s1], p)
+            f2, g2 = _world_value_gradient(sources[s2], p)
+            a, b, c = (np.einsum("ij,ij->i", u, v) for u, v in ((g1, g1), (g1, g2), (g2, g2)))
+            det = a * c - b * b
+            ok = det > 1e-12 * a * c  # surfaces not tangent there
+            inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+            l1 = (c * f1 - b * f2) * inv
+            l2 = (a * f2 - b * f1) * inv
+            p = p - l1[:, None] * g1 - l2[:, None] * g2
+        f1, g1 = _world_value_gradient(sources[s1], p)
+        f2, g2 = _world_value_gradient(sources[s2], p)
+        tol = 1e-9 * max_move
+        good = ((np.abs(f1) <= tol * np.linalg.norm(g1, axis=1)) & (np.abs(f2) <= tol * np.linalg.norm(g2, axis=1))
+                & (np.linalg.norm(p - start, axis=1) < max_move) & np.isfinite(p).all(axis=1))
+        vertices[idx[good]] = p[good]
+        moved += int(good.sum())
+    if moved:
+        moved -= _undo_flips(vertices, faces, original)
+    return moved
+
+
+def _undo_flips(vertices, faces, original):
+    """Put back moved vertices of triangles that a move turned over (slivers at a crease); returns how many."""
+    def normals(v):
+        t = v[faces]
+        return np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+
+    before = normals(original)
+    undone = np.zeros(len(vertices), bool)
+    for _ in range(4):
+        flipped = np.einsum("ij,ij->i", normals(vertices), before) <= 0
+        back = np.unique(faces[flipped])
+        back = back[(vertices[back] != original[back]).any(axis=1)]
+        if not len(back):
+            break
+        vertices[back] = original[back]
+        undone[back] = True
+    return int(undone.sum())
 
 
 def _face_sources(out, uses, n_faces):

@@ -92,14 +92,62 @@ class Mesh:
 
     def face_normals_at_vertices(self):
         """Area-weighted vertex normals from the triangles, unit length; (0, 0, 1) for isolated vertices."""
-        n = np.zeros((len(self.vertices), 3))
-        if len(self.faces):
+        return _unit_or(area_weighted_normals(self.vertices, self.faces), np.array([0.0, 0.0, 1.0]))
+
+    def corner_normals(self):
+        """Unit normals per triangle corner, shape (F, 3, 3): smooth within a surface, sharp across creases.
+
+        A corner takes its vertex's normal, except at a *crease* vertex, one shared by faces of
+        different sources (where two primitives of a CSG result meet, or a surface meets a cut face on
+        the box): there each corner takes the area-weighted normal of the faces around that vertex that
+        have its own face's source, so neither surface is shaded with the other's normal: the exact
+        gradient of that source there (oriented like those faces), or the faces' area-weighted normal
+        on cut faces and where the gradient vanishes.
+        """
+        out = self.normals[self.faces]
+        if not len(self.faces):
+            return out
+        corner_v = self.faces.ravel()
+        corner_src = np.repeat(self.face_source.astype(np.int64), 3)
+        nv = len(self.vertices)
+        lo = np.full(nv, np.iinfo(np.int64).max)
+        hi = np.full(nv, np.iinfo(np.int64).min)
+        np.minimum.at(lo, corner_v, corner_src)
+        np.maximum.at(hi, corner_v, corner_src)
+        sel = (lo != hi)[corner_v]
+        if sel.any():
             a, b, c = self._corners()
-            fn = np.cross(b - a, c - a)
-            idx = self.faces.ravel()
-            for k in range(3):
-                n[:, k] = np.bincount(idx, weights=np.repeat(fn[:, k], 3), minlength=len(self.vertices))
-        return _unit_or(n, np.array([0.0, 0.0, 1.0]))
+            fn = np.repeat(np.cross(b - a, c - a), 3, axis=0)[sel]
+            _, group = np.unique(np.stack([corner_v[sel], corner_src[sel]], axis=1), axis=0, return_inverse=True)
+            group = group.ravel()
+            acc = _unit_or(np.stack([np.bincount(group, weights=fn[:, k]) for k in range(3)], axis=1),
+                           np.array([0.0, 0.0, 1.0]))[group]
+            flat = out.reshape(-1, 3)
+            flat[sel] = self._oriented_gradients(corner_v[sel], corner_src[sel], acc)
+        return out
+
+    def _oriented_gradients(self, verts, src, fallback):
+        """Unit gradients of ``sources[src]`` at ``vertices[verts]``, turned to agree with ``fallback``
+        (kept where the source is -1, has no gradient, or the gradient vanishes)."""
+        out = fallback.copy()
+        for k in np.unique(src[src >= 0]).tolist():
+            source = self.sources[k] if k < len(self.sources) else None
+            poly = getattr(source, "polynomial", source)
+            if not hasattr(poly, "gradient"):
+                continue
+            rows = np.flatnonzero(src == k)
+            pts = self.vertices[verts[rows]]
+            if hasattr(source, "to_object"):  # a Poly: gradient of f(M^-1 p) is M^-T grad f
+                g = poly.gradient(source.to_object(pts)) @ source.world_to_object[:, :3]
+            else:
+                g = poly.gradient(pts)
+            length = np.linalg.norm(g, axis=1)
+            good = length > 0
+            g = g[good] / length[good, None]
+            flip = np.einsum("ij,ij->i", g, fallback[rows[good]]) < 0
+            g[flip] *= -1
+            out[rows[good]] = g
+        return out
 
     def edges(self):
         """Unique undirected edges, shape (E, 2), smaller index first."""
@@ -264,6 +312,26 @@ class Mesh:
             fh.write(b"polyprims".ljust(80, b" "))
             fh.write(np.uint32(len(self.faces)).tobytes())
             fh.write(rec.tobytes())
+
+
+def area_weighted_normals(vertices, faces):
+    """Per vertex, the sum of the cross products (twice the area vectors) of the faces around it.
+
+    Parameters
+    ----------
+    vertices : ndarray, shape (V, 3)
+    faces : ndarray of int, shape (F, 3)
+
+    Returns
+    -------
+    ndarray, shape (V, 3)
+        Not normalised; zero rows for vertices of no face (see :func:`_unit_or`).
+    """
+    tri = vertices[faces]
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    idx = faces.ravel()
+    return np.stack([np.bincount(idx, weights=np.repeat(fn[:, k], 3), minlength=len(vertices)) for k in range(3)],
+                    axis=1)
 
 
 def _unit_or(vectors, fallback):

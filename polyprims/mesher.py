@@ -49,6 +49,7 @@ rationals (its float64 coefficients are exact rationals). If ``f = c * prod g_i 
 """
 
 from fractions import Fraction
+from math import comb
 from time import perf_counter
 
 import numpy as np
@@ -57,7 +58,7 @@ from . import roots as _roots
 from .errors import PolyprimsError
 from .graphs import connected_components
 from .gridpoly import GridPolynomial
-from .meshdata import Mesh, _unit_or
+from .meshdata import Mesh, _unit_or, area_weighted_normals
 from .polynomial import Polynomial
 
 __all__ = ["mesh_leaf", "grid_axes", "estimate_bytes", "DEFAULT_MAX_BYTES", "DEFAULT_MAX_NODES", "SOLVERS"]
@@ -735,14 +736,7 @@ def _normals_and_errors(mesh, polynomial, affine, sign, on_surface, size):
         mesh.faces = mesh.faces[:, ::-1].copy()
     if need.any():
         faces = mesh.faces[need[mesh.faces].any(axis=1)]
-        v = mesh.vertices[faces]
-        fn = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
-        acc = np.zeros_like(normals)
-        idx = faces.ravel()
-        for k in range(3):
-            acc[:, k] = np.bincount(idx, weights=np.repeat(fn[:, k], 3), minlength=len(normals))
-        normals[need] = acc[need]
-        normals[need] = _unit_or(normals[need], np.array([0.0, 0.0, 1.0]))
+        normals[need] = _unit_or(area_weighted_normals(mesh.vertices, faces)[need], np.array([0.0, 0.0, 1.0]))
     mesh.normals = normals
     return stats
 
@@ -787,8 +781,6 @@ def _bernstein_matrix(n, a, b):
 
     ``a`` and ``b`` may be arrays (S,) (then the result is (S, n+1, n+1)) or scalars ((n+1, n+1)).
     """
-    from math import comb
-
     a = np.asarray(a, dtype=np.float64)
     w = np.asarray(b, dtype=np.float64) - a
     k = np.arange(n + 1)

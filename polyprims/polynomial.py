@@ -27,6 +27,12 @@ MAX_ORDER = 35
 _SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
+def monomial(i, j, k):
+    """The monomial x^i y^j z^k as text: ``'x²yz³'`` for (2, 1, 3), ``''`` for the constant."""
+    return "".join(name + (str(e).translate(_SUPERSCRIPTS) if e > 1 else "")
+                   for name, e in (("x", i), ("y", j), ("z", k)) if e)
+
+
 def term_count(order):
     """Number of coefficients of a POV ``poly`` of this order: (n+1)(n+2)(n+3)/6."""
     return (order + 1) * (order + 2) * (order + 3) // 6
@@ -527,8 +533,7 @@ class Polynomial:
         order = np.lexsort((-exps[:, 2], -exps[:, 1], -exps[:, 0], -exps.sum(axis=1)))
         parts = []
         for (i, j, k), v in zip(exps[order].tolist(), vals[order].tolist()):
-            mono = "".join(name + (str(e).translate(_SUPERSCRIPTS) if e > 1 else "")
-                           for name, e in (("x", i), ("y", j), ("z", k)) if e)
+            mono = monomial(i, j, k)
             mag = f"{abs(v):.{digits}g}"
             text = mono if (mag == "1" and mono) else mag + mono
             sign = "−" if v < 0 else "+"

@@ -240,9 +240,9 @@ def polish(P, row, a, b, pa, pb, *, tol=0.0, compensated=False):
 
     The start is the regula falsi point of the bracket.  Each step keeps the bracket, bisects
     when Newton leaves it or fails to halve the step every two iterations (as ``rtsafe``), and a
-    root stops when the step is below ``max(tol, 2 ulp)``, the bracket is that narrow, ``p`` is
-    exactly 0, or the next Newton error ``|p''/(2p')| step^2`` is predicted below half of that
-    (in the quadratic regime, which saves the confirming iteration).
+    root stops when the step is below ``max(tol, 2 ulp)``, the bracket is that narrow, or ``p``
+    is exactly 0.  (Stopping early on a predicted error ``|p''/(2p')| step^2`` was tried and
+    removed: where ``p''`` happens to vanish it accepts a point that is not a root.)
 
     Parameters
     ----------
@@ -276,14 +276,10 @@ def polish(P, row, a, b, pa, pb, *, tol=0.0, compensated=False):
             break
         if compensated:
             p, dp = comp_horner(Q, x)
-            ddp = np.zeros_like(p)
         else:
             p = Q[0].copy()
             dp = np.zeros_like(p)
-            ddp = np.zeros_like(p)
             for j in range(1, d + 1):
-                ddp *= x
-                ddp += dp
                 dp *= x
                 dp += p
                 p *= x
@@ -293,15 +289,13 @@ def polish(P, row, a, b, pa, pb, *, tol=0.0, compensated=False):
         b = np.where(right, b, x)
         with np.errstate(divide="ignore", invalid="ignore"):
             newton = p / dp
-            # Newton's next error is about |p''/p'| step^2 (ddp holds p''/2)
-            nxt = np.abs(ddp / dp) * newton * newton if not compensated else np.inf
         xn = x - newton
         # rtsafe-style safeguard: bisect when Newton leaves the bracket or does not halve every two steps
         bis = ~((xn > a) & (xn < b)) | (np.abs(newton) > 0.5 * np.abs(dx2))
         xn = np.where(bis, 0.5 * (a + b), xn)
         step = np.abs(xn - x)
         lim = np.maximum(tl, 2 * EPS * np.abs(xn))
-        conv = (p == 0) | (step <= lim) | (b - a <= lim) | (~bis & (nxt <= 0.5 * lim) & (nxt <= 1e-3 * step))
+        conv = (p == 0) | (step <= lim) | (b - a <= lim)
         out[idx] = np.where(p == 0, x, xn)
         dx2, dx1 = dx1, step
         live = ~conv

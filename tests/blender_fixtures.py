@@ -7,16 +7,13 @@ The repository root is itself the add-on package; the child process links it int
 under the name ``polyprims_addon`` and imports it from there, so the add-on's relative imports
 (``operators`` -> ``..polyprims``) resolve exactly as in an installed extension. The prelude defines
 ``addon``, ``core`` (the add-on's own ``polyprims`` core), ``remesh``, ``axes``, ``np`` and ``bpy``,
-and a helper ``ok(result)`` asserting an operator returned ``{'FINISHED'}``.
+a helper ``ok(result)`` asserting an operator returned ``{'FINISHED'}``, ``clear_scene()``, and
+``blender_arrays(obj)`` / ``volume(v, f)`` reading a mesh object's arrays and the volume they enclose.
 """
 
-import os
-import subprocess
-import sys
 import textwrap
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from conftest import ROOT, run_bpy
 
 PRELUDE = f"""
 import os, sys, tempfile
@@ -36,6 +33,20 @@ def ok(result):
 def clear_scene():
     for o in list(bpy.data.objects):
         bpy.data.objects.remove(o)
+
+def blender_arrays(obj):
+    # vertices (V, 3) float64 and triangles (F, 3) in the object's local Blender axes, face sources (F,)
+    me = obj.data
+    v = np.zeros(len(me.vertices) * 3); me.vertices.foreach_get("co", v)
+    f = np.zeros(len(me.polygons) * 3, dtype=np.int32); me.polygons.foreach_get("vertices", f)
+    src = np.zeros(len(me.polygons), dtype=np.int32)
+    if "polyprim_source" in me.attributes:
+        me.attributes["polyprim_source"].data.foreach_get("value", src)
+    return v.reshape(-1, 3), f.reshape(-1, 3), src
+
+def volume(v, f):
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6)
 """
 
 
@@ -46,14 +57,6 @@ def run_addon(code, tmp_path, *, helpers="", timeout=120):
     that silently never ran (swallowed into a helper by indentation) fails the test.
     """
     body = PRELUDE + textwrap.dedent(helpers) + "\n" + textwrap.dedent(code) + "\nprint('BODY DONE')\n"
-    user = tmp_path / "blender_user"
-    user.mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ, BLENDER_USER_RESOURCES=str(user))
-    env.pop("PYTHONPATH", None)
-    proc = subprocess.run([sys.executable, "-c", body], env=env, cwd=tmp_path, capture_output=True, text=True,
-                          timeout=timeout)
-    if proc.returncode != 0:
-        raise AssertionError(f"child process failed with exit status {proc.returncode}\n"
-                             f"--- stdout ---\n{proc.stdout[-6000:]}\n--- stderr ---\n{proc.stderr[-6000:]}")
+    proc = run_bpy(body, user_resources=tmp_path / "blender_user", cwd=tmp_path, timeout=timeout)
     assert proc.stdout.rstrip().endswith("BODY DONE"), proc.stdout[-3000:]
     return proc

@@ -6,7 +6,6 @@ its own ``BLENDER_USER_RESOURCES`` and no state leaks into the core tests that s
 
 from __future__ import annotations
 
-import glob
 import importlib.util
 import os
 import shutil
@@ -25,14 +24,17 @@ def has_bpy() -> bool:
     return importlib.util.find_spec("bpy") is not None
 
 
+def load_build_tool():
+    """``tools/build_extension.py`` as a module (it is a script, not part of a package)."""
+    spec = importlib.util.spec_from_file_location("build_extension", ROOT / "tools" / "build_extension.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def blender_ext_tool() -> Path | None:
     """Path of Blender's ``bl_pkg/cli/blender_ext.py`` inside the installed bpy wheel, or None."""
-    spec = importlib.util.find_spec("bpy")
-    if spec is None or spec.origin is None:
-        return None
-    hits = sorted(glob.glob(os.path.join(os.path.dirname(spec.origin), "*", "scripts", "addons_core", "bl_pkg",
-                                         "cli", "blender_ext.py")))
-    return Path(hits[-1]) if hits else None
+    return load_build_tool().blender_ext_path()
 
 
 def run_python(code: str, *, env: dict | None = None, cwd: Path | None = None, timeout: float = 300,
@@ -57,16 +59,16 @@ def run_python(code: str, *, env: dict | None = None, cwd: Path | None = None, t
     return proc
 
 
-def run_bpy(code: str, *, user_resources: Path, env: dict | None = None, timeout: float = 300,
-            check: bool = True) -> subprocess.CompletedProcess:
+def run_bpy(code: str, *, user_resources: Path, env: dict | None = None, cwd: Path | None = None,
+            timeout: float = 300, check: bool = True) -> subprocess.CompletedProcess:
     """Run ``code`` (which should ``import bpy``) in a fresh process with its own Blender user folder.
 
     ``BLENDER_USER_RESOURCES`` points at ``user_resources`` so that installed extensions and preferences
     never touch the real user's Blender folders.
     """
     user_resources.mkdir(parents=True, exist_ok=True)
-    return run_python(code, env={"BLENDER_USER_RESOURCES": user_resources, **(env or {})}, timeout=timeout,
-                      check=check)
+    return run_python(code, env={"BLENDER_USER_RESOURCES": user_resources, **(env or {})}, cwd=cwd,
+                      timeout=timeout, check=check)
 
 
 @pytest.fixture(scope="session")

@@ -21,19 +21,6 @@ def refused(op, **kwargs):
         return str(exc)
     raise AssertionError(f"operator was not refused: {result}")
 
-def blender_arrays(obj):
-    me = obj.data
-    v = np.zeros(len(me.vertices) * 3); me.vertices.foreach_get("co", v)
-    f = np.zeros(len(me.polygons) * 3, dtype=np.int32); me.polygons.foreach_get("vertices", f)
-    src = np.zeros(len(me.polygons), dtype=np.int32)
-    if "polyprim_source" in me.attributes:
-        me.attributes["polyprim_source"].data.foreach_get("value", src)
-    return v.reshape(-1, 3), f.reshape(-1, 3), src
-
-def volume(v, f):
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6)
-
 def closed(f):
     e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
     _, counts = np.unique(e, axis=0, return_counts=True)

@@ -27,13 +27,9 @@ def counts(*objs):
     return tuple(o.polyprim.remesh_count for o in objs)
 
 def mesh_volume(obj):
-    me = obj.data
-    v = np.zeros(len(me.vertices) * 3); me.vertices.foreach_get("co", v); v = v.reshape(-1, 3)
-    f = np.zeros(len(me.polygons) * 3, dtype=np.int32); me.polygons.foreach_get("vertices", f); f = f.reshape(-1, 3)
+    v, f, _src = blender_arrays(obj)
     w = np.array(obj.matrix_world, dtype=float)
-    v = v @ w[:3, :3].T + w[:3, 3]
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6)
+    return volume(v @ w[:3, :3].T + w[:3, 3], f)
 
 def inside_leaf(obj, pts_world):
     # analytic inside of a leaf (f < 0 within its bounds box), points in Blender world axes

@@ -5,24 +5,18 @@ import pytest
 
 from polyprims import presets
 from polyprims.mesher import mesh_leaf
-from polyprims.polynomial import Polynomial
 
-X = Polynomial.from_terms({(1, 0, 0): 1.0})
-Y = Polynomial.from_terms({(0, 1, 0): 1.0})
-Z = Polynomial.from_terms({(0, 0, 1): 1.0})
-ONE = Polynomial.from_terms({(0, 0, 0): 1.0})
+from mesher_helpers import ONE, X, Y, Z, tight, torus
+from mesher_helpers import check_valid as check_mesh
 
 
-def tight(p):
-    return Polynomial(p.coeffs, max(p.degree, 1))
+def check_valid(m):
+    """``check_mesh`` without the triangle count: manifold3d may collapse many slivers at singular points."""
+    check_mesh(m, min_kept=0.0)
 
 
 def chebyshev7(t):
     return t ** 7 * 64.0 - t ** 5 * 112.0 + t ** 3 * 56.0 - t * 7.0
-
-
-def torus(big, small):
-    return tight((X ** 2 + Y ** 2 + Z ** 2 + ONE * (big ** 2 - small ** 2)) ** 2 - (X ** 2 + Z ** 2) * (4 * big ** 2))
 
 
 def two_spheres(gap):
@@ -41,18 +35,6 @@ CASES = {
     "heart": (presets.get("HEART").polynomial, presets.get("HEART").bounds, (1, 0)),
     "squared_sphere": (tight((X ** 2 + Y ** 2 + Z ** 2 - ONE) ** 2), ((-1.3,) * 3, (1.3,) * 3), (1, 0)),
 }
-
-
-def check_valid(m):
-    assert len(m.faces) > 0
-    assert m.is_closed()
-    assert m.volume() > 0
-    assert np.isfinite(m.vertices).all() and np.isfinite(m.normals).all()
-    assert np.allclose(np.linalg.norm(m.normals, axis=1), 1.0)
-    assert not m.degenerate_faces().any()
-    man = m.to_manifold()
-    assert man.status().name == "NoError"
-    assert man.volume() == pytest.approx(m.volume(), rel=1e-9)
 
 
 @pytest.mark.parametrize("name", list(CASES))

@@ -6,7 +6,6 @@ Blender code runs in fresh processes (see conftest.run_bpy) so that every test s
 from __future__ import annotations
 
 import ast
-import importlib.util
 import subprocess
 import sys
 import textwrap
@@ -15,16 +14,9 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, has_bpy, run_bpy, run_python
+from conftest import ROOT, has_bpy, load_build_tool, run_bpy, run_python
 
 needs_bpy = pytest.mark.skipif(not has_bpy(), reason="the bpy module is not installed")
-
-
-def _load_build_tool():
-    spec = importlib.util.spec_from_file_location("build_extension", ROOT / "tools" / "build_extension.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 # --- manifest ---------------------------------------------------------------------------------------------
@@ -62,7 +54,7 @@ def test_validator_rejects_a_broken_manifest(blender_ext, tmp_path):
 
 
 def test_build_copy_of_manifest_lists_wheels(tmp_path, blender_ext):
-    tool = _load_build_tool()
+    tool = load_build_tool()
     wheels = ["./wheels/scikit_image-0.26.0-cp311-cp311-win_amd64.whl", "./wheels/packaging-26.4-py3-none-any.whl"]
     tool.write_manifest(ROOT / "blender_manifest.toml", tmp_path / "blender_manifest.toml", wheels)
     (tmp_path / "__init__.py").write_text("")
@@ -75,7 +67,7 @@ def test_build_copy_of_manifest_lists_wheels(tmp_path, blender_ext):
 
 
 def test_wheel_selection_drops_numpy_and_duplicate_pure_wheels(tmp_path):
-    tool = _load_build_tool()
+    tool = load_build_tool()
     names = ["numpy-1.26.4-cp311-cp311-win_amd64.whl", "networkx-3.6.1-py3-none-any.whl",
              "networkx-3.7-py3-none-any.whl", "scipy-1.17.1-cp311-cp311-win_amd64.whl",
              "scipy-1.17.1-cp313-cp313-win_amd64.whl"]
@@ -240,7 +232,7 @@ def test_core_meshes_without_the_unbundled_dependencies():
     # `make extension` bundles only the distributions the add-on imports (and their run-time helpers), not
     # scikit-image's whole declared closure: every core module must then import, and meshing work, with the
     # rest of that closure absent.
-    tool = _load_build_tool()
+    tool = load_build_tool()
     absent = sorted(set(tool.IMPORT_TO_DIST) - tool.bundled_import_names()) + ["bpy"]
     code = """
         import sys
@@ -286,7 +278,7 @@ def test_linux_zip_with_bundled_wheels_installs_and_works_alone(installed_extens
     with zipfile.ZipFile(zip_path) as zf:
         wheels = [n for n in zf.namelist() if n.endswith(".whl")]
     assert wheels and not any(n.startswith("wheels/numpy") for n in wheels), wheels
-    tool = _load_build_tool()
+    tool = load_build_tool()
     bundled = tool.bundled_import_names()
     finder = f"BUNDLED = {bundled!r}\nABSENT = {set(tool.IMPORT_TO_DIST) - bundled!r}\n" + textwrap.dedent("""
         import importlib, importlib.machinery

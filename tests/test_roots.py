@@ -108,7 +108,7 @@ def reference(coeffs, lo, hi):
         factors = None
         try:  # square-free inputs converge directly; multiple roots do not (or with a large error): Yun
             fm = [mpmath.mpf(x.numerator) / x.denominator for x in cs[::-1]]
-            zs, err = mpmath.polyroots(fm, maxsteps=200, extraprec=4 * DPS, asc=True, error=True)
+            zs, err = mpmath.polyroots(fm, maxsteps=80, extraprec=4 * DPS, asc=True, error=True)
             zl = zs if isinstance(zs, list) else [zs]
             close = any(abs(u - v) < mpmath.mpf(10) ** -40 for i, u in enumerate(zl) for v in zl[i + 1:])
             if err < mpmath.mpf(10) ** -60 and not close:  # a multiple root can converge too, as a pair
@@ -534,3 +534,26 @@ def test_property_small_integer_polynomials(cs, interval):
     assert count == len(ref) and list(mult) == [m for _, m in ref]
     xs = np.array([float(x) for x, _ in ref])
     assert np.all(np.abs(roots - xs) <= 8 * EPS * np.maximum(1.0, np.abs(roots)))
+
+
+def test_small_integer_batch_against_mpmath():
+    # sparse small-integer rows: zero coefficients, roots at 0 / +-1 / ends, multiple roots, zero rows
+    rng = np.random.default_rng(77)
+    c = rng.integers(-3, 4, (60, 9)).astype(np.float64)
+    c[rng.random(c.shape) < 0.3] = 0
+    c[0] = [3, -3, -1, -3, -1, 0, 0, -2, -1]  # regression: p'' = 0 at the first Newton point fooled a stop rule
+    for lo, hi in ((0.0, 1.0), (-1.0, 1.0), (0.5, 2.0)):
+        refs = [reference(row, lo, hi) for row in c]
+        for method in ("sturm", "closed"):
+            roots, offsets, mult = R.real_roots(c, lo, hi, method=method, return_multiplicity=True)
+            count = R.count_roots(c, lo, hi)
+            for m in range(len(c)):
+                ref = refs[m]
+                if ref is None:
+                    assert count[m] == -1 and offsets[m] == offsets[m + 1]
+                    continue
+                xs = np.array([float(x) for x, _ in ref])
+                got = roots[offsets[m]:offsets[m + 1]]
+                assert count[m] == len(ref) and got.size == len(ref), (m, c[m], got, ref)
+                assert list(mult[offsets[m]:offsets[m + 1]]) == [k for _, k in ref]
+                assert np.all(np.abs(got - xs) <= 8 * EPS * np.maximum(1.0, np.abs(xs)))

@@ -122,16 +122,25 @@ def bundled_import_names() -> set[str]:
     return {name for name, dist in IMPORT_TO_DIST.items() if dist in dists}
 
 
-def find_blender_ext() -> Path:
-    """Return the path of Blender's ``blender_ext.py`` inside the installed bpy wheel (bpy is not imported)."""
+def blender_ext_path() -> Path | None:
+    """Path of Blender's ``blender_ext.py`` inside the installed bpy wheel, or None (bpy is not imported)."""
     spec = importlib.util.find_spec("bpy")
     if spec is None or spec.origin is None:
-        raise SystemExit("build_extension: the bpy module is not installed in this Python (run `make venv`)")
+        return None
     hits = sorted(glob.glob(os.path.join(os.path.dirname(spec.origin), "*", "scripts", "addons_core", "bl_pkg",
                                          "cli", "blender_ext.py")))
-    if not hits:
+    return Path(hits[-1]) if hits else None
+
+
+def find_blender_ext() -> Path:
+    """Return :func:`blender_ext_path`, or exit with a message saying what is missing."""
+    tool = blender_ext_path()
+    if tool is None:
+        spec = importlib.util.find_spec("bpy")
+        if spec is None or spec.origin is None:
+            raise SystemExit("build_extension: the bpy module is not installed in this Python (run `make venv`)")
         raise SystemExit(f"build_extension: no bl_pkg/cli/blender_ext.py below {os.path.dirname(spec.origin)}")
-    return Path(hits[-1])
+    return tool
 
 
 def _dist_name(wheel: str) -> str:

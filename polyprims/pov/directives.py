@@ -486,19 +486,22 @@ class DirectiveEngine:
             frame.pos += 1
             self._last = None
 
+    def _raw_peek(self):
+        """The next token, looking without running directives; None at the end of the current frame."""
+        if self.pushback:
+            return self.pushback[-1]
+        frame = self.frames[-1]
+        return frame.tokens[frame.pos] if frame.pos < frame.end else None
+
     def _raw_next_is_id(self, name):
         """True if the next token is the identifier ``name``, looking without running directives."""
-        if self.pushback:
-            return self.pushback[-1].is_id(name)
-        frame = self.frames[-1]
-        return frame.pos < frame.end and frame.tokens[frame.pos].is_id(name)
+        t = self._raw_peek()
+        return t is not None and t.is_id(name)
 
     def _raw_next_is_sym(self, symbol):
         """True if the next token is ``symbol``, looking without running directives."""
-        if self.pushback:
-            return self.pushback[-1].is_sym(symbol)
-        frame = self.frames[-1]
-        return frame.pos < frame.end and frame.tokens[frame.pos].is_sym(symbol)
+        t = self._raw_peek()
+        return t is not None and t.is_sym(symbol)
 
     def _d_local(self, tok):
         self._d_declare(tok, local=True)

@@ -302,18 +302,22 @@ class ExpressionParser:
             self.error("unexpected end of file in an expression", t)
         self.error(f"expected an expression, found {t.describe()}", t)
 
-    def _vector_literal(self, open_tok):
+    def float_list(self, open_tok, unterminated):
+        """Floats up to and including the closing ``>`` (commas optional); ``unterminated`` is the EOF error."""
         values = []
         while True:
             t = self.peek()
             if t.is_sym(">"):
                 self.tok()
-                break
+                return values
             if t.kind == EOF:
-                self.error("unterminated vector '<'", open_tok)
+                self.error(unterminated, open_tok)
             values.append(self.parse_float())
             if self.peek().is_sym(","):
                 self.tok()
+
+    def _vector_literal(self, open_tok):
+        values = self.float_list(open_tok, "unterminated vector '<'")
         if not 2 <= len(values) <= 5:
             self.error(f"a vector needs 2 to 5 components, found {len(values)}", open_tok)
         return np.array(values, dtype=np.float64)

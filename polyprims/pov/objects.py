@@ -104,17 +104,7 @@ class ObjectParser:
 
     def _coefficients(self, what, count):
         open_tok = self.expect_sym("<")
-        values = []
-        while True:
-            t = self.peek()
-            if t.is_sym(">"):
-                self.tok()
-                break
-            if t.kind == EOF:
-                self.error(f"unterminated coefficient list of {what}", open_tok)
-            values.append(self.parse_float())
-            if self.peek().is_sym(","):
-                self.tok()
+        values = self.float_list(open_tok, f"unterminated coefficient list of {what}")
         if len(values) != count:
             self.error(f"{what} needs {count} coefficients, found {len(values)}", open_tok)
         return self._finite(values, open_tok)

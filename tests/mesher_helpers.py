@@ -1,0 +1,61 @@
+"""Polynomials and mesh checks shared by the mesher tests: analytic surfaces, validity and surface error."""
+
+import numpy as np
+import pytest
+
+from polyprims.polynomial import Polynomial
+from polyprims.shapes import Poly
+
+X = Polynomial.from_terms({(1, 0, 0): 1.0})
+Y = Polynomial.from_terms({(0, 1, 0): 1.0})
+Z = Polynomial.from_terms({(0, 0, 1): 1.0})
+ONE = Polynomial.from_terms({(0, 0, 0): 1.0})
+
+
+def tight(p):
+    """``p`` with its declared order lowered to its true degree (at least 1)."""
+    return Polynomial(p.coeffs, max(p.degree, 1))
+
+
+def sphere(r=1.0, c=(0.0, 0.0, 0.0)):
+    return tight((X - ONE * c[0]) ** 2 + (Y - ONE * c[1]) ** 2 + (Z - ONE * c[2]) ** 2 - ONE * (r * r))
+
+
+def torus(big=1.0, small=0.3):
+    """POV's torus: around the y axis."""
+    return tight((X ** 2 + Y ** 2 + Z ** 2 + ONE * (big ** 2 - small ** 2)) ** 2 - (X ** 2 + Z ** 2) * (4 * big ** 2))
+
+
+def box(h):
+    """The cube [-h, h]³ as bounds."""
+    return ((-h, -h, -h), (h, h, h))
+
+
+def check_valid(m, *, min_kept=0.99):
+    """Closed, outward, manifold3d-valid, no NaN, no degenerate triangle.
+
+    manifold3d may collapse a few slivers within its tolerance: at least the fraction ``min_kept`` of the
+    faces must survive (at singular points it may collapse many, so the hard cases pass 0).
+    """
+    assert len(m.faces) > 0
+    assert m.is_closed()
+    assert m.volume() > 0
+    assert np.isfinite(m.vertices).all() and np.isfinite(m.normals).all()
+    assert np.allclose(np.linalg.norm(m.normals, axis=1), 1.0)
+    assert not m.degenerate_faces().any()
+    man = m.to_manifold()
+    assert man.status().name == "NoError"
+    assert man.num_tri() >= min_kept * len(m.faces)
+    assert man.volume() == pytest.approx(m.volume(), rel=1e-9)
+
+
+def surface_error(poly, m):
+    """max |f| / |grad f| over surface vertices (not on the box), world units."""
+    on = np.ones(len(m.vertices), bool)
+    on[np.unique(m.faces[m.face_source < 0].ravel())] = False
+    pts = m.vertices[on]
+    if isinstance(poly, Poly):
+        value, grad = poly.evaluate(pts), poly.world_polynomial().gradient(pts)
+    else:
+        value, grad = poly.evaluate(pts), poly.gradient(pts)
+    return np.max(np.abs(value) / np.linalg.norm(grad, axis=1))

@@ -1,0 +1,71 @@
+"""Creases of meshes: sharp corner normals, and CSG crease vertices moved onto both exact surfaces."""
+
+import numpy as np
+
+import polyprims
+from polyprims import CSG, Poly
+
+
+def sphere(radius=1.0):
+    return Poly.from_pov("quadric", [1, 1, 1, 0, 0, 0, 0, 0, 0, -radius * radius])
+
+
+def test_cut_sphere_caps_are_flat_and_the_surface_stays_smooth():
+    m = polyprims.mesh(sphere(), bounds=((-1.2, -1.2, -1.2), (1.2, 1.2, 0.5)), resolution=40)
+    corners = m.corner_normals()
+    assert corners.shape == (len(m.faces), 3, 3)
+    np.testing.assert_allclose(np.linalg.norm(corners, axis=2), 1.0, atol=1e-12)
+    cap = m.face_source == -1
+    assert cap.any() and (~cap).any()
+    # Every corner of a cap face on z = 0.5 has the cap's own normal, crease corners included.
+    np.testing.assert_allclose(corners[cap], np.broadcast_to([0.0, 0.0, 1.0], corners[cap].shape), atol=1e-9)
+    # Surface corners: within a few degrees of the exact radial normal, also on the crease.
+    surf = corners[~cap].reshape(-1, 3)
+    pos = m.vertices[m.faces[~cap].ravel()]
+    radial = pos / np.linalg.norm(pos, axis=1, keepdims=True)
+    assert np.einsum("ij,ij->i", surf, radial).min() > 0.99
+
+
+def test_csg_crease_corners_take_their_own_surface():
+    big, small = sphere(), sphere(0.7).translated([0, 0, 0.9])
+    m = polyprims.mesh(CSG("difference", [big, small]), bounds=((-1.2, -1.2, -1.2), (1.2, 1.2, 1.2)), resolution=48)
+    corners = m.corner_normals()
+    src = np.repeat(m.face_source[:, None], 3, axis=1)
+    seen = np.zeros((len(m.vertices), 2), bool)
+    for k in range(2):
+        seen[np.unique(m.faces[m.face_source == k]), k] = True
+    crease = seen.all(axis=1)[m.faces]
+    assert crease.sum() > 50
+    pos = m.vertices[m.faces]
+    # Which source is which: the big sphere's faces lie at radius 1.
+    k_big = int(np.argmin([abs(np.linalg.norm(pos[src == k], axis=1).mean() - 1.0) for k in range(2)]))
+    outward_big = pos / np.linalg.norm(pos, axis=2, keepdims=True)
+    centred = pos - [0, 0, 0.9]
+    into_small = -centred / np.linalg.norm(centred, axis=2, keepdims=True)  # subtracted: normal points into it
+    expected = np.where((src == k_big)[..., None], outward_big, into_small)
+    dots = np.einsum("fck,fck->fc", corners, expected)[crease]
+    assert dots.min() > 0.97
+    # A single normal per vertex could not do this: the two surfaces meet at a sharp angle.
+    assert np.einsum("fck,fck->fc", outward_big, into_small)[crease].max() < 0.9
+
+
+def test_csg_crease_vertices_lie_on_both_surfaces():
+    big, small = sphere(), sphere(0.7).translated([0, 0, 0.9])
+    m = polyprims.mesh(CSG("difference", [big, small]), bounds=((-1.2, -1.2, -1.2), (1.2, 1.2, 1.2)), resolution=48)
+    seen = np.zeros((len(m.vertices), 2), bool)
+    for k in range(2):
+        seen[np.unique(m.faces[m.face_source == k]), k] = True
+    p = m.vertices[seen.all(axis=1)]
+    # On the unit sphere and on the sphere of radius 0.7 about (0, 0, 0.9), to rounding.
+    exact = (np.abs(np.linalg.norm(p, axis=1) - 1.0) < 1e-12) & (np.abs(np.linalg.norm(p - [0, 0, 0.9], axis=1) - 0.7)
+                                                                  < 1e-12)
+    assert len(p) > 50 and exact.sum() == m.stats["crease_vertices_snapped"] >= 0.9 * len(p)
+    # No triangle turned over: every face still faces out of the solid.
+    tri = m.vertices[m.faces]
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    centre = tri.mean(axis=1)
+    k_big = int(np.argmin([abs(np.linalg.norm(centre[m.face_source == k], axis=1).mean() - 1.0) for k in range(2)]))
+    on_big = m.face_source == k_big
+    outward = np.where(on_big[:, None], centre, [0, 0, 0.9] - centre)
+    assert (np.einsum("ij,ij->i", fn, outward) > 0).all()
+    assert m.to_manifold().status().name == "NoError" and m.is_closed()
