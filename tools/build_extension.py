@@ -33,7 +33,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 #: Blender platform -> pip ``--platform`` tags, listed in full (pip does not expand them to older tags).
-#: Linux: Blender 4.2+ needs glibc 2.28. macOS: scipy's arm64 wheels need macOS 12, so the arm64 zip does too.
+#: Linux: Blender 4.2+ needs glibc 2.28; macOS: the newest tags first, then older ones.
 PLATFORMS = {
     "linux-x64": [f"manylinux_2_{minor}_x86_64" for minor in range(28, 16, -1)] + ["manylinux2014_x86_64"],
     "windows-x64": ["win_amd64"],
@@ -143,12 +143,12 @@ def find_blender_ext() -> Path:
     return tool
 
 
-def _dist_name(wheel: str) -> str:
-    return re.sub(r"[-_.]+", "_", os.path.basename(wheel).split("-")[0]).lower()
-
-
 def _normalise(name: str) -> str:
     return re.sub(r"[-_.]+", "_", name).lower()
+
+
+def _dist_name(wheel: str) -> str:
+    return _normalise(os.path.basename(wheel).split("-")[0])
 
 
 def _pins(requirements: Path) -> dict[str, str]:
