@@ -11,20 +11,16 @@ from .properties import FIXED_ORDER, KIND_ITEMS
 ADD_KINDS = [item for item in KIND_ITEMS if item[0] != "CSG"]
 
 
-def _preset_items(self, context):
-    items = [("NONE", "None", "Use the kind's default polynomial")]
-    items += [(p.name, p.label, p.description) for p in preset_lib.presets().values()]
-    return [(*item, n) for n, item in enumerate(items)]
-
-
 _PRESET_ITEMS = None
 
 
 def preset_items(self, context):
-    """Enum items of the presets (kept alive in a module global, as Blender requires)."""
+    """Enum items of the presets (built once and kept alive in a module global, as Blender requires)."""
     global _PRESET_ITEMS
     if _PRESET_ITEMS is None:
-        _PRESET_ITEMS = _preset_items(self, context)
+        items = [("NONE", "None", "Use the kind's default polynomial")]
+        items += [(p.name, p.label, p.description) for p in preset_lib.presets().values()]
+        _PRESET_ITEMS = [(*item, n) for n, item in enumerate(items)]
     return _PRESET_ITEMS
 
 

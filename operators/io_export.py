@@ -24,8 +24,6 @@ from ..polyprims import transforms
 from ..polyprims.errors import PolyprimsError
 from . import axes, remesh
 
-OPS = {"UNION": "union", "INTERSECT": "intersection", "DIFFERENCE": "difference", "MERGE": "merge"}
-
 
 def sdl_name(name, taken):
     """An SDL identifier for ``name``: word characters only, not starting with a digit, not all lowercase
@@ -103,7 +101,7 @@ def export_text(objects):
             ops = remesh.operand_objects(obj)
             if not ops:
                 raise remesh.MeshingError(f"{obj.name}: a boolean result without operands cannot be exported")
-            body = [OPS[pg.operation] + " {"] + [f"  object {{ {names[o]} }}" for o in ops]
+            body = [remesh.OPS[pg.operation] + " {"] + [f"  object {{ {names[o]} }}" for o in ops]
             pigment = pigment_of(obj)
             if pigment is not None:
                 body.append(f"  pigment {{ color rgbft {_vec(pigment)} }}")

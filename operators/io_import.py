@@ -35,7 +35,7 @@ POV_INCLUDE_DIRS = ("/usr/share/povray-3.7/include", "/usr/share/povray/include"
 DEFAULT_HALF_SIZE = 2.0
 KINDS = {"poly": "POLY", "cubic": "CUBIC", "quartic": "QUARTIC", "quadric": "QUADRIC", "plane": "PLANE",
          "polynomial": "POLY"}
-CSG_OPS = {"union": "UNION", "intersection": "INTERSECT", "difference": "DIFFERENCE", "merge": "MERGE"}
+CSG_OPS = {op: name for name, op in remesh.OPS.items()}   # core operation -> Blender enum
 
 
 # ---------------------------------------------------------------------------------------------- boxes
@@ -268,8 +268,9 @@ def build(context, plan, *, resolution, collection=None):
     try:
         with remesh.paused():
             _create(context, plan, objects, created, materials, collection, resolution)
-            for obj in remesh.polyprim_objects():
-                if obj in created:
+            new = set(created)
+            for obj in remesh.polyprim_objects():   # leaves first, then boolean results
+                if obj in new:
                     remesh.remesh_object(obj, reason="import")
     except Exception:
         for obj in created:

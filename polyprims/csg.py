@@ -49,6 +49,7 @@ import numpy as np
 from .errors import PolyprimsError
 from .leafcache import default_cache
 from .meshdata import Mesh, _unit_or, area_weighted_normals
+from .shapes import CSG, Poly
 
 _OK = manifold3d.Error.NoError
 _PAD_STEPS = 2.0  # finite bounds are padded by this many grid steps
@@ -299,8 +300,6 @@ class _Walk:
 
         ``limit`` is the root box cut down by the (padded) finite bounds on the path from the root.
         """
-        from .shapes import CSG, Poly
-
         label = f"{path} ({_label(shape)})"
         world = shape if np.array_equal(matrix, np.eye(4)) else shape.transformed(matrix)
         fb = world.finite_bounds()

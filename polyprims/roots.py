@@ -32,7 +32,8 @@ Pipeline (all vectorised over rows; loops run over degree or iterations only):
 6. Optional *closed form* for degrees 2..4 (``method="closed"``, :mod:`polyprims.closed_form`)
    with an accuracy check that sends ill-conditioned rows to the Sturm path.  In this NumPy
    implementation it is *not* faster than the Sturm path on [0, 1] (complex arithmetic for all
-   n roots against Sturm work only where roots are); it is offered for POV-Ray parity.
+   n roots, where Sturm works only where roots are) and only ~20 % faster on [-2, 2], where
+   most rows have roots; it is offered for POV-Ray parity.
 
 Accuracy: thanks to the compensated final step, a simple root is accurate to about
 ``eps * (1 + eps * cond)`` with ``cond = sum_j |a_j| |x|^j / |x p'(x)|``: the largest error
@@ -50,11 +51,12 @@ coefficients when a true multiple root is meant.
 
 Speed (``bench/bench_roots.py``, 100k N(0, 1) rows, measured side by side with companion
 matrix + batched ``np.linalg.eigvals`` + real-root selection; see ``bench/results/roots.md``):
-``real_roots`` took 0.3..0.4x of that baseline's time on [0, 1] and 0.7..0.9x on [-2, 2] for
-degrees 4 and 7; ``count_roots`` 0.2..0.3x.  Surfaces that make *every* line degenerate, such as
-a squared sphere, send all lines that meet them to the exact path (0.1..0.5 ms a row; 0.13 ms
-a row on average over grid lines through a box around a squared sphere), and so do rows of high
-degree with clustered roots (milliseconds a row at degree 20..35).
+``real_roots`` took 0.35..0.5x of that baseline's time on [0, 1] and 0.8..1.1x on [-2, 2] for
+degrees 4 and 7 (zero count errors, max root error 9e-16); ``count_roots`` 0.2..0.25x.
+Surfaces that make *every* line degenerate, such as a squared sphere, send all lines that meet
+them to the exact path (0.1..0.5 ms a row; 0.13 ms a row on average over grid lines through a
+box around a squared sphere), and so do rows of high degree with clustered roots (milliseconds
+a row at degree 20..35).
 """
 
 import numpy as np
@@ -159,7 +161,8 @@ def count_roots(coeffs, lo, hi, *, method="sturm"):
     -------
     (M,) int64
         Distinct roots in [lo, hi] (a multiple root counts once); **-1 for the zero polynomial**
-        (every t is a root).  Rows the float64 Sturm count cannot decide are counted exactly.
+        (every t is a root).  Rows the float64 Sturm count flags are counted by the certified
+        Bernstein tier, and what that cannot decide exactly (python-flint).
 
     Notes
     -----
