@@ -198,10 +198,6 @@ class PolyprimSettings(bpy.types.PropertyGroup):
                             description="Grid nodes along the longest side of the bounds")
     sturm: BoolProperty(name="Sturm", default=False, update=_setting_update,
                         description="Use the slower, exact Sturm root isolation (POV's sturm keyword)")
-    tolerance: FloatProperty(name="Tolerance", min=0.0, max=1.0, default=0.0, precision=8, step=0.0001,
-                             update=_setting_update,
-                             description="Root tolerance, passed to the core as tol= when its mesher accepts it "
-                                         "(0: automatic; the current mesher places roots to float64 precision)")
     refine: EnumProperty(name="Refine", items=REFINE_ITEMS, default="AUTO", update=_setting_update)
     inverse: BoolProperty(name="Inverse", default=False, update=_tag,
                           description="Swap inside and outside (POV's inverse keyword)")
@@ -299,7 +295,7 @@ class PolyprimSettings(bpy.types.PropertyGroup):
     def settings_key(self):
         """Bytes identifying everything the mesh of this leaf depends on (not its transform)."""
         parts = [self.kind, str(self.order), repr(self.coefficients), repr(tuple(self.bounds_min)),
-                 repr(tuple(self.bounds_max)), str(self.resolution), str(self.sturm), repr(self.tolerance),
+                 repr(tuple(self.bounds_max)), str(self.resolution), str(self.sturm),
                  self.refine, str(self.inverse)]
         return hashlib.sha1("|".join(parts).encode()).hexdigest()
 

@@ -12,7 +12,6 @@ mesh, and remeshes only the objects whose hash changed. Heavy objects are meshed
 thread polled by a timer (``object.polyprim_remesh`` shows progress and Esc cancels).
 """
 
-import functools
 import hashlib
 import threading
 import time
@@ -136,12 +135,16 @@ def solid_shape(obj, frame, *, _depth=0):
 
 
 def boolean_shape(obj, *, _depth=0):
-    """``(CSG of the operands' solids, its box or None)`` of a boolean result, in its own POV axes."""
+    """``(CSG of the operands' solids, its box)`` of a boolean result, in its own POV axes."""
     parts = [solid_shape(o, obj, _depth=_depth) for o in operand_objects(obj)]
     if not parts:
         raise MeshingError(f"{obj.name}: a boolean result needs at least one operand")
     shape = core.CSG(OPS[obj.polyprim.operation], [p for p, _ in parts])
-    return shape, combine_bounds(obj.polyprim.operation, [b for _, b in parts])
+    bounds = combine_bounds(obj.polyprim.operation, [b for _, b in parts])
+    if bounds is None:
+        raise MeshingError(f"{obj.name}: the operands' bounds do not overlap, so the {OPS[obj.polyprim.operation]} "
+                           "is empty; move the operands or enlarge their bounds")
+    return shape, bounds
 
 
 def transform_bounds(bounds, matrix):
@@ -185,21 +188,8 @@ def mesh_job(obj):
 
 
 def mesh_options(pg):
-    """Mesher options for ``polyprims.mesh`` from the settings (only those the core's mesher accepts)."""
-    opts = {"solver": "sturm" if pg.sturm else "auto", "refine": "off" if pg.refine == "OFF" else "auto"}
-    if pg.tolerance > 0:
-        opts["tol"] = float(pg.tolerance)
-    return {k: v for k, v in opts.items() if k in _mesher_options()}
-
-
-@functools.cache
-def _mesher_options():
-    """Keyword names ``mesh_leaf`` accepts (read once: ``inspect.signature`` is not free)."""
-    import inspect
-
-    from ..polyprims import mesher
-
-    return set(inspect.signature(mesher.mesh_leaf).parameters)
+    """Mesher options for ``polyprims.mesh`` from the settings."""
+    return {"solver": "sturm" if pg.sturm else "auto", "refine": "off" if pg.refine == "OFF" else "auto"}
 
 
 def run_core(shape, bounds, resolution, options):

@@ -156,3 +156,21 @@ def test_boolean_operations_volumes(tmp_path):
         for o in (a, b, r):
             bpy.data.objects.remove(o)
     """, tmp_path, helpers=HELPERS)
+
+
+def test_disjoint_intersection_is_reported_not_crashed(tmp_path):
+    run_addon("""
+    clear_scene()
+    a = add("SPHERE")
+    b = add("SPHERE", location=(10, 0, 0))
+    select(a, b, active=a)
+    try:
+        bpy.ops.object.polyprim_boolean(operation="INTERSECT")
+    except RuntimeError as exc:  # headless Blender raises an operator's error report
+        assert "bounds do not overlap, so the intersection is empty" in str(exc), exc
+    else:
+        raise AssertionError("a disjoint intersection was not reported")
+    # Nothing half-made: the two operands are still there, visible, and no result object was left.
+    assert {o.name for o in bpy.data.objects} == {a.name, b.name}
+    assert not a.hide_get() and not b.hide_get()
+    """, tmp_path, helpers=HELPERS)

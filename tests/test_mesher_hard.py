@@ -52,10 +52,32 @@ def test_hard_surface_is_a_valid_manifold_on_the_surface(name):
 
 def test_singular_points_on_nodes_do_not_pinch():
     # Cayley's nodes (1, 1, 1) ... are grid nodes here (step 1/15): the vertices there are kept apart
-    m = mesh_leaf(presets.get("CAYLEY").polynomial, ((-2.0,) * 3, (2.0,) * 3), 61, refine="off")
+    cayley = presets.get("CAYLEY").polynomial
+    m = mesh_leaf(cayley, ((-2.0,) * 3, (2.0,) * 3), 61, refine="off")
     check_valid(m)
-    assert m.stats["nudged_vertices"] > 0
     assert m.components() == 5 and m.genus() == 0
+    # Whether welding at those nodes would pinch depends on the triangulation scikit-image returns,
+    # which differs between the 3.11 and 3.13 environments; test_weld_nudges_apart_what_would_pinch
+    # checks the nudging itself.
+
+
+def test_weld_nudges_apart_what_would_pinch():
+    from polyprims.mesher import _weld
+
+    # Two closed tetrahedra whose apexes (vertices 0 and 4) sit on the same grid node (key 0).
+    tet = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    verts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1],
+                      [0, 0, 0], [-1, 0, 0], [0, -1, 0], [0, 0, -1]], dtype=float)
+    faces = np.concatenate([tet, tet + 4])
+    keys = np.array([0, 11, 12, 13, 0, 15, 16, 17])
+    nudge = np.zeros((8, 3))
+    nudge[0], nudge[4] = [0.1, 0.1, 0.1], [-0.1, -0.1, -0.1]
+    v, f, _, nudged = _weld(verts, faces, keys, np.zeros(8, np.int8), nudge, 1)
+    assert nudged == 2 and len(v) == 8 and len(f) == 8
+    assert not np.array_equal(v[f[0, 0]], v[f[4, 0]])
+    # Without a pinch the shared node is merged: one tetrahedron's apex twice is one vertex.
+    v1, f1, _, nudged1 = _weld(verts[:4], tet, keys[:4], np.zeros(4, np.int8), nudge[:4], 1)
+    assert nudged1 == 0 and len(v1) == 4
 
 
 def test_thin_torus_auto_refines_to_one_part_of_genus_one():
