@@ -241,16 +241,19 @@ def write_mesh(obj, m):
     -----
     Arrays go in through generic attributes (``position``, ``.corner_vert``), a memory copy, rather
     than ``MeshVertex.co`` collections. The normals are the core's gradient normals per corner
-    (``Mesh.corner_normals``: sharp where two surfaces or a surface and a cut face meet), written as
-    Blender's free custom normals (a float vector ``custom_normal`` attribute on corners, Blender
-    4.5+), or through ``normals_split_custom_set`` on older versions. Blender keeps positions and
-    normals in float32.
+    (``Mesh.corner_normals``: sharp where two surfaces or a surface and a cut face meet; per vertex
+    when the mesh has no such crease), written as Blender's free custom normals (a float vector
+    ``custom_normal`` attribute, Blender 4.5+), or through ``normals_split_custom_set`` on older
+    versions. Blender keeps positions and normals in float32.
     """
     me = obj.data
     verts = axes.pov_to_blender_points(m.vertices).astype(np.float32)
     faces = axes.pov_to_blender_faces(m.faces).astype(np.int32)
-    # Corner order follows the reversed winding of pov_to_blender_faces.
-    normals = axes.pov_to_blender_points(m.corner_normals()[:, ::-1].reshape(-1, 3)).astype(np.float32)
+    # Per corner only where surfaces meet at creases (cheaper per vertex otherwise); corner order follows
+    # the reversed winding of pov_to_blender_faces.
+    domain = "CORNER" if m.crease_vertices().any() else "POINT"
+    normals = m.corner_normals()[:, ::-1].reshape(-1, 3) if domain == "CORNER" else m.normals
+    normals = axes.pov_to_blender_points(normals).astype(np.float32)
     n_v, n_f = len(verts), len(faces)
     me.clear_geometry()
     me.vertices.add(n_v)
@@ -265,8 +268,11 @@ def write_mesh(obj, m):
     if n_f:
         me.shade_smooth()
         if not _set_attribute(me, "custom_normal", normals.ravel(), key="vector", data_type="FLOAT_VECTOR",
-                              domain="CORNER"):
-            me.normals_split_custom_set(normals)
+                              domain=domain):
+            if domain == "CORNER":
+                me.normals_split_custom_set(normals)
+            else:
+                me.normals_split_custom_set_from_vertices(normals)
         _set_attribute(me, "polyprim_source", np.asarray(m.face_source, dtype=np.int32), key="value",
                        data_type="INT", domain="FACE")
     me.update()

@@ -359,10 +359,16 @@ def _combine(op, parts):
 
 
 def _inside(man, box):
+    """True when the manifold's bounding box (which may be larger than the manifold) lies in the box."""
     if man.is_empty():
         return True
     bb = np.array(man.bounding_box(), dtype=np.float64).reshape(2, 3)
     return bool(np.all(bb[0] >= box[0]) and np.all(bb[1] <= box[1]))
+
+
+def _within(points, box):
+    """True when every point (N, 3) lies in the box (2, 3)."""
+    return not len(points) or bool(np.all(points.min(axis=0) >= box[0]) and np.all(points.max(axis=0) <= box[1]))
 
 
 def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=()):
@@ -536,10 +542,14 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     else:
         result = walk.solid(shape, np.eye(4), root, clip=False, path="root")
     try:
-        if not _inside(result, root):
-            result = result ^ walk.box_solid(root)
         status = result.status()
         out = result.to_mesh64()
+        # manifold3d's bounding_box() of a lazy boolean can be larger than the result, so the extent is
+        # read off the vertices: the trim by the root box runs only where something really sticks out.
+        if status == _OK and not _within(np.asarray(out.vert_properties)[:, :3], root):
+            result = result ^ walk.box_solid(root)
+            status = result.status()
+            out = result.to_mesh64()
     except RuntimeError as exc:  # manifold3d's C++ errors arrive as RuntimeError
         walk.messages.append(f"manifold3d raised {exc}; empty result")
         status, result = manifold3d.Error.InvalidConstruction, manifold3d.Manifold()
@@ -608,13 +618,13 @@ def _snap_creases(vertices, faces, face_source, sources, *, max_move, iterations
         return 0
     corner_v = faces.ravel()
     corner_s = np.repeat(face_source.astype(np.int64), 3)
-    pairs = np.unique(np.stack([corner_v, corner_s], axis=1), axis=0)
-    count = np.bincount(pairs[:, 0], minlength=len(vertices))
     lo = np.full(len(vertices), np.iinfo(np.int64).max)
     hi = np.full(len(vertices), -2, dtype=np.int64)
-    np.minimum.at(lo, pairs[:, 0], pairs[:, 1])
-    np.maximum.at(hi, pairs[:, 0], pairs[:, 1])
-    crease = np.flatnonzero((count == 2) & (lo >= 0))
+    np.minimum.at(lo, corner_v, corner_s)
+    np.maximum.at(hi, corner_v, corner_s)
+    third = np.bincount(corner_v, weights=(corner_s != lo[corner_v]) & (corner_s != hi[corner_v]),
+                        minlength=len(vertices)) > 0   # a corner of a third source
+    crease = np.flatnonzero((lo != hi) & (lo >= 0) & ~third)
     original = vertices.copy()
     moved = 0
     for s1, s2 in np.unique(np.stack([lo[crease], hi[crease]], axis=1), axis=0).tolist():
@@ -645,15 +655,18 @@ def _snap_creases(vertices, faces, face_source, sources, *, max_move, iterations
 
 def _undo_flips(vertices, faces, original):
     """Put back moved vertices of triangles that a move turned over (slivers at a crease); returns how many."""
+    moved = (vertices != original).any(axis=1)
+    near = faces[moved[faces].any(axis=1)]      # only triangles with a moved corner can have turned over
+
     def normals(v):
-        t = v[faces]
+        t = v[near]
         return np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
 
     before = normals(original)
     undone = np.zeros(len(vertices), bool)
     for _ in range(4):
         flipped = np.einsum("ij,ij->i", normals(vertices), before) <= 0
-        back = np.unique(faces[flipped])
+        back = np.unique(near[flipped])
         back = back[(vertices[back] != original[back]).any(axis=1)]
         if not len(back):
             break

@@ -94,6 +94,19 @@ class Mesh:
         """Area-weighted vertex normals from the triangles, unit length; (0, 0, 1) for isolated vertices."""
         return _unit_or(area_weighted_normals(self.vertices, self.faces), np.array([0.0, 0.0, 1.0]))
 
+    def crease_vertices(self):
+        """(V,) bool: vertices shared by faces of different sources (see :meth:`corner_normals`)."""
+        crease = np.zeros(len(self.vertices), bool)
+        if len(self.faces) and self.face_source.min() != self.face_source.max():
+            corner_v = self.faces.ravel()
+            corner_src = np.repeat(self.face_source.astype(np.int64), 3)
+            lo = np.full(len(self.vertices), np.iinfo(np.int64).max)
+            hi = np.full(len(self.vertices), np.iinfo(np.int64).min)
+            np.minimum.at(lo, corner_v, corner_src)
+            np.maximum.at(hi, corner_v, corner_src)
+            crease = lo != hi
+        return crease
+
     def corner_normals(self):
         """Unit normals per triangle corner, shape (F, 3, 3): smooth within a surface, sharp across creases.
 
@@ -109,12 +122,7 @@ class Mesh:
             return out
         corner_v = self.faces.ravel()
         corner_src = np.repeat(self.face_source.astype(np.int64), 3)
-        nv = len(self.vertices)
-        lo = np.full(nv, np.iinfo(np.int64).max)
-        hi = np.full(nv, np.iinfo(np.int64).min)
-        np.minimum.at(lo, corner_v, corner_src)
-        np.maximum.at(hi, corner_v, corner_src)
-        sel = (lo != hi)[corner_v]
+        sel = self.crease_vertices()[corner_v]
         if sel.any():
             a, b, c = self._corners()
             fn = np.repeat(np.cross(b - a, c - a), 3, axis=0)[sel]
