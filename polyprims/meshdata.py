@@ -118,21 +118,32 @@ class Mesh:
         on cut faces and where the gradient vanishes.
         """
         out = self.normals[self.faces]
-        if not len(self.faces):
-            return out
-        corner_v = self.faces.ravel()
-        corner_src = np.repeat(self.face_source.astype(np.int64), 3)
-        sel = self.crease_vertices()[corner_v]
-        if sel.any():
-            a, b, c = self._corners()
-            fn = np.repeat(np.cross(b - a, c - a), 3, axis=0)[sel]
-            _, group = np.unique(np.stack([corner_v[sel], corner_src[sel]], axis=1), axis=0, return_inverse=True)
-            group = group.ravel()
-            acc = _unit_or(np.stack([np.bincount(group, weights=fn[:, k]) for k in range(3)], axis=1),
-                           np.array([0.0, 0.0, 1.0]))[group]
-            flat = out.reshape(-1, 3)
-            flat[sel] = self._oriented_gradients(corner_v[sel], corner_src[sel], acc)
+        index, normals = self.crease_corners()
+        out.reshape(-1, 3)[index] = normals
         return out
+
+    def crease_corners(self):
+        """The corners whose normal differs from their vertex's (see :meth:`corner_normals`).
+
+        Returns
+        -------
+        index : ndarray of int64, shape (C,)
+            Flat corner indices ``3 * face + k``.
+        normals : ndarray, shape (C, 3)
+            Their unit normals.
+        """
+        corner_v = self.faces.ravel()
+        index = np.flatnonzero(self.crease_vertices()[corner_v])
+        if not index.size:
+            return index, np.zeros((0, 3))
+        v, src = corner_v[index], self.face_source[index // 3].astype(np.int64)
+        tri = self.vertices[self.faces[index // 3]]
+        fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        _, group = np.unique(np.stack([v, src], axis=1), axis=0, return_inverse=True)
+        group = group.ravel()
+        acc = _unit_or(np.stack([np.bincount(group, weights=fn[:, k]) for k in range(3)], axis=1),
+                       np.array([0.0, 0.0, 1.0]))[group]
+        return index, self._oriented_gradients(v, src, acc)
 
     def _oriented_gradients(self, verts, src, fallback):
         """Unit gradients of ``sources[src]`` at ``vertices[verts]``, turned to agree with ``fallback``

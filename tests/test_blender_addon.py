@@ -104,6 +104,28 @@ def test_sphere_volume_axes_and_normals(tmp_path):
     """, tmp_path, helpers=CHECKS)
 
 
+def test_cut_faces_are_shaded_flat_and_the_surface_smooth(tmp_path):
+    run_addon("""
+    clear_scene()
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=48))
+    obj = bpy.context.active_object
+    obj.polyprim.bounds_max = (1.2, 1.2, 0.5)          # Blender z: the POV y of the sphere
+    bpy.context.view_layer.update()
+    me = obj.data
+    v, f, src = blender_arrays(obj)
+    n = np.zeros(len(me.loops) * 3); me.corner_normals.foreach_get("vector", n)
+    n = n.reshape(-1, 3, 3)                                 # (faces, corners, xyz): triangles only
+    cap = src == -1
+    assert cap.any() and (~cap).any()
+    # every corner of a cut face on the plane z = 0.5, crease corners included, has the plane's normal
+    assert np.allclose(n[cap], [0.0, 0.0, 1.0], atol=1e-5), np.abs(n[cap] - [0, 0, 1]).max()
+    # surface corners, crease corners included, keep the sphere's radial normal
+    pos = v[f[~cap]]
+    radial = pos / np.linalg.norm(pos, axis=2, keepdims=True)
+    assert np.einsum("fck,fck->fc", n[~cap], radial).min() > 0.99
+    """, tmp_path, helpers=CHECKS)
+
+
 def test_coefficients_exact_save_reload_duplicate(tmp_path):
     blend = tmp_path / "scene.blend"
     run_addon(f"""
