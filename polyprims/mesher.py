@@ -140,7 +140,7 @@ def _check_resolution(resolution):
 
 # ---------------------------------------------------------------------------------------------- public
 def mesh_leaf(poly, bounds, resolution, *, solver="auto", refine="auto", max_bytes=DEFAULT_MAX_BYTES,
-              max_nodes=DEFAULT_MAX_NODES, square_free=True, scan_hidden=True):
+              max_nodes=DEFAULT_MAX_NODES, square_free=True, scan_hidden=True, _depth=0):
     """Mesh the closed solid ``{f < 0} ∩ box`` of one primitive.
 
     Parameters
@@ -221,6 +221,16 @@ def mesh_leaf(poly, bounds, resolution, *, solver="auto", refine="auto", max_byt
         nxt = 2 * (resolution - 1) + 1
         nxt_shape = [len(a) for a in grid_axes(bounds, nxt)]
         if np.prod(nxt_shape) > max_nodes or estimate_bytes(nxt_shape) > max_bytes:
+            local = None
+            if _depth < _MAX_LOCAL_DEPTH and len(result["where"]):
+                local = _refine_locally(poly, axes, result, (polynomial, affine, sign), solver=solver,
+                                        max_nodes=max_nodes, max_bytes=max_bytes, square_free=square_free,
+                                        depth=_depth)
+            if local is not None:
+                result = local
+                refinements += 1
+                warnings.extend(result.pop("warnings"))
+                break
             warnings.append(f"refinement stopped at resolution {resolution}: resolution {nxt} would exceed "
                             f"max_nodes={max_nodes} or max_bytes={max_bytes}")
             break
@@ -242,6 +252,99 @@ def mesh_leaf(poly, bounds, resolution, *, solver="auto", refine="auto", max_byt
         "refinements": refinements, "square_free": sq_info, "warnings": warnings,
     })
     return mesh
+
+
+# ---------------------------------------------------------------------------------------------- local refinement
+_MAX_LOCAL_DEPTH = 3
+
+
+def _refine_locally(poly, axes, result, parts, *, solver, max_nodes, max_bytes, square_free, depth):
+    """Remesh the box around the significant hidden crossings finer and splice it into the coarse mesh.
+
+    Used by ``refine='auto'`` when doubling the whole grid would exceed the budget. The box around the
+    crossings (two coarse steps of margin, on coarse grid planes) is meshed by :func:`mesh_leaf` at twice
+    the coarse resolution with ``refine='auto'`` (which may refine again, locally, inside it); the coarse
+    solid minus that box and the fine solid are united by manifold3d. The coarse surface's vertices on the
+    box faces are then moved onto the exact surface within their face plane. Returns None when the box
+    would not fit the budget or manifold3d fails, so that the caller keeps the coarse mesh and warns.
+    """
+    import manifold3d
+
+    coarse = result["mesh"]
+    where = result["where"]
+    steps = np.array([a[1] - a[0] if len(a) > 1 else 1.0 for a in axes])
+    first = np.array([a[0] for a in axes])
+    last = np.array([len(a) - 1 for a in axes])
+    lo_i = np.clip(np.floor((where.min(axis=0) - first) / steps).astype(np.int64) - 2, 0, last)
+    hi_i = np.clip(np.ceil((where.max(axis=0) - first) / steps).astype(np.int64) + 2, 0, last)
+    hi_i = np.maximum(hi_i, np.minimum(lo_i + 1, last))
+    lo = np.array([axes[a][lo_i[a]] for a in range(3)])
+    hi = np.array([axes[a][hi_i[a]] for a in range(3)])
+    if np.any(hi <= lo):
+        return None
+    sub_res = 2 * int((hi_i - lo_i).max()) + 1
+    if np.prod([len(a) for a in grid_axes((lo, hi), sub_res)]) > max_nodes:
+        return None
+    fine = mesh_leaf(poly, (tuple(lo), tuple(hi)), sub_res, solver=solver, refine="auto", max_nodes=max_nodes,
+                     max_bytes=max_bytes, square_free=square_free, _depth=depth + 1)
+    box_mesh = manifold3d.Manifold.cube(tuple(hi - lo)).translate(tuple(lo)).to_mesh64()
+    box = manifold3d.Manifold(manifold3d.Mesh64(np.asarray(box_mesh.vert_properties, dtype=np.float64)[:, :3].copy(),
+                                                np.asarray(box_mesh.tri_verts, dtype=np.uint64).copy(),
+                                                face_id=np.zeros(len(box_mesh.tri_verts), dtype=np.uint64)))
+    parts_out = [coarse.to_manifold(), box, fine.to_manifold()]
+    if any(m.status() != manifold3d.Error.NoError for m in parts_out):
+        return None
+    joined = (parts_out[0] - parts_out[1]) + parts_out[2]
+    if joined.status() != manifold3d.Error.NoError:
+        return None
+    mesh = Mesh.from_manifold(joined)
+    mesh.vertices = mesh.vertices.copy()       # writable: the seam vertices move below
+    polynomial, affine, sign = parts
+    on_surface = np.zeros(len(mesh.vertices), bool)
+    on_surface[mesh.faces[mesh.face_source >= 0].ravel()] = True
+    on_surface[mesh.faces[mesh.face_source < 0].ravel()] = False
+    _snap_to_planes(mesh.vertices, on_surface, polynomial, affine, (lo, hi), (first, first + steps * last), steps)
+    size = float(np.max(steps * last))
+    errors = _normals_and_errors(mesh, polynomial, affine, sign, on_surface, size)
+    mesh.stats.update(errors)
+    mesh.stats.update(nudged_vertices=coarse.stats.get("nudged_vertices", 0) + fine.stats.get("nudged_vertices", 0),
+                      flipped_slivers=coarse.stats.get("flipped_slivers", 0) + fine.stats.get("flipped_slivers", 0))
+    inside_box = np.all((where >= lo) & (where <= hi), axis=1)
+    outside = int((~inside_box).sum())
+    message = (f"refined locally in the box {np.round(lo, 6).tolist()} to {np.round(hi, 6).tolist()} at "
+               f"resolution {fine.stats['resolution']} (the whole grid at that step would exceed the budget)")
+    return {"mesh": mesh, "hidden": fine.stats["hidden_crossings"] + outside,
+            "detached": fine.stats["hidden_detached"] + outside, "tangencies": result["tangencies"],
+            "where": where[~inside_box], "warnings": [message] + list(fine.stats.get("warnings", ()))}
+
+
+def _snap_to_planes(vertices, on_surface, polynomial, affine, box, bounds, steps, *, iterations=4):
+    """Move surface vertices that lie on an inner face of ``box`` onto the surface within that face's plane."""
+    lo, hi = (np.asarray(b, dtype=np.float64) for b in box)
+    outer_lo, outer_hi = bounds
+    a, b = affine[:, :3], affine[:, 3]
+    for axis in range(3):
+        for plane, outer in ((lo[axis], outer_lo[axis]), (hi[axis], outer_hi[axis])):
+            if abs(plane - outer) <= 1e-9 * steps[axis]:
+                continue  # a face of the bounds: the caps there are exact already
+            sel = np.flatnonzero(on_surface & (np.abs(vertices[:, axis] - plane) <= 1e-9 * steps[axis]))
+            if not sel.size:
+                continue
+            p = vertices[sel].copy()
+            for _ in range(iterations):
+                obj = p @ a.T + b
+                f = polynomial.evaluate(obj)
+                g = polynomial.gradient(obj) @ a
+                g[:, axis] = 0.0
+                gg = np.einsum("ij,ij->i", g, g)
+                ok = gg > 0
+                p[ok] -= (f[ok] / gg[ok])[:, None] * g[ok]
+            obj = p @ a.T + b
+            f = polynomial.evaluate(obj)
+            g = polynomial.gradient(obj) @ a
+            good = (np.abs(f) <= 1e-12 * np.max(steps) * np.linalg.norm(g, axis=1)) & np.isfinite(p).all(axis=1)
+            good &= np.linalg.norm(p - vertices[sel], axis=1) < np.max(steps)
+            vertices[sel[good]] = p[good]
 
 
 # ---------------------------------------------------------------------------------------------- pieces
@@ -315,10 +418,11 @@ def _mesh_grid(polynomial, affine, sign, axes, method, times, scan_hidden=True):
     times["grid"] = times.get("grid", 0.0) + t1 - t0
     if not inside.any():
         mesh = Mesh.empty()
-        hidden, detached, tangencies = _hidden_crossings(gp, inside, times) if scan_hidden else (None,) * 3
+        hidden, detached, tangencies, where = _hidden_crossings(gp, inside, times) if scan_hidden else (None,) * 4
         mesh.stats.update(max_vertex_error=0.0, ill_conditioned_vertices=0, singular_vertices=0, nudged_vertices=0,
                           flipped_slivers=0)
-        return {"mesh": mesh, "hidden": hidden, "detached": detached, "tangencies": tangencies}
+        return {"mesh": mesh, "hidden": hidden, "detached": detached, "tangencies": tangencies,
+                "where": where}
     # Cells with no inside corner give no triangles: marching cubes runs only on the index box of the
     # inside nodes grown by one layer, padded with outside values where that box reaches the bounds.
     proj = inside.any(axis=2)
@@ -353,9 +457,10 @@ def _mesh_grid(polynomial, affine, sign, axes, method, times, scan_hidden=True):
     errors["flipped_slivers"] = flipped
     t4 = perf_counter()
     times["weld_normals"] = times.get("weld_normals", 0.0) + t4 - t3
-    hidden, detached, tangencies = _hidden_crossings(gp, inside, times) if scan_hidden else (None,) * 3
+    hidden, detached, tangencies, where = _hidden_crossings(gp, inside, times) if scan_hidden else (None,) * 4
     mesh.stats.update(errors)
-    return {"mesh": mesh, "hidden": hidden, "detached": detached, "tangencies": tangencies}
+    return {"mesh": mesh, "hidden": hidden, "detached": detached, "tangencies": tangencies,
+            "where": where}
 
 
 def _place_vertices(verts, axes, gp, lines, method):
@@ -816,14 +921,15 @@ def _halve(b):
 
 
 def _hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
-    """(hidden, significant, tangencies): roots on grid edges beyond what the node classes show.
+    """(hidden, significant, tangencies, where): roots on grid edges beyond what the node classes show.
 
     *hidden*: extra roots on edges where the polynomial reaches the other class at one of 33 samples
     (a sliver at least about a 32nd of the step wide); *tangencies*: the others (touching, or roots
     closer than that, often at rounding level, where the count itself depends on rounding);
     *significant*: hidden crossings whose edge has no neighbouring node of the other class
     (*detached*) or whose sliver reaches deeper than ``deep_fraction`` of the step (a thin tube, a
-    narrow gap): these are what ``refine='auto'`` acts on.
+    narrow gap): these are what ``refine='auto'`` acts on; *where* (K, 3) holds the world midpoints of
+    their edges.
 
     Every grid line is cut into segments of 16 edges (8 above degree 4); the sign variations of the Bernstein
     coefficients on a segment bound its roots. Segments whose bound exceeds the class changes are
@@ -836,6 +942,7 @@ def _hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
     n = gp.local.order
     shape = inside.shape
     hidden = detached = tangencies = 0
+    where = []
     seg_len = _SEGMENT or (16 if n <= 4 else 8)
     split = int(np.log2(seg_len))
     step = float(np.max(2 * gp.half / (np.array(shape) - 1)))
@@ -926,9 +1033,17 @@ def _hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
         wide = depth > 1e-9 * step
         hidden += int(extra[mask][wide].sum())
         tangencies += int(extra[mask][~wide].sum())
-        detached += int((det | (depth > deep_fraction * step)).sum())
+        significant = det | (depth > deep_fraction * step)
+        detached += int(significant.sum())
+        if significant.any():
+            j, k = np.divmod(line[mask][significant], shape[others[1]])
+            node = np.empty((len(j), 3))
+            node[:, axis] = params[0] + (edge[mask][significant] + 0.5) * ds
+            node[:, others[0]] = gp.params[others[0]][j]
+            node[:, others[1]] = gp.params[others[1]][k]
+            where.append(gp.centre + gp.half * node)
     times["hidden"] = times.get("hidden", 0.0) + perf_counter() - t0
-    return hidden, detached, tangencies
+    return hidden, detached, tangencies, (np.concatenate(where) if where else np.zeros((0, 3)))
 
 
 def _detached(inside, axis, line_index, edge, shape):

@@ -114,6 +114,23 @@ def test_two_spheres_a_hair_apart():
     assert any("detached" in w for w in m.stats["warnings"])
 
 
+def test_two_spheres_a_hair_apart_separate_in_auto_mode():
+    poly = two_spheres(1e-3)
+    bounds = ((-2.1, -1.1, -1.1), (2.13, 1.1, 1.1))       # no node plane in the gap
+    # Doubling the whole grid until the gap is resolved fits the default budget ...
+    m = mesh_leaf(poly, bounds, 43)
+    check_valid(m)
+    assert (m.components(), m.genus(), m.stats["hidden_detached"]) == (2, 0, 0)
+    assert m.stats["max_vertex_error"] <= 1e-12
+    # ... and under a small node budget the box around the gap is refined locally instead.
+    m = mesh_leaf(poly, bounds, 43, max_nodes=2_000_000)
+    check_valid(m)
+    assert (m.components(), m.genus(), m.stats["hidden_detached"]) == (2, 0, 0)
+    assert any("refined locally" in w for w in m.stats["warnings"])
+    assert m.stats["max_vertex_error"] <= 1e-12              # seam vertices too
+    assert m.volume() == pytest.approx(2 * 4 / 3 * np.pi, rel=5e-3)
+
+
 def test_surface_on_a_box_face_and_tangent_to_node_planes():
     full = mesh_leaf(tight(X - ONE), ((-1.0,) * 3, (1.0,) * 3), 21)    # x = 1 is the box face
     check_valid(full)
