@@ -33,8 +33,9 @@ Pipeline (:func:`mesh_leaf`):
    (a missed part or gap) or its sliver reaches deeper than a tenth of the step (a tube or sheet
    thinner than the grid resolves); smooth surfaces grazed by a grid line give shallow, attached
    slivers of depth at most ``step² / (8 R)``. ``refine='auto'`` doubles the resolution (nested grids)
-   while significant crossings remain and ``max_nodes`` / ``max_bytes`` allow; the stats and warnings
-   say what is left.
+   while significant crossings remain and ``max_nodes`` / ``max_bytes`` allow; where doubling the
+   whole grid would not fit, only the box around those crossings is remeshed finer and spliced in with
+   manifold3d (local refinement, nested up to three deep); the stats and warnings say what is left.
 6. *Normals and errors.* Normals from the exact gradient; where it vanishes (nodes, pinch points)
    and on the caps, the area-weighted face normal. ``stats['max_vertex_error']`` is the largest
    ``|f| / |grad f|`` over surface vertices, evaluated independently in object space; vertices where
@@ -157,7 +158,8 @@ def mesh_leaf(poly, bounds, resolution, *, solver="auto", refine="auto", max_byt
         precision for a simple root; they differ in speed and in how they treat clustered roots.
     refine : {'auto', 'off'}, keyword-only
         'auto' doubles the resolution (nested grids) while significant hidden crossings remain (module
-        docstring, step 5), within ``max_nodes`` and ``max_bytes``; 'off' meshes the grid as asked.
+        docstring, step 5), within ``max_nodes`` and ``max_bytes``, then refines locally around what is
+        left; 'off' meshes the grid as asked.
     max_bytes : int, keyword-only
         Memory budget; a grid whose planned memory exceeds it is refused before anything is allocated.
     max_nodes : int, keyword-only
