@@ -139,7 +139,7 @@ class Mesh:
         v, src = corner_v[index], self.face_source[index // 3].astype(np.int64)
         tri = self.vertices[self.faces[index // 3]]
         fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        _, group = np.unique(np.stack([v, src], axis=1), axis=0, return_inverse=True)
+        _, group = np.unique(v * (int(src.max()) + 2) + (src + 1), return_inverse=True)
         group = group.ravel()
         acc = _unit_or(np.stack([np.bincount(group, weights=fn[:, k]) for k in range(3)], axis=1),
                        np.array([0.0, 0.0, 1.0]))[group]
