@@ -546,10 +546,12 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         out = result.to_mesh64()
         # manifold3d's bounding_box() of a lazy boolean can be larger than the result, so the extent is
         # read off the vertices: the trim by the root box runs only where something really sticks out.
-        if status == _OK and not _within(np.asarray(out.vert_properties)[:, :3], root):
+        vertices = np.array(np.asarray(out.vert_properties)[:, :3], dtype=np.float64)  # a writable copy
+        if status == _OK and not _within(vertices, root):
             result = result ^ walk.box_solid(root)
             status = result.status()
             out = result.to_mesh64()
+            vertices = np.array(np.asarray(out.vert_properties)[:, :3], dtype=np.float64)
     except RuntimeError as exc:  # manifold3d's C++ errors arrive as RuntimeError
         walk.messages.append(f"manifold3d raised {exc}; empty result")
         status, result = manifold3d.Error.InvalidConstruction, manifold3d.Manifold()
@@ -558,7 +560,7 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         walk.messages.append(f"manifold3d failed ({status.name}); empty result")
         result = manifold3d.Manifold()
         out = result.to_mesh64()
-    vertices = np.array(np.asarray(out.vert_properties)[:, :3], dtype=np.float64)  # a writable copy
+        vertices = np.zeros((0, 3))
     faces = np.array(out.tri_verts, dtype=np.int64).reshape(-1, 3)
     face_source, face_sign, keep = _face_sources(out, walk.uses, len(faces))
     genus = int(result.genus()) if len(faces) else 0
@@ -618,12 +620,16 @@ def _snap_creases(vertices, faces, face_source, sources, *, max_move, iterations
         return 0
     corner_v = faces.ravel()
     corner_s = np.repeat(face_source.astype(np.int64), 3)
-    lo = np.full(len(vertices), np.iinfo(np.int64).max)
-    hi = np.full(len(vertices), -2, dtype=np.int64)
-    np.minimum.at(lo, corner_v, corner_s)
-    np.maximum.at(hi, corner_v, corner_s)
-    third = np.bincount(corner_v, weights=(corner_s != lo[corner_v]) & (corner_s != hi[corner_v]),
-                        minlength=len(vertices)) > 0   # a corner of a third source
+    # One source per vertex (the last corner written wins), then a second one from the corners that
+    # disagree with it, then whether any corner disagrees with both (a third source): no sort needed.
+    first = np.full(len(vertices), -2, dtype=np.int64)
+    first[corner_v] = corner_s
+    other = corner_s != first[corner_v]
+    second = first.copy()
+    second[corner_v[other]] = corner_s[other]
+    third = np.zeros(len(vertices), bool)
+    third[corner_v[other & (corner_s != second[corner_v])]] = True
+    lo, hi = np.minimum(first, second), np.maximum(first, second)
     crease = np.flatnonzero((lo != hi) & (lo >= 0) & ~third)
     original = vertices.copy()
     moved = 0
