@@ -231,7 +231,7 @@ def mesh_leaf(poly, bounds, resolution, *, solver="auto", refine="auto", max_byt
             if local is not None:
                 result = local
                 refinements += 1
-                warnings.extend(result.pop("warnings"))
+                warnings.extend(w for w in result.pop("warnings") if w not in warnings)
                 break
             warnings.append(f"refinement stopped at resolution {resolution}: resolution {nxt} would exceed "
                             f"max_nodes={max_nodes} or max_bytes={max_bytes}")
@@ -287,8 +287,11 @@ def _refine_locally(poly, axes, result, parts, *, solver, max_nodes, max_bytes, 
     sub_res = 2 * int((hi_i - lo_i).max()) + 1
     if np.prod([len(a) for a in grid_axes((lo, hi), sub_res)]) > max_nodes:
         return None
-    fine = mesh_leaf(poly, (tuple(lo), tuple(hi)), sub_res, solver=solver, refine="auto", max_nodes=max_nodes,
-                     max_bytes=max_bytes, square_free=square_free, _depth=depth + 1)
+    try:
+        fine = mesh_leaf(poly, (tuple(lo), tuple(hi)), sub_res, solver=solver, refine="auto", max_nodes=max_nodes,
+                         max_bytes=max_bytes, square_free=square_free, _depth=depth + 1)
+    except PolyprimsError:  # over the memory budget: keep the coarse mesh (the caller warns)
+        return None
     box_mesh = manifold3d.Manifold.cube(tuple(hi - lo)).translate(tuple(lo)).to_mesh64()
     box = manifold3d.Manifold(manifold3d.Mesh64(np.asarray(box_mesh.vert_properties, dtype=np.float64)[:, :3].copy(),
                                                 np.asarray(box_mesh.tri_verts, dtype=np.uint64).copy(),
