@@ -22,6 +22,7 @@ from bpy_extras.io_utils import ExportHelper
 from ..polyprims import pov as pov_io
 from ..polyprims import transforms
 from ..polyprims.errors import PolyprimsError
+from ..polyprims.pov.writer import sdl_vector as _vec
 from . import axes, remesh
 
 
@@ -53,10 +54,6 @@ def _body(shape):
     lines = pov_io.dumps(shape).splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith("#version")) + 1
     return "\n".join(line for line in lines[start:] if line.strip())
-
-
-def _vec(values):
-    return "<" + ", ".join(repr(float(v)) for v in values) + ">"
 
 
 def leaf_text(obj):

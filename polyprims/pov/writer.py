@@ -19,7 +19,7 @@ from ..shapes import CSG, Poly, Shape
 from .scene import Scene
 from .semantics import povray_safe
 
-__all__ = ["dumps"]
+__all__ = ["dumps", "sdl_vector"]
 
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
@@ -31,26 +31,29 @@ def _f(v):
     return repr(v)
 
 
-def _vec(values):
+def sdl_vector(values):
+    """``<a, b, ...>`` with round-trip floats; :class:`PolyprimsError` for a NaN or an infinity."""
     return "<" + ", ".join(_f(v) for v in values) + ">"
+
 
 
 def _matrix(m):
     # -0.0 becomes 0.0: composing with the identity on reading may flip the sign of a zero
-    return "matrix " + _vec([v + 0.0 for v in transforms.to_pov_matrix(m)])
+    return "matrix " + sdl_vector([v + 0.0 for v in transforms.to_pov_matrix(m)])
 
 
 def _poly_head(shape):
     values = shape.pov_values() if shape.kind != "polynomial" else None
     kind = shape.kind
     if kind == "poly":
-        return f"poly {{ {shape.order}, {_vec(values)}"
+        return f"poly {{ {shape.order}, {sdl_vector(values)}"
     if kind in ("cubic", "quartic"):
-        return f"{kind} {{ {_vec(values)}"
+        return f"{kind} {{ {sdl_vector(values)}"
     if kind == "quadric":
-        return f"quadric {{ {_vec(values[0:3])}, {_vec(values[3:6])}, {_vec(values[6:9])}, {_f(values[9])}"
+        abc, def_, ghi = (sdl_vector(values[i:i + 3]) for i in (0, 3, 6))
+        return f"quadric {{ {abc}, {def_}, {ghi}, {_f(values[9])}"
     if kind == "plane":
-        return f"plane {{ {_vec(values[:3])}, {_f(values[3])}"
+        return f"plane {{ {sdl_vector(values[:3])}, {_f(values[3])}"
     terms = shape.polynomial.terms()
     body = ", ".join(f"xyz({i},{j},{k}): {_f(c)}" for (i, j, k), c in sorted(terms.items(), reverse=True))
     return f"polynomial {{ {shape.order}" + (", " + body if body else "")
@@ -83,7 +86,7 @@ def _shape(shape, indent):
     lines = []
     box = _box_of(shape)
     if box is not None:
-        lines.append(pad + f"box {{ {_vec(box[0])}, {_vec(box[1])}")
+        lines.append(pad + f"box {{ {sdl_vector(box[0])}, {sdl_vector(box[1])}")
     elif isinstance(shape, Poly):
         if shape.kind in ("poly", "cubic", "quartic") and len(shape.pov_values()) != term_count(shape.order):
             raise PolyprimsError("poly coefficient count does not match its order")
@@ -116,9 +119,10 @@ def _shape(shape, indent):
         if isinstance(shape, Poly):
             lo, hi = transforms.transform_bounds((lo, hi), shape.transform)
         if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo):
-            lines += [pad + "  bounded_by {", pad + f"    box {{ {_vec(lo)}, {_vec(hi)}", pad + "    }", pad + "  }"]
+            lines += [pad + "  bounded_by {", pad + f"    box {{ {sdl_vector(lo)}, {sdl_vector(hi)}", pad + "    }",
+                      pad + "  }"]
     if shape.pigment is not None:
-        lines.append(pad + f"  pigment {{ color rgbft {_vec(shape.pigment)} }}")
+        lines.append(pad + f"  pigment {{ color rgbft {sdl_vector(shape.pigment)} }}")
     lines.append(pad + "}")
     return lines
 
