@@ -18,25 +18,16 @@ writes ``bench/results/roots.md`` and ``bench/results/roots.png``.
 import argparse
 import os
 import sys
-import time
 
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from polyprims import roots as R  # noqa: E402
+from polyprims.benchmarks import best_time  # noqa: E402
 from polyprims.exact_roots import exact_real_roots  # noqa: E402
 
 RESULTS = os.path.join(os.path.dirname(__file__), "results")
-
-
-def best_time(fn, repeat):
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def companion(c):

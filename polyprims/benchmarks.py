@@ -83,7 +83,8 @@ def _errors(poly, vertices, faces, bounds):
     return dist(vertices), dist(centroids)
 
 
-def _best(fn, repeat):
+def best_time(fn, repeat):
+    """(best wall time of ``repeat`` calls of ``fn``, its last result)."""
     best, out = math.inf, None
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -133,25 +134,25 @@ def run(*, resolutions=(41, 81, 151), solvers=("auto", "sturm", "closed"), level
     for name, (poly, bounds) in surfaces().items():
         for res in resolutions:
             step = float(grid_axes(bounds, res)[0][1] - grid_axes(bounds, res)[0][0])
-            t, (v, f) = _best(lambda: baseline(poly, bounds, res), repeat)
+            t, (v, f) = best_time(lambda: baseline(poly, bounds, res), repeat)
             ve, ce = _errors(poly, v, f, bounds)
             rows.append(dict(surface=name, resolution=res, step=step, method="baseline (numpy+skimage linear)",
                              time=t, triangles=len(f), vertex_error=ve, chordal_error=ce))
             log(_fmt(rows[-1]))
             for solver in solvers:
-                t, m = _best(lambda: mesh_leaf(poly, bounds, res, solver=solver, refine="off"), repeat)
+                t, m = best_time(lambda: mesh_leaf(poly, bounds, res, solver=solver, refine="off"), repeat)
                 ve, ce = _errors(poly, m.vertices, m.faces, bounds)
                 rows.append(dict(surface=name, resolution=res, step=step, method=f"polyprims solver={solver}",
                                  time=t, triangles=len(m.faces), vertex_error=ve, chordal_error=ce,
                                  hidden=m.stats["hidden_crossings"], stages=m.stats["time"]))
                 log(_fmt(rows[-1]))
             if res <= level_set_max or name == "torus":
-                t, (v, f) = _best(lambda: level_set(poly, bounds, res), 1)
+                t, (v, f) = best_time(lambda: level_set(poly, bounds, res), 1)
                 ve, ce = _errors(poly, v, f, bounds)
                 rows.append(dict(surface=name, resolution=res, step=step, method="manifold3d level_set (tol)",
                                  time=t, triangles=len(f), vertex_error=ve, chordal_error=ce))
                 log(_fmt(rows[-1]))
-        t, m = _best(lambda: mesh_leaf(poly, bounds, resolutions[0]), 1)
+        t, m = best_time(lambda: mesh_leaf(poly, bounds, resolutions[0]), 1)
         ve, ce = _errors(poly, m.vertices, m.faces, bounds)
         rows.append(dict(surface=name, resolution=m.stats["resolution"], step=float(m.stats["step"][0]),
                          method=f"polyprims refine=auto from {resolutions[0]}", time=t, triangles=len(m.faces),
