@@ -198,12 +198,8 @@ def _to_manifold(vertices, faces):
 
 
 def _box_manifold(box):
-    lo, hi = box
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    # vertex index = 4*ix + 2*iy + iz; outward-oriented (counter-clockwise seen from outside)
-    faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-                      [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
-    man, oid, _ = _to_manifold(corners, faces)
+    cube = Mesh.box(*box)
+    man, oid, _ = _to_manifold(cube.vertices, cube.faces)
     return man, oid
 
 

@@ -64,6 +64,16 @@ class Mesh:
         return cls(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.int32),
                    [], dict(stats or {}))
 
+    @classmethod
+    def box(cls, lo, hi):
+        """The closed box ``[lo, hi]`` as 12 outward-wound triangles, all cut faces (``face_source`` -1)."""
+        lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        # vertex index = 4*ix + 2*iy + iz; counter-clockwise seen from outside
+        faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                          [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], dtype=np.int64)
+        return cls(corners, faces, None, np.full(12, -1, np.int32))
+
     # ------------------------------------------------------------------ measures
     def _corners(self):
         v = self.vertices[self.faces]

@@ -292,11 +292,7 @@ def _refine_locally(poly, axes, result, parts, *, solver, max_nodes, max_bytes, 
                          max_bytes=max_bytes, square_free=square_free, _depth=depth + 1)
     except PolyprimsError:  # over the memory budget: keep the coarse mesh (the caller warns)
         return None
-    box_mesh = manifold3d.Manifold.cube(tuple(hi - lo)).translate(tuple(lo)).to_mesh64()
-    box = manifold3d.Manifold(manifold3d.Mesh64(np.asarray(box_mesh.vert_properties, dtype=np.float64)[:, :3].copy(),
-                                                np.asarray(box_mesh.tri_verts, dtype=np.uint64).copy(),
-                                                face_id=np.zeros(len(box_mesh.tri_verts), dtype=np.uint64)))
-    parts_out = [coarse.to_manifold(), box, fine.to_manifold()]
+    parts_out = [coarse.to_manifold(), Mesh.box(lo, hi).to_manifold(), fine.to_manifold()]
     if any(m.status() != manifold3d.Error.NoError for m in parts_out):
         return None
     joined = (parts_out[0] - parts_out[1]) + parts_out[2]
