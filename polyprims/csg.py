@@ -48,7 +48,7 @@ import numpy as np
 
 from .errors import PolyprimsError
 from .leafcache import default_cache
-from .meshdata import Mesh, _unit_or, area_weighted_normals
+from .meshdata import Mesh, _unit_or, area_weighted_normals, vertex_sources
 from .shapes import CSG, Poly
 
 _OK = manifold3d.Error.NoError
@@ -614,18 +614,7 @@ def _snap_creases(vertices, faces, face_source, sources, *, max_move, iterations
     """
     if not len(faces):
         return 0
-    corner_v = faces.ravel()
-    corner_s = np.repeat(face_source.astype(np.int64), 3)
-    # One source per vertex (the last corner written wins), then a second one from the corners that
-    # disagree with it, then whether any corner disagrees with both (a third source): no sort needed.
-    first = np.full(len(vertices), -2, dtype=np.int64)
-    first[corner_v] = corner_s
-    other = corner_s != first[corner_v]
-    second = first.copy()
-    second[corner_v[other]] = corner_s[other]
-    third = np.zeros(len(vertices), bool)
-    third[corner_v[other & (corner_s != second[corner_v])]] = True
-    lo, hi = np.minimum(first, second), np.maximum(first, second)
+    lo, hi, third = vertex_sources(len(vertices), faces, face_source)
     crease = np.flatnonzero((lo != hi) & (lo >= 0) & ~third)
     original = vertices.copy()
     moved = 0

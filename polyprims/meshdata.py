@@ -106,16 +106,8 @@ class Mesh:
 
     def crease_vertices(self):
         """(V,) bool: vertices shared by faces of different sources (see :meth:`corner_normals`)."""
-        crease = np.zeros(len(self.vertices), bool)
-        if len(self.faces) and self.face_source.min() != self.face_source.max():
-            corner_v = self.faces.ravel()
-            corner_src = np.repeat(self.face_source.astype(np.int64), 3)
-            lo = np.full(len(self.vertices), np.iinfo(np.int64).max)
-            hi = np.full(len(self.vertices), np.iinfo(np.int64).min)
-            np.minimum.at(lo, corner_v, corner_src)
-            np.maximum.at(hi, corner_v, corner_src)
-            crease = lo != hi
-        return crease
+        lo, hi, _ = vertex_sources(len(self.vertices), self.faces, self.face_source)
+        return lo != hi
 
     def corner_normals(self):
         """Unit normals per triangle corner, shape (F, 3, 3): smooth within a surface, sharp across creases.
@@ -361,6 +353,31 @@ def area_weighted_normals(vertices, faces):
     idx = faces.ravel()
     return np.stack([np.bincount(idx, weights=np.repeat(fn[:, k], 3), minlength=len(vertices)) for k in range(3)],
                     axis=1)
+
+
+def vertex_sources(n_vertices, faces, face_source):
+    """The sources of the faces around each vertex, without a sort.
+
+    Returns
+    -------
+    lo, hi : ndarray of int64, shape (V,)
+        The smallest and largest of the (at most two counted) sources around each vertex; equal where
+        all its faces have one source, -2 for unused vertices.
+    third : ndarray of bool, shape (V,)
+        Vertices with faces of a third source besides ``lo`` and ``hi``.
+    """
+    corner_v = np.asarray(faces).ravel()
+    corner_s = np.repeat(np.asarray(face_source).astype(np.int64), 3)
+    # One source per vertex (the last corner written wins), a second one from the corners that disagree
+    # with it, and whether any corner disagrees with both.
+    first = np.full(n_vertices, -2, dtype=np.int64)
+    first[corner_v] = corner_s
+    other = corner_s != first[corner_v]
+    second = first.copy()
+    second[corner_v[other]] = corner_s[other]
+    third = np.zeros(n_vertices, bool)
+    third[corner_v[other & (corner_s != second[corner_v])]] = True
+    return np.minimum(first, second), np.maximum(first, second), third
 
 
 def _unit_or(vectors, fallback):
