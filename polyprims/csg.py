@@ -48,7 +48,7 @@ import numpy as np
 
 from .errors import PolyprimsError
 from .leafcache import default_cache
-from .meshdata import Mesh, _unit_or, area_weighted_normals, vertex_sources
+from .meshdata import Mesh, _unit_or, area_weighted_normals, vertex_owners, vertex_sources
 from .shapes import CSG, Poly
 
 _OK = manifold3d.Error.NoError
@@ -364,10 +364,12 @@ def _inside(man, box):
 
 def _within(points, box):
     """True when every point (N, 3) lies in the box (2, 3)."""
-    return not len(points) or bool(np.all(points.min(axis=0) >= box[0]) and np.all(points.max(axis=0) <= box[1]))
+    # column by column: NumPy's reductions along the short axis of an (N, 3) array are several times slower
+    return all(points[:, k].min() >= box[0, k] and points[:, k].max() <= box[1, k]
+               for k in range(3)) if len(points) else True
 
 
-def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=()):
+def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=(), owner=None, only=None):
     """Unit vertex normals from the exact gradient of each vertex's source primitive.
 
     Parameters
@@ -384,29 +386,28 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
     by_faces : collection of int, keyword-only
         Sources whose gradient's sign is meaningless on the mesh (meshed by their square-free part): their
         normals take the gradient's direction and the face's orientation.
+    owner : ndarray, shape (V,), optional, keyword-only
+        :func:`polyprims.meshdata.vertex_owners` of the faces, when the caller has it already.
+    only : ndarray of int, optional, keyword-only
+        The vertices to compute normals for (all by default).
 
     Returns
     -------
-    normals : ndarray, shape (V, 3)
+    normals : ndarray, shape (V, 3), or (len(only), 3)
         Each vertex takes the source of one of its faces (at a crease, either surface's normal). Where the
         gradient is tiny (a squared factor, a singular point) its direction still counts, oriented by the
         face; zero rows where no gradient normal exists: no face, a box face, a zero gradient.
     """
-    normals = np.zeros_like(vertices)
-    owner = np.full(len(vertices), -1, dtype=np.int64)
-    owner[faces.ravel()] = np.repeat(np.arange(len(faces)), 3)
+    owner = vertex_owners(len(vertices), faces) if owner is None else owner
+    if only is not None:
+        owner = owner[only]
+    normals = np.zeros((len(owner), 3))
     vsrc = np.where(owner >= 0, face_source[np.maximum(owner, 0)], -1)
     present = np.flatnonzero(np.bincount(vsrc + 1, minlength=len(sources) + 1)[1:])
     for s in present:
-        poly = sources[s]
         sel = np.flatnonzero(vsrc == s)
-        if np.array_equal(poly.transform, np.eye(4)):
-            g = _gradient(poly.polynomial, vertices[sel])
-        else:
-            a_inv, b_inv = _affine_inverse(poly.transform)
-            obj = vertices[sel] @ a_inv.T + b_inv
-            g = _gradient(poly.polynomial, obj) @ a_inv
-        gn = np.sqrt(np.einsum("ij,ij->i", g, g))
+        _, g = _world_value_gradient(sources[s], vertices[sel if only is None else only[sel]], value=False)
+        gn = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
         good = np.isfinite(gn) & (gn > 0)
         all_good = bool(good.all())
         sign = face_sign[owner[sel]]
@@ -420,77 +421,27 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
         if tiny.any():
             tri = vertices[faces[owner[sel[tiny]]]]
             fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-            sign[tiny] = np.where(np.einsum("ij,ij->i", g[tiny], fn) < 0, -1.0, 1.0)
+            sign[tiny] = np.where(np.einsum("ji,ij->i", g[:, tiny], fn) < 0, -1.0, 1.0)
         if all_good:
-            normals[sel] = g * (sign / gn)[:, None]
+            normals[sel] = (g * (sign / gn)).T
         else:
-            normals[sel[good]] = g[good] * (sign[good] / gn[good])[:, None]
+            normals[sel[good]] = (g[:, good] * (sign[good] / gn[good])).T
     return normals
 
 
-def _output_normals(vertices, faces, face_source, face_sign, sources, by_faces=()):
-    """Unit vertex normals of the boolean result: exact gradients (:func:`gradient_normals`), and
-    area-weighted face normals on box faces and where the gradient vanishes."""
-    normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces)
-    bad = ~(np.einsum("ij,ij->i", normals, normals) > 0.25)  # rows are unit or zero
-    if bad.any():
-        near = faces[bad[faces].any(axis=1)]
-        normals[bad] = _unit_or(area_weighted_normals(vertices, near)[bad], np.array([0.0, 0.0, 1.0]))
+def _output_normals(vertices, faces, face_source, face_sign, sources, by_faces=(), owner=None, only=None):
+    """Unit vertex normals of the boolean result (of the vertices ``only`` when given): exact gradients
+    (:func:`gradient_normals`), and area-weighted face normals on box faces and where the gradient vanishes."""
+    normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces, owner=owner,
+                               only=only)
+    bad = np.flatnonzero(~(np.einsum("ij,ij->i", normals, normals) > 0.25))  # rows are unit or zero
+    if len(bad):
+        where = bad if only is None else only[bad]
+        mask = np.zeros(len(vertices), bool)
+        mask[where] = True
+        near = faces[_touches(mask, faces)]
+        normals[bad] = _unit_or(area_weighted_normals(vertices, near)[where], np.array([0.0, 0.0, 1.0]))
     return normals
-
-
-def _affine_inverse(matrix):
-    """``(A⁻¹, −A⁻¹ b)`` of a 4×4 affine ``[A | b]``, by cofactors (tiny and free of LAPACK's threads)."""
-    m = np.asarray(matrix, dtype=np.float64)
-    r0, r1, r2 = m[0, :3], m[1, :3], m[2, :3]
-    cof = np.stack([np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)], axis=1)
-    det = float(r0 @ cof[:, 0])
-    if not np.isfinite(det) or det == 0:
-        raise PolyprimsError("a primitive's transform is singular (a zero scale?); it has no inverse")
-    a_inv = cof / det
-    return a_inv, -a_inv @ m[:3, 3]
-
-
-def _gradient(polynomial, points, *, chunk=1 << 15):
-    """Gradient (N, 3) of a polynomial at points (N, 3).
-
-    The three partial derivatives share their monomials: one table of the distinct monomials of the
-    derivatives (products of power tables) times a (monomials, 3) coefficient matrix. Chunked to bound
-    memory at about ``chunk * (monomials + 3 * order) * 8`` bytes.
-    """
-    rows = {}
-    for (i, j, k), c in polynomial.terms().items():
-        for axis, e in enumerate((i, j, k)):
-            if e:
-                mono = [i, j, k]
-                mono[axis] -= 1
-                rows.setdefault(tuple(mono), [0.0, 0.0, 0.0])[axis] += c * e
-    grad = np.zeros((len(points), 3))
-    if not rows:
-        return grad
-    monos = list(rows)
-    coeffs = np.array(list(rows.values()), dtype=np.float64)
-    n = max(max(max(m) for m in monos), 1)
-    for s0 in range(0, len(points), chunk):
-        p = points[s0:s0 + chunk].T
-        pw = np.empty((3, n + 1, p.shape[1]))
-        pw[:, 0] = 1.0
-        pw[:, 1] = p
-        for k in range(2, n + 1):
-            np.multiply(pw[:, k - 1], p, out=pw[:, k])
-        table = np.empty((len(monos), p.shape[1]))
-        for t, mono in enumerate(monos):  # each row multiplies only the powers it needs
-            parts = [pw[axis, e] for axis, e in enumerate(mono) if e]
-            if not parts:
-                table[t] = 1.0
-            elif len(parts) == 1:
-                table[t] = parts[0]
-            else:
-                np.multiply(parts[0], parts[1], out=table[t])
-                for extra in parts[2:]:
-                    table[t] *= extra
-        grad[s0:s0 + chunk] = (coeffs.T @ table).T
-    return grad
 
 
 def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
@@ -543,7 +494,7 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         # manifold3d's bounding_box() of a lazy boolean can be larger than the result, so the extent is
         # read off the vertices: the trim by the root box runs only where something really sticks out.
         vertices = np.array(np.asarray(out.vert_properties)[:, :3], dtype=np.float64)  # a writable copy
-        if status == _OK and not _within(vertices, root):
+        if status == _OK and not (_inside(result, root) or _within(vertices, root)):
             result = result ^ walk.box_solid(root)
             status = result.status()
             out = result.to_mesh64()
@@ -561,8 +512,10 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     face_source, face_sign, keep = _face_sources(out, walk.uses, len(faces))
     genus = int(result.genus()) if len(faces) else 0
     by_faces = {u.source for u in walk.uses.values() if u.source >= 0 and u.mesh.stats.get("square_free")}
-    snapped = _snap_creases(vertices, faces, face_source, walk.sources, max_move=walk.step)
-    normals = _output_normals(vertices, faces, face_source, face_sign, walk.sources, by_faces)
+    owner = vertex_owners(len(vertices), faces)
+    args = (faces, face_source, face_sign, walk.sources, by_faces)
+    snapped = _snap_creases(vertices, faces, face_source, walk.sources, max_move=walk.step, owner=owner)
+    normals = _output_normals(vertices, *args, owner=owner)
     if not keep.all():
         faces = faces[keep]
         face_source = face_source[keep]
@@ -584,20 +537,26 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         "bounds": root.tolist(),
         "resolution": resolution,
         "step": walk.step,
-        "crease_vertices_snapped": snapped,
+        "crease_vertices_snapped": len(snapped),
     }
     return Mesh(vertices=vertices, faces=faces, normals=normals, face_source=face_source, sources=walk.sources,
                 stats=stats)
 
 
-def _world_value_gradient(poly, points):
-    """Value and world gradient (N, 3) of a leaf's polynomial at world points."""
-    a_inv, b_inv = _affine_inverse(poly.transform)
-    obj = points @ a_inv.T + b_inv
-    return poly.polynomial.evaluate(obj), _gradient(poly.polynomial, obj) @ a_inv
+def _world_value_gradient(poly, points, *, value=True):
+    """Value (N,) (None unless ``value``) and world gradient (3, N) of a leaf's polynomial at world points (N, 3).
+
+    Column layout throughout: NumPy's broadcasts and small matrix products are several times faster on
+    (3, N) than on (N, 3).
+    """
+    affine = poly.world_to_object
+    coords = affine[:, :3] @ points.T
+    coords += affine[:, 3:]
+    out = poly.polynomial.at_coordinates(coords, [0, 1, 2, 3] if value else [1, 2, 3])
+    return (out[0] if value else None), affine[:, :3].T @ out[-3:]
 
 
-def _snap_creases(vertices, faces, face_source, sources, *, max_move, iterations=4):
+def _snap_creases(vertices, faces, face_source, sources, *, max_move, owner=None, iterations=4):
     """Move the vertices where two primitives' surfaces meet onto both surfaces, in place.
 
     manifold3d cuts one faceted surface with the other, so a crease vertex lies on both meshes but on
@@ -609,45 +568,44 @@ def _snap_creases(vertices, faces, face_source, sources, *, max_move, iterations
 
     Returns
     -------
-    int
-        How many vertices moved.
+    ndarray of int64
+        The vertices that moved.
     """
-    if not len(faces):
-        return 0
-    lo, hi, third = vertex_sources(len(vertices), faces, face_source)
+    lo, hi, third = vertex_sources(len(vertices), faces, face_source, owner=owner)
     crease = np.flatnonzero((lo != hi) & (lo >= 0) & ~third)
+    if not crease.size:
+        return crease
     original = vertices.copy()
-    moved = 0
+    moved = []
     for s1, s2 in np.unique(np.stack([lo[crease], hi[crease]], axis=1), axis=0).tolist():
         idx = crease[(lo[crease] == s1) & (hi[crease] == s2)]
-        start = vertices[idx]
-        p = start.copy()
-        for _ in range(iterations):
-            f1, g1 = _world_value_gradient(sources[s1], p)
-            f2, g2 = _world_value_gradient(sources[s2], p)
-            a, b, c = (np.einsum("ij,ij->i", u, v) for u, v in ((g1, g1), (g1, g2), (g2, g2)))
+        start = vertices[idx].T
+        p = start.copy()  # (3, n), the layout _world_value_gradient works in
+        for step in range(iterations + 1):
+            f1, g1 = _world_value_gradient(sources[s1], p.T)
+            f2, g2 = _world_value_gradient(sources[s2], p.T)
+            a, b, c = (np.einsum("ij,ij->j", u, v) for u, v in ((g1, g1), (g1, g2), (g2, g2)))
+            tol = (1e-9 * max_move) ** 2
+            converged = (f1 * f1 <= tol * a) & (f2 * f2 <= tol * c)
+            if step == iterations or converged.all():
+                break
             det = a * c - b * b
             ok = det > 1e-12 * a * c  # surfaces not tangent there
             inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-            l1 = (c * f1 - b * f2) * inv
-            l2 = (a * f2 - b * f1) * inv
-            p = p - l1[:, None] * g1 - l2[:, None] * g2
-        f1, g1 = _world_value_gradient(sources[s1], p)
-        f2, g2 = _world_value_gradient(sources[s2], p)
-        tol = 1e-9 * max_move
-        good = ((np.abs(f1) <= tol * np.linalg.norm(g1, axis=1)) & (np.abs(f2) <= tol * np.linalg.norm(g2, axis=1))
-                & (np.linalg.norm(p - start, axis=1) < max_move) & np.isfinite(p).all(axis=1))
-        vertices[idx[good]] = p[good]
-        moved += int(good.sum())
-    if moved:
-        moved -= _undo_flips(vertices, faces, original)
-    return moved
+            p = p - ((c * f1 - b * f2) * inv) * g1 - ((a * f2 - b * f1) * inv) * g2
+        good = converged & (np.linalg.norm(p - start, axis=0) < max_move) & np.isfinite(p).all(axis=0)
+        vertices[idx[good]] = p[:, good].T
+        moved.append(idx[good])
+    moved = np.concatenate(moved)
+    return moved[~_undo_flips(vertices, faces, original, moved)] if len(moved) else moved
 
 
-def _undo_flips(vertices, faces, original):
-    """Put back moved vertices of triangles that a move turned over (slivers at a crease); returns how many."""
-    moved = (vertices != original).any(axis=1)
-    near = faces[moved[faces].any(axis=1)]      # only triangles with a moved corner can have turned over
+def _undo_flips(vertices, faces, original, index):
+    """Put back moved vertices (``index``) of triangles that a move turned over (slivers at a crease);
+    returns which of ``index`` went back."""
+    moved = np.zeros(len(vertices), bool)
+    moved[index] = True
+    near = faces[_touches(moved, faces)]      # only triangles with a moved corner can have turned over
 
     def normals(v):
         t = v[near]
@@ -663,7 +621,12 @@ def _undo_flips(vertices, faces, original):
             break
         vertices[back] = original[back]
         undone[back] = True
-    return int(undone.sum())
+    return undone[index]
+
+
+def _touches(mask, faces):
+    """(F,) bool: faces with a corner where the vertex mask (V,) is True."""
+    return mask[faces[:, 0]] | mask[faces[:, 1]] | mask[faces[:, 2]]
 
 
 def _face_sources(out, uses, n_faces):

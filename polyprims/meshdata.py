@@ -355,8 +355,23 @@ def area_weighted_normals(vertices, faces):
                     axis=1)
 
 
-def vertex_sources(n_vertices, faces, face_source):
+def vertex_owners(n_vertices, faces):
+    """One face per vertex (the last one listing it), shape (V,) int64; -1 for vertices of no face."""
+    owner = np.full(n_vertices, -1, dtype=np.int64)
+    owner[np.asarray(faces).ravel()] = np.repeat(np.arange(len(faces)), 3)
+    return owner
+
+
+def vertex_sources(n_vertices, faces, face_source, *, owner=None):
     """The sources of the faces around each vertex, without a sort.
+
+    Parameters
+    ----------
+    n_vertices : int
+    faces : ndarray of int, shape (F, 3)
+    face_source : ndarray of int, shape (F,)
+    owner : ndarray of int, shape (V,), optional, keyword-only
+        :func:`vertex_owners` of the faces, when the caller has it already.
 
     Returns
     -------
@@ -366,17 +381,25 @@ def vertex_sources(n_vertices, faces, face_source):
     third : ndarray of bool, shape (V,)
         Vertices with faces of a third source besides ``lo`` and ``hi``.
     """
-    corner_v = np.asarray(faces).ravel()
-    corner_s = np.repeat(np.asarray(face_source).astype(np.int64), 3)
-    # One source per vertex (the last corner written wins), a second one from the corners that disagree
-    # with it, and whether any corner disagrees with both.
+    faces = np.asarray(faces)
+    source = np.asarray(face_source).astype(np.int64)
     first = np.full(n_vertices, -2, dtype=np.int64)
-    first[corner_v] = corner_s
-    other = corner_s != first[corner_v]
-    second = first.copy()
-    second[corner_v[other]] = corner_s[other]
     third = np.zeros(n_vertices, bool)
-    third[corner_v[other & (corner_s != second[corner_v])]] = True
+    if not len(faces):
+        return first, first.copy(), third
+    owner = vertex_owners(n_vertices, faces) if owner is None else owner
+    used = owner >= 0
+    first[used] = source[owner[used]]
+    # The owner's source, a second one from the corners that disagree with it, and whether any corner
+    # disagrees with both.
+    # column by column: NumPy's broadcasts over the short axis of an (F, 3) array are several times slower
+    mixed = np.flatnonzero((first[faces[:, 0]] != source) | (first[faces[:, 1]] != source)
+                           | (first[faces[:, 2]] != source))
+    rows, cols = np.nonzero(first[faces[mixed]] != source[mixed, None])
+    other_v, other_s = faces[mixed[rows], cols], source[mixed[rows]]
+    second = first.copy()
+    second[other_v] = other_s
+    third[other_v[other_s != second[other_v]]] = True
     return np.minimum(first, second), np.maximum(first, second), third
 
 

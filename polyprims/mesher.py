@@ -334,15 +334,15 @@ def _snap_to_planes(vertices, on_surface, polynomial, affine, box, bounds, steps
             p = vertices[sel].copy()
             for _ in range(iterations):
                 obj = p @ a.T + b
-                f = polynomial.evaluate(obj)
-                g = polynomial.gradient(obj) @ a
+                f, g = polynomial.value_and_gradient(obj)
+                g = g @ a
                 g[:, axis] = 0.0
                 gg = np.einsum("ij,ij->i", g, g)
                 ok = gg > 0
                 p[ok] -= (f[ok] / gg[ok])[:, None] * g[ok]
             obj = p @ a.T + b
-            f = polynomial.evaluate(obj)
-            g = polynomial.gradient(obj) @ a
+            f, g = polynomial.value_and_gradient(obj)
+            g = g @ a
             good = (np.abs(f) <= 1e-12 * np.max(steps) * np.linalg.norm(g, axis=1)) & np.isfinite(p).all(axis=1)
             good &= np.linalg.norm(p - vertices[sel], axis=1) < np.max(steps)
             vertices[sel[good]] = p[good]
@@ -806,7 +806,7 @@ def _normals_and_errors(mesh, polynomial, affine, sign, on_surface, size):
     if sel.size:
         a, b = np.ascontiguousarray(affine[:, :3]), affine[:, 3]
         obj = mesh.vertices[sel] @ np.ascontiguousarray(a.T) + b
-        value, grad = _value_and_gradient(polynomial, obj)
+        value, grad = polynomial.value_and_gradient(obj)
         grad = (grad @ a) * sign
         gnorm = np.linalg.norm(grad, axis=1)
         coeff_scale = np.abs(polynomial.coeffs).max()
@@ -822,7 +822,7 @@ def _normals_and_errors(mesh, polynomial, affine, sign, on_surface, size):
             ill = np.zeros(len(err), bool)
             check = np.flatnonzero(~(err <= 1e-12 * size))
             if check.size:
-                magnitude = _value_and_gradient(polynomial, obj[check], magnitude=True)[2]
+                magnitude = polynomial.value_and_gradient(obj[check], magnitude=True)[2]
                 rounding = 16 * np.finfo(float).eps * magnitude
                 ill[check] = (np.abs(value[check]) <= rounding) & ~(rounding / gnorm[check] <= 1e-12 * size)
         fine = err[~ill]
@@ -845,40 +845,6 @@ def _normals_and_errors(mesh, polynomial, affine, sign, on_surface, size):
         normals[need] = _unit_or(area_weighted_normals(mesh.vertices, faces)[need], np.array([0.0, 0.0, 1.0]))
     mesh.normals = normals
     return stats
-
-
-def _value_and_gradient(polynomial, points, *, chunk=1 << 15, magnitude=False):
-    """Value (N,) and object-space gradient (N, 3) at points, from the nonzero terms only.
-
-    With ``magnitude=True`` also ``sum |c_t| |monomial_t|`` (N,), the scale of the rounding error of
-    the value.
-
-    Power tables are built by repeated multiplication and each term is one product, so the cost is
-    about ``4 T`` multiplications a point for ``T`` nonzero terms (chunked to bound memory).
-    """
-    terms = polynomial.terms()
-    exps = np.array(list(terms.keys()), dtype=np.int64).reshape(-1, 3)
-    vals = np.array(list(terms.values()), dtype=np.float64)
-    n = max(int(exps.max()) if exps.size else 0, 1)
-    value = np.zeros(len(points))
-    mag = np.zeros(len(points))
-    grad = np.zeros((len(points), 3))
-    for s0 in range(0, len(points), chunk):
-        p = points[s0:s0 + chunk]
-        pw = np.empty((3, n + 1, len(p)))
-        pw[:, 0] = 1.0
-        for k in range(1, n + 1):
-            pw[:, k] = pw[:, k - 1] * p.T
-        px, py, pz = pw[0][exps[:, 0]], pw[1][exps[:, 1]], pw[2][exps[:, 2]]
-        mono = px * py * pz
-        value[s0:s0 + chunk] = vals @ mono
-        if magnitude:
-            mag[s0:s0 + chunk] = np.abs(vals) @ np.abs(mono)
-        for a, (q1, q2) in enumerate(((py, pz), (px, pz), (px, py))):
-            e = exps[:, a]
-            da = pw[a][np.maximum(e - 1, 0)] * (vals * e)[:, None]
-            grad[s0:s0 + chunk, a] = np.einsum("tv,tv->v", da, q1 * q2)
-    return (value, grad, mag) if magnitude else (value, grad)
 
 
 # ---------------------------------------------------------------------------------------------- hidden roots
@@ -1098,7 +1064,7 @@ def _depth(gp, axis, coeffs, lo, ds, *, ch_end_inside, line, samples=33):
         pts[:, axis] = t[rows[other], best[other]]
         pts[:, others[0]] = gp.params[others[0]][j]
         pts[:, others[1]] = gp.params[others[1]][k]
-        value, grad = _value_and_gradient(gp.local, pts)
+        value, grad = gp.local.value_and_gradient(pts)
         gnorm = np.linalg.norm(grad / gp.half, axis=1)
         depth[other] = np.abs(value) / np.where(gnorm > 0, gnorm, np.inf)
     return depth

@@ -75,6 +75,28 @@ def _as_points(points):
     return pts
 
 
+def _monomial_values(coords, monos, out):
+    """Fill ``out`` (M, N) with the monomials ``monos`` (M, 3) at points ``coords`` (3, N): power tables by
+    successive products (within a few ulps of pow() for n <= 35), then one product a monomial."""
+    n = max(int(monos.max()) if monos.size else 0, 1)
+    pw = np.empty((3, n + 1, coords.shape[1]))
+    pw[:, 0] = 1.0
+    pw[:, 1] = coords
+    for e in range(2, n + 1):
+        np.multiply(pw[:, e - 1], pw[:, 1], out=pw[:, e])
+    for t, mono in enumerate(monos.tolist()):
+        parts = [pw[axis, e] for axis, e in enumerate(mono) if e]
+        if not parts:
+            out[t] = 1.0
+        elif len(parts) == 1:
+            out[t] = parts[0]
+        else:
+            np.multiply(parts[0], parts[1], out=out[t])
+            if len(parts) == 3:
+                out[t] *= parts[2]
+    return out
+
+
 class Polynomial:
     """An immutable polynomial in x, y, z of a declared order (1..35).
 
@@ -272,36 +294,73 @@ class Polynomial:
         return f"Polynomial(order={self._order}, {self.equation()!r})"
 
     # ------------------------------------------------------------------ evaluation
-    def _powers(self, v):
-        # Successive products: far cheaper than pow() and within a few ulps of it for n <= 35.
-        out = np.empty((len(v), self._order + 1))
-        out[:, 0] = 1.0
-        for e in range(1, self._order + 1):
-            np.multiply(out[:, e - 1], v, out=out[:, e])
+    @cached_property
+    def _point_tables(self):
+        """Monomials (M, 3) that evaluation at points needs, and the (4, M) matrix that maps their values to
+        the value (row 0) and the gradient (rows 1..3): the nonzero terms first, then the further monomials
+        of the three partial derivatives."""
+        exps, vals = self._sparse
+        rows = {tuple(e): [float(v), 0.0, 0.0, 0.0] for e, v in zip(exps.tolist(), vals)}
+        for (i, j, k), c in zip(exps.tolist(), vals.tolist()):
+            for axis, e in enumerate((i, j, k)):
+                if e:
+                    mono = [i, j, k]
+                    mono[axis] -= 1
+                    rows.setdefault(tuple(mono), [0.0, 0.0, 0.0, 0.0])[axis + 1] += c * e
+        monos = np.array(list(rows), dtype=np.int64).reshape(-1, 3)
+        return monos, np.array(list(rows.values()), dtype=np.float64).reshape(-1, 4).T
+
+    def at_coordinates(self, coords, rows, *, magnitude=False, chunk=None):
+        """Value and gradient rows at points given as coordinate rows, the layout that is fastest in NumPy.
+
+        Parameters
+        ----------
+        coords : ndarray, shape (3, N)
+            x, y and z of the points (any strides, e.g. ``points.T``).
+        rows : sequence of int
+            Which rows to return: 0 the value, 1..3 the partial derivatives along x, y and z.
+        magnitude : bool, keyword-only
+            Append the row ``sum |c_t| |monomial_t|``, the scale of the value's rounding error (needs row 0).
+        chunk : int, optional, keyword-only
+            Points per block; by default at most 8192 and about 1 MiB of monomial table, which stays in cache.
+
+        Returns
+        -------
+        ndarray, shape (len(rows) + magnitude, N)
+        """
+        monos, matrix = self._point_tables
+        used = np.flatnonzero(np.any(matrix[list(rows)] != 0, axis=0))
+        monos, matrix = monos[used], matrix[np.ix_(list(rows), used)]
+        n_points = coords.shape[1]
+        out = np.zeros((len(rows) + magnitude, n_points))
+        chunk = chunk or max(1 << 10, min(1 << 13, (1 << 17) // max(len(monos), 1)))
+        table = np.empty((len(monos), min(chunk, n_points)))
+        with np.errstate(over="ignore", invalid="ignore"):  # huge points or coefficients give inf, as pow() would
+            for s in range(0, n_points, chunk):
+                t = _monomial_values(coords[:, s:s + chunk], monos, table[:, :min(chunk, n_points - s)])
+                out[:len(rows), s:s + chunk] = matrix @ t
+                if magnitude:
+                    out[-1, s:s + chunk] = np.abs(matrix[0]) @ np.abs(t)
         return out
 
-    def evaluate(self, points, *, chunk=65536):
+    def evaluate(self, points, *, chunk=None):
         """Values at points.
 
         Parameters
         ----------
         points : array_like, shape (N, 3)
-        chunk : int, keyword-only
-            Points per block; memory is about ``chunk * (n+1)**2 * 8`` bytes.
+        chunk : int, optional, keyword-only
+            Points per block (see :meth:`at_coordinates`).
 
         Returns
         -------
         ndarray, shape (N,)
+
+        Notes
+        -----
+        Sparse: about two multiplications and one addition a point per nonzero term.
         """
-        pts = _as_points(points)
-        out = np.empty(len(pts))
-        c = self._coeffs
-        for s in range(0, len(pts), chunk):
-            p = pts[s:s + chunk]
-            px, py, pz = (self._powers(p[:, a]) for a in range(3))
-            inner = np.einsum("nk,ijk->nij", pz, c)
-            out[s:s + chunk] = np.einsum("ni,ni->n", px, np.einsum("nj,nij->ni", py, inner))
-        return out
+        return self.at_coordinates(_as_points(points).T, [0], chunk=chunk)[0]
 
     __call__ = evaluate
 
@@ -312,14 +371,19 @@ class Polynomial:
         d[:-1] = c[1:] * np.arange(1, self._order + 1)[:, None, None]
         return Polynomial(np.moveaxis(d, 0, axis), self._order)
 
-    @cached_property
-    def _gradient_polys(self):
-        return tuple(self.derivative(a) for a in range(3))
+    def gradient(self, points, *, chunk=None):
+        """Exact gradient at points, shape (N, 3): the partial derivatives share one table of their
+        monomials."""
+        return self.at_coordinates(_as_points(points).T, [1, 2, 3], chunk=chunk).T
 
-    def gradient(self, points):
-        """Exact gradient at points, shape (N, 3)."""
-        pts = _as_points(points)
-        return np.stack([g.evaluate(pts) for g in self._gradient_polys], axis=1)
+    def value_and_gradient(self, points, *, magnitude=False, chunk=None):
+        """Value (N,) and gradient (N, 3) at points (N, 3), from one table of monomials.
+
+        With ``magnitude=True`` also ``sum |c_t| |monomial_t|`` (N,), the scale of the rounding error of
+        the value.
+        """
+        out = self.at_coordinates(_as_points(points).T, [0, 1, 2, 3], magnitude=magnitude, chunk=chunk)
+        return (out[0], out[1:4].T, out[4]) if magnitude else (out[0], out[1:4].T)
 
     # ------------------------------------------------------------------ lines
     @cached_property

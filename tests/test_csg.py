@@ -414,17 +414,6 @@ def test_mesh_of_a_primitive_uses_the_step_of_the_user_bounds():
     assert np.all(m.vertices.min(axis=0) > -0.6)
 
 
-@pytest.mark.parametrize("order", [1, 2, 4, 7])
-def test_normal_gradient_matches_the_polynomial_gradient(order):
-    rng = np.random.default_rng(order)
-    c = rng.normal(size=(order + 1,) * 3)
-    i, j, k = np.indices(c.shape)
-    c[i + j + k > order] = 0
-    p = Polynomial(c)
-    pts = rng.normal(size=(200, 3))
-    assert np.allclose(csg._gradient(p, pts), p.gradient(pts), rtol=1e-12, atol=1e-12 * np.abs(c).sum())
-
-
 def test_a_leaf_manifold3d_rejects_is_reported_and_skipped(monkeypatch):
     real = mesher.mesh_leaf
 

@@ -140,6 +140,32 @@ def test_gradient_is_exact():
     np.testing.assert_allclose(t.gradient(p), expected, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("order", [0, 1, 2, 4, 7, 12])
+def test_point_evaluation_matches_the_term_by_term_sum(order):
+    rng = np.random.default_rng(order)
+    c = rng.normal(size=(order + 1,) * 3)
+    i, j, k = np.indices(c.shape)
+    c[i + j + k > order] = 0
+    c[rng.random(c.shape) < 0.3] = 0  # sparse, and some monomials only the derivatives need
+    p = Polynomial(c)
+    pts = rng.uniform(-1.5, 1.5, size=(300, 3))
+    terms = [(e, v) for e, v in np.ndenumerate(c) if v]
+    value = sum(v * pts[:, 0] ** a * pts[:, 1] ** b * pts[:, 2] ** d for (a, b, d), v in terms) + 0 * pts[:, 0]
+    size = sum(abs(v) * np.abs(pts[:, 0] ** a * pts[:, 1] ** b * pts[:, 2] ** d) for (a, b, d), v in terms)
+    grad = np.stack([p.derivative(axis).evaluate(pts) for axis in range(3)], axis=1)
+    tol = 1e-13 * (1 + np.asarray(size))
+    np.testing.assert_allclose(p.evaluate(pts, chunk=64), value, rtol=0, atol=tol.max())
+    v2, g2, mag = p.value_and_gradient(pts, magnitude=True, chunk=100)
+    np.testing.assert_allclose(v2, value, rtol=0, atol=tol.max())
+    np.testing.assert_allclose(mag, size + 0 * pts[:, 0], rtol=1e-13)
+    np.testing.assert_allclose(p.gradient(pts), g2, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(g2, grad, rtol=0, atol=1e-12 * (1 + size.max()))
+    if order:
+        h = 1e-6
+        fd = np.stack([(p.evaluate(pts + h * e) - p.evaluate(pts - h * e)) / (2 * h) for e in np.eye(3)], axis=1)
+        np.testing.assert_allclose(g2, fd, rtol=1e-5, atol=1e-5 * (1 + size.max()))
+
+
 def test_transformed_torus_evaluates_like_the_formula_on_transformed_points():
     m = translation([0.5, -2, 3]) @ rotation([30, -45, 70]) @ scaling([2, 0.5, 1.5])
     shape = Poly(torus(), "quartic").transformed(m)
