@@ -159,7 +159,7 @@ def test_point_evaluation_matches_the_term_by_term_sum(order):
     np.testing.assert_allclose(v2, value, rtol=0, atol=tol.max())
     np.testing.assert_allclose(mag, size + 0 * pts[:, 0], rtol=1e-13)
     np.testing.assert_allclose(p.gradient(pts), g2, rtol=1e-13, atol=1e-13)
-    np.testing.assert_allclose(g2, grad, rtol=0, atol=1e-12 * (1 + size.max()))
+    np.testing.assert_allclose(g2, grad, rtol=0, atol=1e-12 * (1 + np.max(size)))
     if order:
         h = 1e-6
         fd = np.stack([(p.evaluate(pts + h * e) - p.evaluate(pts - h * e)) / (2 * h) for e in np.eye(3)], axis=1)
