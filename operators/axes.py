@@ -18,19 +18,21 @@ PERMUTATION = (0, 2, 1)
 SWAP = np.eye(4)[[0, 2, 1, 3]]
 
 
-def pov_to_blender_points(points):
+def pov_to_blender_points(points, dtype=np.float64):
     """Convert points or vectors (normals too) from POV to Blender axes.
 
     Parameters
     ----------
     points : array_like, shape (..., 3)
+    dtype : numpy dtype, optional
+        Of the result; float32 is what Blender stores.
 
     Returns
     -------
-    ndarray, shape (..., 3), float64
-        A new array; the conversion is an exact permutation (no rounding).
+    ndarray, shape (..., 3)
+        A new array; the conversion is an exact permutation (no rounding beyond ``dtype``'s).
     """
-    return np.asarray(points, dtype=np.float64)[..., PERMUTATION].copy()
+    return np.asarray(points)[..., PERMUTATION].astype(dtype, copy=False)
 
 
 def blender_to_pov_points(points):
@@ -58,18 +60,21 @@ def blender_to_pov_matrix(matrix):
     return SWAP @ np.asarray(matrix, dtype=np.float64) @ SWAP
 
 
-def pov_to_blender_faces(faces):
+def pov_to_blender_faces(faces, dtype=None):
     """Reverse the winding of triangles, as the reflection between the frames requires.
 
     Parameters
     ----------
     faces : array_like, shape (F, 3), integer
+    dtype : numpy dtype, optional
+        Of the result (int32 is what Blender stores); by default the input's.
 
     Returns
     -------
-    ndarray, shape (F, 3)
+    ndarray, shape (F, 3), C-contiguous
     """
-    return np.ascontiguousarray(np.asarray(faces)[:, ::-1])
+    faces = np.asarray(faces)
+    return faces[:, ::-1].astype(dtype or faces.dtype, order="C")
 
 
 def blender_to_pov_bounds(bounds_min, bounds_max):

@@ -247,16 +247,16 @@ def write_mesh(obj, m):
     versions. Blender keeps positions and normals in float32.
     """
     me = obj.data
-    verts = axes.pov_to_blender_points(m.vertices).astype(np.float32)
-    faces = axes.pov_to_blender_faces(m.faces).astype(np.int32)
+    verts = axes.pov_to_blender_points(m.vertices, np.float32)
+    faces = axes.pov_to_blender_faces(m.faces, np.int32)
     # Per corner only where surfaces meet at creases (per vertex otherwise, which is cheaper): the vertex
     # normals gathered to the corners, then the crease corners patched; pov_to_blender_faces reverses
     # each triangle, so POV corner k of a face is Blender corner 2 - k.
-    normals = axes.pov_to_blender_points(m.normals).astype(np.float32)
+    normals = axes.pov_to_blender_points(m.normals, np.float32)
     crease, crease_normals = m.crease_corners()
     domain = "CORNER" if crease.size else "POINT"
     if crease.size:
-        normals = normals[faces.ravel()]
+        normals = np.take(normals, faces.ravel(), axis=0)  # several times faster than normals[...] here
         normals[crease - crease % 3 + 2 - crease % 3] = axes.pov_to_blender_points(crease_normals)
     n_v, n_f = len(verts), len(faces)
     me.clear_geometry()

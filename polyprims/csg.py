@@ -369,7 +369,7 @@ def _within(points, box):
                for k in range(3)) if len(points) else True
 
 
-def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=(), owner=None, only=None):
+def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=(), owner=None):
     """Unit vertex normals from the exact gradient of each vertex's source primitive.
 
     Parameters
@@ -388,25 +388,21 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
         normals take the gradient's direction and the face's orientation.
     owner : ndarray, shape (V,), optional, keyword-only
         :func:`polyprims.meshdata.vertex_owners` of the faces, when the caller has it already.
-    only : ndarray of int, optional, keyword-only
-        The vertices to compute normals for (all by default).
 
     Returns
     -------
-    normals : ndarray, shape (V, 3), or (len(only), 3)
+    normals : ndarray, shape (V, 3)
         Each vertex takes the source of one of its faces (at a crease, either surface's normal). Where the
         gradient is tiny (a squared factor, a singular point) its direction still counts, oriented by the
         face; zero rows where no gradient normal exists: no face, a box face, a zero gradient.
     """
     owner = vertex_owners(len(vertices), faces) if owner is None else owner
-    if only is not None:
-        owner = owner[only]
-    normals = np.zeros((len(owner), 3))
+    normals = np.zeros_like(vertices)
     vsrc = np.where(owner >= 0, face_source[np.maximum(owner, 0)], -1)
     present = np.flatnonzero(np.bincount(vsrc + 1, minlength=len(sources) + 1)[1:])
     for s in present:
         sel = np.flatnonzero(vsrc == s)
-        _, g = _world_value_gradient(sources[s], vertices[sel if only is None else only[sel]], value=False)
+        _, g = sources[s].world_value_gradient(np.take(vertices, sel, axis=0), value=False)
         gn = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
         good = np.isfinite(gn) & (gn > 0)
         all_good = bool(good.all())
@@ -429,18 +425,14 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
     return normals
 
 
-def _output_normals(vertices, faces, face_source, face_sign, sources, by_faces=(), owner=None, only=None):
-    """Unit vertex normals of the boolean result (of the vertices ``only`` when given): exact gradients
-    (:func:`gradient_normals`), and area-weighted face normals on box faces and where the gradient vanishes."""
-    normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces, owner=owner,
-                               only=only)
-    bad = np.flatnonzero(~(np.einsum("ij,ij->i", normals, normals) > 0.25))  # rows are unit or zero
-    if len(bad):
-        where = bad if only is None else only[bad]
-        mask = np.zeros(len(vertices), bool)
-        mask[where] = True
-        near = faces[_touches(mask, faces)]
-        normals[bad] = _unit_or(area_weighted_normals(vertices, near)[where], np.array([0.0, 0.0, 1.0]))
+def _output_normals(vertices, faces, face_source, face_sign, sources, by_faces=(), owner=None):
+    """Unit vertex normals of the boolean result: exact gradients (:func:`gradient_normals`), and
+    area-weighted face normals on box faces and where the gradient vanishes."""
+    normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces, owner=owner)
+    bad = ~(np.einsum("ij,ij->i", normals, normals) > 0.25)  # rows are unit or zero
+    if bad.any():
+        near = faces[_touches(bad, faces)]
+        normals[bad] = _unit_or(area_weighted_normals(vertices, near)[bad], np.array([0.0, 0.0, 1.0]))
     return normals
 
 
@@ -513,14 +505,16 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     genus = int(result.genus()) if len(faces) else 0
     by_faces = {u.source for u in walk.uses.values() if u.source >= 0 and u.mesh.stats.get("square_free")}
     owner = vertex_owners(len(vertices), faces)
-    args = (faces, face_source, face_sign, walk.sources, by_faces)
-    snapped = _snap_creases(vertices, faces, face_source, walk.sources, max_move=walk.step, owner=owner)
-    normals = _output_normals(vertices, *args, owner=owner)
+    lo, hi, third = vertex_sources(len(vertices), faces, face_source, owner=owner)
+    snapped = _snap_creases(vertices, faces, walk.sources, lo, hi, third, max_move=walk.step)
+    normals = _output_normals(vertices, faces, face_source, face_sign, walk.sources, by_faces, owner=owner)
+    crease = lo != hi
     if not keep.all():
         faces = faces[keep]
         face_source = face_source[keep]
         vertices, normals, faces = _compact(vertices, normals, faces)
         genus = None  # an open surface
+        crease = None  # the dropped faces of clipping solids change it
     if len(faces) == 0 and not any(m.endswith("empty result") for m in walk.messages):
         walk.messages.append("the result is empty (disjoint, cancelling or empty operands); empty result")
     t2 = perf_counter()
@@ -540,23 +534,10 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         "crease_vertices_snapped": len(snapped),
     }
     return Mesh(vertices=vertices, faces=faces, normals=normals, face_source=face_source, sources=walk.sources,
-                stats=stats)
+                stats=stats, crease=crease)
 
 
-def _world_value_gradient(poly, points, *, value=True):
-    """Value (N,) (None unless ``value``) and world gradient (3, N) of a leaf's polynomial at world points (N, 3).
-
-    Column layout throughout: NumPy's broadcasts and small matrix products are several times faster on
-    (3, N) than on (N, 3).
-    """
-    affine = poly.world_to_object
-    coords = affine[:, :3] @ points.T
-    coords += affine[:, 3:]
-    out = poly.polynomial.at_coordinates(coords, [0, 1, 2, 3] if value else [1, 2, 3])
-    return (out[0] if value else None), affine[:, :3].T @ out[-3:]
-
-
-def _snap_creases(vertices, faces, face_source, sources, *, max_move, owner=None, iterations=4):
+def _snap_creases(vertices, faces, sources, lo, hi, third, *, max_move, iterations=4):
     """Move the vertices where two primitives' surfaces meet onto both surfaces, in place.
 
     manifold3d cuts one faceted surface with the other, so a crease vertex lies on both meshes but on
@@ -564,14 +545,13 @@ def _snap_creases(vertices, faces, face_source, sources, *, max_move, owner=None
     Minimum-norm Gauss-Newton steps on ``(f1, f2) = 0`` move it onto the true intersection curve.
     A move is kept only where it converged (both ``|f|/|grad f|`` below 1e-9 of ``max_move``) and stayed
     shorter than ``max_move`` (a grid step) and turned no triangle over; vertices touching a box face
-    or three sources are left.
+    or three sources are left. ``lo``, ``hi`` and ``third`` are :func:`polyprims.meshdata.vertex_sources`.
 
     Returns
     -------
     ndarray of int64
         The vertices that moved.
     """
-    lo, hi, third = vertex_sources(len(vertices), faces, face_source, owner=owner)
     crease = np.flatnonzero((lo != hi) & (lo >= 0) & ~third)
     if not crease.size:
         return crease
@@ -580,10 +560,10 @@ def _snap_creases(vertices, faces, face_source, sources, *, max_move, owner=None
     for s1, s2 in np.unique(np.stack([lo[crease], hi[crease]], axis=1), axis=0).tolist():
         idx = crease[(lo[crease] == s1) & (hi[crease] == s2)]
         start = vertices[idx].T
-        p = start.copy()  # (3, n), the layout _world_value_gradient works in
+        p = start.copy()  # (3, n), the layout world_value_gradient works in
         for step in range(iterations + 1):
-            f1, g1 = _world_value_gradient(sources[s1], p.T)
-            f2, g2 = _world_value_gradient(sources[s2], p.T)
+            f1, g1 = sources[s1].world_value_gradient(p.T)
+            f2, g2 = sources[s2].world_value_gradient(p.T)
             a, b, c = (np.einsum("ij,ij->j", u, v) for u, v in ((g1, g1), (g1, g2), (g2, g2)))
             tol = (1e-9 * max_move) ** 2
             converged = (f1 * f1 <= tol * a) & (f2 * f2 <= tol * c)
@@ -608,7 +588,7 @@ def _undo_flips(vertices, faces, original, index):
     near = faces[_touches(moved, faces)]      # only triangles with a moved corner can have turned over
 
     def normals(v):
-        t = v[near]
+        t = np.take(v, near, axis=0)
         return np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
 
     before = normals(original)

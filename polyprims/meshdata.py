@@ -35,6 +35,9 @@ class Mesh:
         The primitives (:class:`polyprims.shapes.Poly`) that ``face_source`` refers to.
     stats : dict
         What the mesher measured (timings, counts, error estimates, warnings).
+    crease : ndarray, shape (V,), bool, optional
+        :meth:`crease_vertices`, when the producer knows it already (the CSG layer does); None computes it
+        from ``faces`` and ``face_source`` when needed.
     """
 
     vertices: np.ndarray
@@ -43,6 +46,7 @@ class Mesh:
     face_source: np.ndarray = None
     sources: list = field(default_factory=list)
     stats: dict = field(default_factory=dict)
+    crease: np.ndarray = None
 
     def __post_init__(self):
         self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64).reshape(-1, 3)
@@ -57,6 +61,8 @@ class Mesh:
             raise PolyprimsError("faces refer to vertices that do not exist")
         if len(self.face_source) != len(self.faces) or len(self.normals) != len(self.vertices):
             raise PolyprimsError("face_source must have one entry per face and normals one row per vertex")
+        if self.crease is not None and np.shape(self.crease) != (len(self.vertices),):
+            raise PolyprimsError("crease must have one entry per vertex")
 
     @classmethod
     def empty(cls, *, stats=None):
@@ -106,6 +112,10 @@ class Mesh:
 
     def crease_vertices(self):
         """(V,) bool: vertices shared by faces of different sources (see :meth:`corner_normals`)."""
+        if self.crease is not None:
+            return self.crease
+        if not len(self.faces) or self.face_source.min() == self.face_source.max():
+            return np.zeros(len(self.vertices), bool)
         lo, hi, _ = vertex_sources(len(self.vertices), self.faces, self.face_source)
         return lo != hi
 
@@ -139,7 +149,7 @@ class Mesh:
         if not index.size:
             return index, np.zeros((0, 3))
         v, src = corner_v[index], self.face_source[index // 3].astype(np.int64)
-        tri = self.vertices[self.faces[index // 3]]
+        tri = np.take(self.vertices, self.faces[index // 3], axis=0)
         fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         _, group = np.unique(v * (int(src.max()) + 2) + (src + 1), return_inverse=True)
         group = group.ravel()
@@ -153,15 +163,14 @@ class Mesh:
         out = fallback.copy()
         for k in np.unique(src[src >= 0]).tolist():
             source = self.sources[k] if k < len(self.sources) else None
-            poly = getattr(source, "polynomial", source)
-            if not hasattr(poly, "gradient"):
-                continue
             rows = np.flatnonzero(src == k)
-            pts = self.vertices[verts[rows]]
-            if hasattr(source, "to_object"):  # a Poly: gradient of f(M^-1 p) is M^-T grad f
-                g = poly.gradient(source.to_object(pts)) @ source.world_to_object[:, :3]
+            pts = np.take(self.vertices, verts[rows], axis=0)
+            if hasattr(source, "world_value_gradient"):  # a Poly
+                g = source.world_value_gradient(pts, value=False)[1].T
+            elif hasattr(source, "gradient"):  # a bare Polynomial
+                g = source.gradient(pts)
             else:
-                g = poly.gradient(pts)
+                continue
             length = np.linalg.norm(g, axis=1)
             good = length > 0
             g = g[good] / length[good, None]

@@ -269,6 +269,19 @@ class Poly(Shape):
         aff = self.world_to_object
         return np.asarray(points, dtype=np.float64) @ aff[:, :3].T + aff[:, 3]
 
+    def world_value_gradient(self, points, *, value=True):
+        """Value ``f(M⁻¹ p)`` (N,) (None unless ``value``) and its world gradient, shape (3, N), at world
+        points (N, 3); the sign of ``f`` as written (``inverse`` is ignored).
+
+        Column layout throughout: NumPy's broadcasts and small matrix products are several times faster on
+        (3, N) than on (N, 3).
+        """
+        affine = self.world_to_object
+        coords = affine[:, :3] @ np.asarray(points, dtype=np.float64).T
+        coords += affine[:, 3:]
+        out = self.polynomial.at_coordinates(coords, [0, 1, 2, 3] if value else [1, 2, 3])
+        return (out[0] if value else None), affine[:, :3].T @ out[-3:]
+
     def evaluate(self, points):
         """Signed world value at points (N, 3): ``f(M⁻¹ p)``, negated when ``inverse``."""
         v = self.polynomial.evaluate(self.to_object(points))
