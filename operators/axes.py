@@ -60,6 +60,10 @@ def blender_to_pov_matrix(matrix):
     return SWAP @ np.asarray(matrix, dtype=np.float64) @ SWAP
 
 
+#: Corner order of a triangle in Blender for POV corners 0, 1, 2: the winding reversed by swapping the last two.
+CORNERS = (0, 2, 1)
+
+
 def pov_to_blender_faces(faces, dtype=None):
     """Reverse the winding of triangles, as the reflection between the frames requires.
 
@@ -72,9 +76,12 @@ def pov_to_blender_faces(faces, dtype=None):
     Returns
     -------
     ndarray, shape (F, 3), C-contiguous
+        Blender corner ``k`` of a face is POV corner ``CORNERS[k]`` (and the other way round).
     """
     faces = np.asarray(faces)
-    return faces[:, ::-1].astype(dtype or faces.dtype, order="C")
+    out = faces.astype(dtype or faces.dtype)  # a contiguous copy, then two columns swapped in place
+    out[:, 1], out[:, 2] = faces[:, 2], faces[:, 1]
+    return out
 
 
 def blender_to_pov_bounds(bounds_min, bounds_max):

@@ -251,13 +251,13 @@ def write_mesh(obj, m):
     faces = axes.pov_to_blender_faces(m.faces, np.int32)
     # Per corner only where surfaces meet at creases (per vertex otherwise, which is cheaper): the vertex
     # normals gathered to the corners, then the crease corners patched; pov_to_blender_faces reverses
-    # each triangle, so POV corner k of a face is Blender corner 2 - k.
+    # each triangle, so POV corner k of a face is Blender corner axes.CORNERS[k].
     normals = axes.pov_to_blender_points(m.normals, np.float32)
     crease, crease_normals = m.crease_corners()
     domain = "CORNER" if crease.size else "POINT"
     if crease.size:
         normals = np.take(normals, faces.ravel(), axis=0)  # several times faster than normals[...] here
-        normals[crease - crease % 3 + 2 - crease % 3] = axes.pov_to_blender_points(crease_normals)
+        normals[crease - crease % 3 + np.take(axes.CORNERS, crease % 3)] = axes.pov_to_blender_points(crease_normals)
     n_v, n_f = len(verts), len(faces)
     me.clear_geometry()
     me.vertices.add(n_v)

@@ -48,7 +48,7 @@ import numpy as np
 
 from .errors import PolyprimsError
 from .leafcache import default_cache
-from .meshdata import Mesh, _unit_or, area_weighted_normals, vertex_owners, vertex_sources
+from .meshdata import Mesh, _cross, _unit_or, area_weighted_normals, vertex_owners, vertex_sources
 from .shapes import CSG, Poly
 
 _OK = manifold3d.Error.NoError
@@ -369,7 +369,7 @@ def _within(points, box):
                for k in range(3)) if len(points) else True
 
 
-def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=(), owner=None):
+def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=(), owner=None, at=None):
     """Unit vertex normals from the exact gradient of each vertex's source primitive.
 
     Parameters
@@ -388,21 +388,28 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
         normals take the gradient's direction and the face's orientation.
     owner : ndarray, shape (V,), optional, keyword-only
         :func:`polyprims.meshdata.vertex_owners` of the faces, when the caller has it already.
+    at : (ndarray, ndarray), optional, keyword-only
+        Vertex and face indices (N,) each: normals at those vertices from those faces' sources and
+        orientation (crease corners), instead of every vertex's from its owner face.
 
     Returns
     -------
-    normals : ndarray, shape (V, 3)
+    normals : ndarray, shape (V, 3), or (N, 3) with ``at``
         Each vertex takes the source of one of its faces (at a crease, either surface's normal). Where the
         gradient is tiny (a squared factor, a singular point) its direction still counts, oriented by the
         face; zero rows where no gradient normal exists: no face, a box face, a zero gradient.
     """
-    owner = vertex_owners(len(vertices), faces) if owner is None else owner
-    normals = np.zeros_like(vertices)
+    if at is None:
+        verts, owner = None, vertex_owners(len(vertices), faces) if owner is None else owner
+    else:
+        verts, owner = at
+    normals = np.zeros((len(owner), 3))
     vsrc = np.where(owner >= 0, face_source[np.maximum(owner, 0)], -1)
     present = np.flatnonzero(np.bincount(vsrc + 1, minlength=len(sources) + 1)[1:])
     for s in present:
         sel = np.flatnonzero(vsrc == s)
-        _, g = sources[s].world_value_gradient(np.take(vertices, sel, axis=0), value=False)
+        _, g = sources[s].world_value_gradient(np.take(vertices, sel if verts is None else verts[sel], axis=0),
+                                               value=False)
         gn = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
         good = np.isfinite(gn) & (gn > 0)
         all_good = bool(good.all())
@@ -415,8 +422,8 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
             scale = gn.mean() if all_good else (gn[good].mean() if good.any() else 0.0)
             tiny = good & (gn < 1e-6 * scale)
         if tiny.any():
-            tri = vertices[faces[owner[sel[tiny]]]]
-            fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            tri = np.take(vertices, faces[owner[sel[tiny]]], axis=0)
+            fn = _cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
             sign[tiny] = np.where(np.einsum("ji,ij->i", g[:, tiny], fn) < 0, -1.0, 1.0)
         if all_good:
             normals[sel] = (g * (sign / gn)).T
@@ -433,6 +440,19 @@ def _output_normals(vertices, faces, face_source, face_sign, sources, by_faces=(
     if bad.any():
         near = faces[_touches(bad, faces)]
         normals[bad] = _unit_or(area_weighted_normals(vertices, near)[bad], np.array([0.0, 0.0, 1.0]))
+    return normals
+
+
+def _crease_corner_normals(vertices, faces, face_source, face_sign, sources, corners, by_faces=()):
+    """Unit normals (C, 3) of the corners (flat indices 3 * face + k) whose face's source is not their vertex
+    normal's: the exact gradient of the face's source (:func:`gradient_normals`), the face's own normal
+    on box faces and where the gradient vanishes."""
+    at = faces.ravel()[corners], corners // 3
+    normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces, at=at)
+    bad = np.flatnonzero(~(np.einsum("ij,ij->i", normals, normals) > 0.25))
+    if len(bad):
+        tri = np.take(vertices, faces[at[1][bad]], axis=0)
+        normals[bad] = _unit_or(_cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), np.array([0.0, 0.0, 1.0]))
     return normals
 
 
@@ -504,17 +524,19 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     face_source, face_sign, keep = _face_sources(out, walk.uses, len(faces))
     genus = int(result.genus()) if len(faces) else 0
     by_faces = {u.source for u in walk.uses.values() if u.source >= 0 and u.mesh.stats.get("square_free")}
-    owner = vertex_owners(len(vertices), faces)
-    lo, hi, third = vertex_sources(len(vertices), faces, face_source, owner=owner)
+    # A vertex's normal comes from one of its faces, a primitive's where it has one; the corners of its
+    # other faces (crease corners) get their own normals.
+    owner = vertex_owners(len(vertices), faces, prefer=face_source >= 0)
+    lo, hi, third, seam = vertex_sources(len(vertices), faces, face_source, owner=owner, seams=True)
     snapped = _snap_creases(vertices, faces, walk.sources, lo, hi, third, max_move=walk.step)
     normals = _output_normals(vertices, faces, face_source, face_sign, walk.sources, by_faces, owner=owner)
-    crease = lo != hi
+    corners = (seam, _crease_corner_normals(vertices, faces, face_source, face_sign, walk.sources, seam, by_faces))
     if not keep.all():
         faces = faces[keep]
         face_source = face_source[keep]
         vertices, normals, faces = _compact(vertices, normals, faces)
         genus = None  # an open surface
-        crease = None  # the dropped faces of clipping solids change it
+        corners = (None, None)  # dropping the faces of clipping solids changes which corners are creases
     if len(faces) == 0 and not any(m.endswith("empty result") for m in walk.messages):
         walk.messages.append("the result is empty (disjoint, cancelling or empty operands); empty result")
     t2 = perf_counter()
@@ -534,7 +556,7 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         "crease_vertices_snapped": len(snapped),
     }
     return Mesh(vertices=vertices, faces=faces, normals=normals, face_source=face_source, sources=walk.sources,
-                stats=stats, crease=crease)
+                stats=stats, crease_corner_index=corners[0], crease_corner_normals=corners[1])
 
 
 def _snap_creases(vertices, faces, sources, lo, hi, third, *, max_move, iterations=4):

@@ -35,9 +35,9 @@ class Mesh:
         The primitives (:class:`polyprims.shapes.Poly`) that ``face_source`` refers to.
     stats : dict
         What the mesher measured (timings, counts, error estimates, warnings).
-    crease : ndarray, shape (V,), bool, optional
-        :meth:`crease_vertices`, when the producer knows it already (the CSG layer does); None computes it
-        from ``faces`` and ``face_source`` when needed.
+    crease_corner_index, crease_corner_normals : ndarray, shapes (C,) and (C, 3), optional
+        :meth:`crease_corners`, when the producer computed them already (the CSG layer does); None computes
+        them from the sources when needed.
     """
 
     vertices: np.ndarray
@@ -46,7 +46,8 @@ class Mesh:
     face_source: np.ndarray = None
     sources: list = field(default_factory=list)
     stats: dict = field(default_factory=dict)
-    crease: np.ndarray = None
+    crease_corner_index: np.ndarray = None
+    crease_corner_normals: np.ndarray = None
 
     def __post_init__(self):
         self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64).reshape(-1, 3)
@@ -61,8 +62,10 @@ class Mesh:
             raise PolyprimsError("faces refer to vertices that do not exist")
         if len(self.face_source) != len(self.faces) or len(self.normals) != len(self.vertices):
             raise PolyprimsError("face_source must have one entry per face and normals one row per vertex")
-        if self.crease is not None and np.shape(self.crease) != (len(self.vertices),):
-            raise PolyprimsError("crease must have one entry per vertex")
+        if (self.crease_corner_index is None) != (self.crease_corner_normals is None) or (
+                self.crease_corner_index is not None
+                and np.shape(self.crease_corner_normals) != (len(self.crease_corner_index), 3)):
+            raise PolyprimsError("crease_corner_index (C,) and crease_corner_normals (C, 3) go together")
 
     @classmethod
     def empty(cls, *, stats=None):
@@ -112,8 +115,6 @@ class Mesh:
 
     def crease_vertices(self):
         """(V,) bool: vertices shared by faces of different sources (see :meth:`corner_normals`)."""
-        if self.crease is not None:
-            return self.crease
         if not len(self.faces) or self.face_source.min() == self.face_source.max():
             return np.zeros(len(self.vertices), bool)
         lo, hi, _ = vertex_sources(len(self.vertices), self.faces, self.face_source)
@@ -144,18 +145,22 @@ class Mesh:
         normals : ndarray, shape (C, 3)
             Their unit normals.
         """
+        if self.crease_corner_index is not None:
+            return self.crease_corner_index, self.crease_corner_normals
+        crease = self.crease_vertices()
+        if not crease.any():
+            return np.zeros(0, np.int64), np.zeros((0, 3))
         corner_v = self.faces.ravel()
-        index = np.flatnonzero(self.crease_vertices()[corner_v])
-        if not index.size:
-            return index, np.zeros((0, 3))
+        index = np.flatnonzero(crease[corner_v])
         v, src = corner_v[index], self.face_source[index // 3].astype(np.int64)
         tri = np.take(self.vertices, self.faces[index // 3], axis=0)
-        fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        _, group = np.unique(v * (int(src.max()) + 2) + (src + 1), return_inverse=True)
+        fn = _cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        # one group per (vertex, source): its faces' summed area vectors orient that source's gradient there
+        keys, first, group = np.unique(v * (int(src.max()) + 2) + (src + 1), return_index=True, return_inverse=True)
         group = group.ravel()
-        acc = _unit_or(np.stack([np.bincount(group, weights=fn[:, k]) for k in range(3)], axis=1),
-                       np.array([0.0, 0.0, 1.0]))[group]
-        return index, self._oriented_gradients(v, src, acc)
+        acc = np.stack([np.bincount(group, weights=fn[:, k], minlength=len(keys)) for k in range(3)], axis=1)
+        acc = _unit_or(acc, np.array([0.0, 0.0, 1.0]))
+        return index, self._oriented_gradients(v[first], src[first], acc)[group]
 
     def _oriented_gradients(self, verts, src, fallback):
         """Unit gradients of ``sources[src]`` at ``vertices[verts]``, turned to agree with ``fallback``
@@ -166,17 +171,17 @@ class Mesh:
             rows = np.flatnonzero(src == k)
             pts = np.take(self.vertices, verts[rows], axis=0)
             if hasattr(source, "world_value_gradient"):  # a Poly
-                g = source.world_value_gradient(pts, value=False)[1].T
+                g = source.world_value_gradient(pts, value=False)[1]
             elif hasattr(source, "gradient"):  # a bare Polynomial
-                g = source.gradient(pts)
+                g = source.gradient(pts).T
             else:
                 continue
-            length = np.linalg.norm(g, axis=1)
+            length = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
             good = length > 0
-            g = g[good] / length[good, None]
-            flip = np.einsum("ij,ij->i", g, fallback[rows[good]]) < 0
-            g[flip] *= -1
-            out[rows[good]] = g
+            g = g[:, good] / length[good]
+            flip = np.einsum("ij,ji->i", fallback[rows[good]], g) < 0
+            g[:, flip] *= -1
+            out[rows[good]] = g.T
         return out
 
     def edges(self):
@@ -364,14 +369,22 @@ def area_weighted_normals(vertices, faces):
                     axis=1)
 
 
-def vertex_owners(n_vertices, faces):
-    """One face per vertex (the last one listing it), shape (V,) int64; -1 for vertices of no face."""
+def vertex_owners(n_vertices, faces, *, prefer=None):
+    """One face per vertex (the last one listing it), shape (V,) int64; -1 for vertices of no face.
+
+    ``prefer`` (F,) bool, optional: a vertex with any such face gets one of them.
+    """
+    faces = np.asarray(faces)
     owner = np.full(n_vertices, -1, dtype=np.int64)
-    owner[np.asarray(faces).ravel()] = np.repeat(np.arange(len(faces)), 3)
+    if prefer is None or prefer.all() or not prefer.any():
+        owner[faces.ravel()] = np.repeat(np.arange(len(faces)), 3)
+        return owner
+    for part in (np.flatnonzero(~prefer), np.flatnonzero(prefer)):  # the preferred faces are written last
+        owner[faces[part].ravel()] = np.repeat(part, 3)
     return owner
 
 
-def vertex_sources(n_vertices, faces, face_source, *, owner=None):
+def vertex_sources(n_vertices, faces, face_source, *, owner=None, seams=False):
     """The sources of the faces around each vertex, without a sort.
 
     Parameters
@@ -381,6 +394,8 @@ def vertex_sources(n_vertices, faces, face_source, *, owner=None):
     face_source : ndarray of int, shape (F,)
     owner : ndarray of int, shape (V,), optional, keyword-only
         :func:`vertex_owners` of the faces, when the caller has it already.
+    seams : bool, keyword-only
+        Also return the corners whose face's source differs from their vertex owner's.
 
     Returns
     -------
@@ -389,13 +404,15 @@ def vertex_sources(n_vertices, faces, face_source, *, owner=None):
         all its faces have one source, -2 for unused vertices.
     third : ndarray of bool, shape (V,)
         Vertices with faces of a third source besides ``lo`` and ``hi``.
+    seam : ndarray of int64, shape (C,), only with ``seams=True``
+        Flat corner indices ``3 * face + k`` of those corners.
     """
     faces = np.asarray(faces)
     source = np.asarray(face_source).astype(np.int64)
     first = np.full(n_vertices, -2, dtype=np.int64)
     third = np.zeros(n_vertices, bool)
     if not len(faces):
-        return first, first.copy(), third
+        return (first, first.copy(), third) + ((np.zeros(0, np.int64),) if seams else ())
     owner = vertex_owners(n_vertices, faces) if owner is None else owner
     used = owner >= 0
     first[used] = source[owner[used]]
@@ -409,7 +426,14 @@ def vertex_sources(n_vertices, faces, face_source, *, owner=None):
     second = first.copy()
     second[other_v] = other_s
     third[other_v[other_s != second[other_v]]] = True
-    return np.minimum(first, second), np.maximum(first, second), third
+    out = np.minimum(first, second), np.maximum(first, second), third
+    return out + (3 * mixed[rows] + cols,) if seams else out
+
+
+def _cross(a, b):
+    """Row-wise cross product of two (N, 3) arrays (column by column: np.cross is slow on short rows)."""
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
 
 
 def _unit_or(vectors, fallback):

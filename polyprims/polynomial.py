@@ -15,7 +15,7 @@ does) and evaluate in object space: :meth:`Polynomial.evaluate_grid` and :meth:`
 take lines in object space with a centred parameter for that reason.
 """
 
-from functools import cached_property
+from functools import cached_property, lru_cache
 from math import comb
 
 import numpy as np
@@ -66,6 +66,15 @@ def _check_order(order, what="order"):
     if not isinstance(order, (int, np.integer)) or isinstance(order, bool) or not 0 <= order <= MAX_ORDER:
         raise PolyprimsError(f"{what} must be an integer from 0 to {MAX_ORDER}, got {order!r}")
     return int(order)
+
+
+@lru_cache(maxsize=None)
+def _above_order(order):
+    """(n+1, n+1, n+1) bool mask of the exponents with ``i + j + k > order``."""
+    i, j, k = np.indices((order + 1,) * 3)
+    mask = i + j + k > order
+    mask.setflags(write=False)
+    return mask
 
 
 def _as_points(points):
@@ -131,8 +140,7 @@ class Polynomial:
             c = c[: order + 1, : order + 1, : order + 1]
         elif order > n:
             c = np.pad(c, [(0, order - n)] * 3)
-        i, j, k = np.indices(c.shape)
-        if np.any(c[i + j + k > order]):
+        if np.any(c[_above_order(order)]):
             raise PolyprimsError(f"coefficients of total degree above the order {order} must be zero")
         if not np.all(np.isfinite(c)):
             raise PolyprimsError("coefficients must be finite numbers (no inf or NaN)")

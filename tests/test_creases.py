@@ -1,9 +1,11 @@
 """Creases of meshes: sharp corner normals, and CSG crease vertices moved onto both exact surfaces."""
 
+import dataclasses
+
 import numpy as np
 
 import polyprims
-from polyprims import CSG, Poly
+from polyprims import CSG, Poly, presets
 
 
 def sphere(radius=1.0):
@@ -69,3 +71,24 @@ def test_csg_crease_vertices_lie_on_both_surfaces():
     outward = np.where(on_big[:, None], centre, [0, 0, 0.9] - centre)
     assert (np.einsum("ij,ij->i", fn, outward) > 0).all()
     assert m.to_manifold().status().name == "NoError" and m.is_closed()
+
+
+def test_csg_crease_corners_agree_with_the_generic_computation():
+    """The CSG layer hands over its crease corners; recomputing them from the mesh alone gives the same corner
+    normals, except that a box edge keeps each cut face's own plane normal instead of their average."""
+    torus = Poly(presets.get("torus").polynomial, "quartic")
+    shape = CSG("union", [torus, sphere(0.5).translated([1, 0, 0])])
+    m = polyprims.mesh(shape, bounds=((-1.6, -0.25, -1.6), (1.6, 1.6, 0.3)), resolution=64)
+    assert m.crease_corner_index is not None and len(m.crease_corner_index) > 100
+    generic = dataclasses.replace(m, crease_corner_index=None, crease_corner_normals=None)
+    ours, theirs = m.corner_normals(), generic.corner_normals()
+    differ = np.linalg.norm(ours - theirs, axis=2) > 1e-9
+    cut = m.face_source == -1
+    assert not differ[~cut].any()                         # surfaces: the same exact gradients
+    box = np.array(m.stats["bounds"])                     # cut faces: only corners on box edges differ
+    at = m.vertices[m.faces[cut][differ[cut]]]
+    assert len(at) and (np.isclose(at[:, None, :], box[None]).sum(axis=(1, 2)) >= 2).all()
+    tri = m.vertices[m.faces[cut]]
+    plane = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    plane /= np.linalg.norm(plane, axis=1, keepdims=True)
+    np.testing.assert_allclose(ours[cut], np.repeat(plane[:, None], 3, axis=1), atol=1e-9)
