@@ -125,10 +125,11 @@ class Mesh:
 
         A corner takes its vertex's normal, except at a *crease* vertex, one shared by faces of
         different sources (where two primitives of a CSG result meet, or a surface meets a cut face on
-        the box): there each corner takes the area-weighted normal of the faces around that vertex that
-        have its own face's source, so neither surface is shaded with the other's normal: the exact
-        gradient of that source there (oriented like those faces), or the faces' area-weighted normal
-        on cut faces and where the gradient vanishes.
+        the box): there each corner takes a normal of its own face's source, so neither surface is
+        shaded with the other's normal: the exact gradient of that source there (oriented like those
+        faces), or on cut faces and where the gradient vanishes the area-weighted normal of the faces
+        around that vertex with that source. CSG results come with their crease corners computed
+        (``crease_corner_index``); there a cut face keeps its own plane's normal, also on box edges.
         """
         out = self.normals[self.faces]
         index, normals = self.crease_corners()
