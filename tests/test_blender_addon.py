@@ -407,3 +407,69 @@ def test_panel_and_menus_draw_and_register_cycle(tmp_path):
     assert hasattr(bpy.types, "IO_FH_polyprims_pov")
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=24))
     """, tmp_path)
+
+
+def test_modal_remesh_progress_cancel_and_errors(tmp_path):
+    run_addon("""
+    from types import SimpleNamespace
+    Op = remesh.OBJECT_OT_polyprim_remesh
+    clear_scene()
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=32))
+    obj = bpy.context.active_object
+    obj.polyprim.live = False
+    obj.polyprim.resolution = 256            # above the background threshold
+    assert remesh.estimated_cells(obj) > remesh.HEAVY_CELLS
+    # Headless there is no window, so no modal handler can exist: invoking meshes synchronously.
+    ok(bpy.ops.object.polyprim_remesh("INVOKE_DEFAULT"))
+    assert obj.polyprim.remesh_count == 2 and not remesh.JOBS
+
+    # The modal loop, driven by hand with a stand-in for the window manager (Blender's own needs a window).
+    class WindowManager:
+        def __init__(self):
+            self.progress, self.ended = [], False
+        def progress_update(self, value):
+            self.progress.append(value)
+        def event_timer_remove(self, timer):
+            pass
+        def progress_end(self):
+            self.ended = True
+
+    def modal_run():
+        reports = []
+        op = SimpleNamespace(_names=(obj.name,), _timer=None, report=lambda kind, msg: reports.append((kind, msg)))
+        op._end = lambda context: Op._end(op, context)
+        context = SimpleNamespace(window_manager=WindowManager(),
+                                  workspace=SimpleNamespace(status_text_set=lambda text: None))
+        return op, context, reports
+
+    timer, esc, mouse = (SimpleNamespace(type=t) for t in ("TIMER", "ESC", "MOUSEMOVE"))
+    op, context, reports = modal_run()
+    obj.polyprim.resolution = 120
+    job = remesh.start_job(obj, "operator")
+    assert Op.modal(op, context, mouse) == {"PASS_THROUGH"}
+    assert Op.modal(op, context, timer) == {"RUNNING_MODAL"}   # the timer has not written the result yet
+    assert 0 <= context.window_manager.progress[-1] <= 99
+    job.done.wait(60)
+    remesh._poll_jobs()
+    assert Op.modal(op, context, timer) == {"FINISHED"} and context.window_manager.ended and not reports
+    assert obj.polyprim.remesh_count == 3
+
+    # Esc cancels: the job's result is dropped and the previous mesh stays
+    n = len(obj.data.polygons)
+    op, context, reports = modal_run()
+    obj.polyprim.resolution = 100
+    job = remesh.start_job(obj, "operator")
+    assert Op.modal(op, context, esc) == {"CANCELLED"} and reports[0][0] == {"WARNING"}
+    job.done.wait(60)
+    remesh._poll_jobs()
+    assert obj.polyprim.remesh_count == 3 and len(obj.data.polygons) == n
+
+    # an error in the worker ends the modal operator with the message
+    op, context, reports = modal_run()
+    obj.polyprim.coefficients = [0.0] * 35
+    job = remesh.start_job(obj, "operator")
+    job.done.wait(60)
+    remesh._poll_jobs()
+    assert Op.modal(op, context, timer) == {"CANCELLED"}
+    assert reports[0][0] == {"ERROR"} and "zero" in reports[0][1], reports
+    """, tmp_path)
