@@ -12,6 +12,7 @@ mesh, and remeshes only the objects whose hash changed. Heavy objects are meshed
 thread polled by a timer (``object.polyprim_remesh`` shows progress and Esc cancels).
 """
 
+import functools
 import hashlib
 import threading
 import time
@@ -73,10 +74,14 @@ def local_bounds_pov(obj):
     return axes.blender_to_pov_bounds(lo, hi)
 
 
+@functools.lru_cache(maxsize=256)
 def box_shape(bounds):
-    """The box ``bounds`` (POV axes) as a shape with finite bounds: six planes knowing their box.
+    """The box ``bounds`` (POV axes, a pair of 3-tuples) as a shape with finite bounds: six planes knowing
+    their box.
 
-    Used as ``bounded_by`` of operand leaves, which in the core limits the box a leaf is meshed in.
+    Used as ``bounded_by`` of operand leaves, which in the core limits the box a leaf is meshed in. Cached
+    (the core never changes a shape it is given, and transforming one copies it): every remesh of a boolean
+    asks for the boxes of all its operands again.
     """
     (x0, y0, z0), (x1, y1, z1) = bounds
     planes = [core.Poly.from_pov("plane", v) for v in (
