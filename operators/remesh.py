@@ -282,9 +282,28 @@ def write_mesh(obj, m):
                 me.normals_split_custom_set(normals)
             else:
                 me.normals_split_custom_set_from_vertices(normals)
+        elif domain == "CORNER":
+            _mark_creases_sharp(me, m.face_source)
         _set_attribute(me, "polyprim_source", np.asarray(m.face_source, dtype=np.int32), key="value",
                        data_type="INT", domain="FACE")
     me.update()
+
+
+def _mark_creases_sharp(me, face_source):
+    """Mark the edges between faces of different sources sharp (``sharp_edge``).
+
+    Blender itself shades with the per-corner custom normals as they are, but Cycles merges the corners of
+    a vertex that are not separated by a sharp edge into one normal; without this a surface would take the
+    other surface's normal at the crease, which renders as a sawtooth along it.
+    """
+    corner_edge = np.empty(len(me.loops), dtype=np.int32)
+    me.attributes[".corner_edge"].data.foreach_get("value", corner_edge)
+    corner_source = np.repeat(np.asarray(face_source, dtype=np.int32), 3)
+    edge_source = np.empty(len(me.edges), dtype=np.int32)
+    edge_source[corner_edge] = corner_source  # one of the two faces' sources; the other differs at a crease
+    sharp = np.zeros(len(me.edges), dtype=bool)
+    sharp[corner_edge[corner_source != edge_source[corner_edge]]] = True
+    _set_attribute(me, "sharp_edge", sharp, key="value", data_type="BOOLEAN", domain="EDGE")
 
 
 def record_stats(pg, m, *, total_ms, core_ms):

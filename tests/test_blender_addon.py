@@ -123,6 +123,20 @@ def test_cut_faces_are_shaded_flat_and_the_surface_smooth(tmp_path):
     pos = v[f[~cap]]
     radial = pos / np.linalg.norm(pos, axis=2, keepdims=True)
     assert np.einsum("fck,fck->fc", n[~cap], radial).min() > 0.99
+    # The edges where the surface meets a cut face, and only those, are sharp: Cycles merges a vertex's
+    # corners into one normal unless sharp edges separate them (a sawtooth along the rim otherwise).
+    edge_verts = np.zeros(len(me.edges) * 2, np.int32)
+    me.attributes[".edge_verts"].data.foreach_get("value", edge_verts)
+    sharp = np.zeros(len(me.edges), bool); me.attributes["sharp_edge"].data.foreach_get("value", sharp)
+    keys = lambda e: np.sort(e, axis=1) @ np.array([len(v), 1])
+    halves = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    half_src = np.concatenate([src, src, src])
+    order = np.argsort(keys(halves), kind="stable")
+    k = keys(halves)[order]
+    assert np.all(k[0::2] == k[1::2])                        # closed: every edge has two faces
+    rim = k[0::2][half_src[order][0::2] != half_src[order][1::2]]
+    marked = keys(edge_verts.reshape(-1, 2))[sharp]
+    assert len(rim) > 20 and np.array_equal(np.sort(marked), np.sort(rim))
     """, tmp_path, helpers=CHECKS)
 
 
