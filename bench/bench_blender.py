@@ -2,8 +2,11 @@
 
 For each case the same object is meshed alternately (side by side, in one run) by
 ``polyprims.mesh`` alone and by ``bpy.ops.object.polyprim_remesh()`` followed by a depsgraph
-update (hash, core call, axis conversion, mesh writing, custom normals, stats). The table gives
-medians and the overhead of the Blender side relative to the core (target: at most 30 %).
+update (hash, core call, axis conversion, mesh writing, custom normals, sharp crease edges, stats). The
+last case moves an operand of a live boolean and times the depsgraph handler's update against
+``polyprims.mesh`` for the same change (the moved leaf is meshed again on both sides, the other comes from
+the leaf cache). The table gives medians and the overhead of the Blender side relative to the core
+(target: at most 30 %).
 
 Run: ``.venv/bin/python bench/bench_blender.py [--repeat N] [--quick]``; writes
 ``bench/results/bench_blender.png``. Not run by the tests.
@@ -62,7 +65,36 @@ def make_cases(bpy, quick):
     res_obj = bpy.context.active_object
     res_obj.polyprim.live = False
     cases.append(("union of 2 tori r=96", res_obj))
+    cases.append(("union, an operand moved (live)", (res_obj, b)))
     return cases
+
+
+def run_live_move(addon, bpy, result, operand, repeat):
+    """A live boolean after one operand moved: the depsgraph handler's update against ``polyprims.mesh`` for
+    the same change. Every run moves the operand somewhere new, so both sides mesh the moved leaf again
+    (the core caches it by its placement) and take the other one from the cache."""
+    remesh = addon.operators.remesh
+    result.polyprim.live = True
+    bpy.context.view_layer.update()
+    assert not remesh.JOBS
+    core_times, op_times, tris = [], [], 0
+    for k in range(repeat):
+        with remesh.paused():   # the placement for the core side, without the handler meshing it first
+            operand.location.x = 0.6 + 0.004 * (2 * k + 1)
+            bpy.context.view_layer.update()
+        shape, bounds, resolution, options = remesh.mesh_job(result)
+        t0 = time.perf_counter()
+        m = addon.polyprims.mesh(shape, bounds=bounds, resolution=resolution, **options)
+        core_times.append(time.perf_counter() - t0)
+        operand.location.x = 0.6 + 0.004 * (2 * k + 2)
+        count = result.polyprim.remesh_count
+        t0 = time.perf_counter()
+        bpy.context.view_layer.update()   # the handler remeshes the result for the new placement
+        op_times.append(time.perf_counter() - t0)
+        assert result.polyprim.remesh_count == count + 1
+        tris = len(m.faces)
+    result.polyprim.live = False
+    return tris, core_times, op_times
 
 
 def run(repeat, quick):
@@ -73,6 +105,11 @@ def run(repeat, quick):
     remesh = addon.operators.remesh
     rows = []
     for label, obj in make_cases(bpy, quick):
+        if isinstance(obj, tuple):
+            tris, core_times, op_times = run_live_move(addon, bpy, *obj, repeat)
+            rows.append((label, tris, statistics.median(core_times), statistics.median(op_times),
+                         min(core_times), min(op_times)))
+            continue
         shape, bounds, resolution, options = remesh.mesh_job(obj)
         core_times, op_times = [], []
         for o in bpy.context.view_layer.objects:
