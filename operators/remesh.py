@@ -272,7 +272,9 @@ def write_mesh(obj, m):
     if not _set_attribute(me, ".corner_vert", faces.ravel(), key="value", data_type="INT", domain="CORNER"):
         me.loops.foreach_set("vertex_index", faces.ravel())
     me.polygons.add(n_f)
-    me.polygons.foreach_set("loop_start", np.arange(0, 3 * n_f, 3, dtype=np.int32))
+    # Face offsets are no raw array in RNA: each item is converted on its own, and from a list of ints that
+    # is several times faster than from a NumPy array (whose items become NumPy scalars first).
+    me.polygons.foreach_set("loop_start", np.arange(0, 3 * n_f, 3).tolist())
     me.update(calc_edges=True)
     if n_f:
         me.shade_smooth()
