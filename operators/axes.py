@@ -63,6 +63,9 @@ def blender_to_pov_matrix(matrix):
 #: Corner order of a triangle in Blender for POV corners 0, 1, 2: the winding reversed by swapping the last two.
 CORNERS = (0, 2, 1)
 
+#: The Blender corner whose edge (to the next Blender corner) is POV edge k, from POV corner k to k + 1.
+EDGE_CORNERS = (2, 1, 0)
+
 
 def pov_to_blender_faces(faces, dtype=None):
     """Reverse the winding of triangles, as the reflection between the frames requires.

@@ -285,26 +285,32 @@ def write_mesh(obj, m):
             else:
                 me.normals_split_custom_set_from_vertices(normals)
         elif domain == "CORNER":
-            _mark_creases_sharp(me, m.face_source)
+            _mark_creases_sharp(me, m.face_source, getattr(m, "crease_edge_index", None))
         _set_attribute(me, "polyprim_source", np.asarray(m.face_source, dtype=np.int32), key="value",
                        data_type="INT", domain="FACE")
     me.update()
 
 
-def _mark_creases_sharp(me, face_source):
+def _mark_creases_sharp(me, face_source, half_edges=None):
     """Mark the edges between faces of different sources sharp (``sharp_edge``).
 
     Blender itself shades with the per-corner custom normals as they are, but Cycles merges the corners of
     a vertex that are not separated by a sharp edge into one normal; without this a surface would take the
-    other surface's normal at the crease, which renders as a sawtooth along it.
+    other surface's normal at the crease, which renders as a sawtooth along it. ``half_edges`` (POV
+    half-edge ids, ``Mesh.crease_edge_index``) are used when the core found them; else every edge's two
+    faces are compared.
     """
     corner_edge = np.empty(len(me.loops), dtype=np.int32)
     me.attributes[".corner_edge"].data.foreach_get("value", corner_edge)
-    corner_source = np.repeat(np.asarray(face_source, dtype=np.int32), 3)
-    edge_source = np.empty(len(me.edges), dtype=np.int32)
-    edge_source[corner_edge] = corner_source  # one of the two faces' sources; the other differs at a crease
     sharp = np.zeros(len(me.edges), dtype=bool)
-    sharp[corner_edge[corner_source != edge_source[corner_edge]]] = True
+    if half_edges is not None:
+        half_edges = np.asarray(half_edges, dtype=np.int64)
+        sharp[corner_edge[half_edges - half_edges % 3 + np.take(axes.EDGE_CORNERS, half_edges % 3)]] = True
+    else:
+        corner_source = np.repeat(np.asarray(face_source, dtype=np.int32), 3)
+        edge_source = np.empty(len(me.edges), dtype=np.int32)
+        edge_source[corner_edge] = corner_source  # one of the two faces' sources; the other differs at a crease
+        sharp[corner_edge[corner_source != edge_source[corner_edge]]] = True
     _set_attribute(me, "sharp_edge", sharp, key="value", data_type="BOOLEAN", domain="EDGE")
 
 

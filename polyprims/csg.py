@@ -456,6 +456,31 @@ def _crease_corner_normals(vertices, faces, face_source, face_sign, sources, cor
     return normals
 
 
+def _crease_half_edges(faces, face_source, owner, crease, seam):
+    """The edges between faces of different sources, as half-edge ids ``3 * face + k`` (the edge from corner
+    ``k`` to corner ``k + 1``), one or both halves of each; from the faces with seam corners only.
+
+    Every such edge has a face with a seam corner (a corner whose face's source differs from the vertex
+    owner's): at either end, one of its two faces disagrees with the owner. So the candidates are the
+    half-edges of those faces between two crease vertices; a candidate's twin is either among them, or in
+    a face without seam corners, whose source is then the owner's of the shared vertex.
+    """
+    if not len(seam):
+        return np.zeros(0, np.int64)
+    cand = np.unique(seam // 3)
+    tail, head = faces[cand], faces[cand][:, [1, 2, 0]]
+    rows, k = np.nonzero(crease[tail] & crease[head])
+    f, a, b = cand[rows], tail[rows, k], head[rows, k]
+    n = np.int64(len(crease))
+    key = a * n + b
+    order = np.argsort(key)
+    pos = np.minimum(np.searchsorted(key[order], b * n + a), len(key) - 1)
+    found = key[order][pos] == b * n + a
+    other = np.where(found, face_source[f[order[pos]]], face_source[owner[a]])
+    keep = other != face_source[f]
+    return 3 * f[keep] + k[keep]
+
+
 def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     """Mesh a shape tree (CSG, or a Poly with clipped_by) with manifold3d booleans.
 
@@ -530,13 +555,14 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     lo, hi, third, seam = vertex_sources(len(vertices), faces, face_source, owner=owner, seams=True)
     snapped = _snap_creases(vertices, faces, walk.sources, lo, hi, third, max_move=walk.step)
     normals = _output_normals(vertices, faces, face_source, face_sign, walk.sources, by_faces, owner=owner)
-    corners = (seam, _crease_corner_normals(vertices, faces, face_source, face_sign, walk.sources, seam, by_faces))
+    corners = (seam, _crease_corner_normals(vertices, faces, face_source, face_sign, walk.sources, seam, by_faces),
+               _crease_half_edges(faces, face_source, owner, lo != hi, seam))
     if not keep.all():
         faces = faces[keep]
         face_source = face_source[keep]
         vertices, normals, faces = _compact(vertices, normals, faces)
         genus = None  # an open surface
-        corners = (None, None)  # dropping the faces of clipping solids changes which corners are creases
+        corners = (None, None, None)  # dropping the faces of clipping solids changes where the creases are
     if len(faces) == 0 and not any(m.endswith("empty result") for m in walk.messages):
         walk.messages.append("the result is empty (disjoint, cancelling or empty operands); empty result")
     t2 = perf_counter()
@@ -556,7 +582,8 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         "crease_vertices_snapped": len(snapped),
     }
     return Mesh(vertices=vertices, faces=faces, normals=normals, face_source=face_source, sources=walk.sources,
-                stats=stats, crease_corner_index=corners[0], crease_corner_normals=corners[1])
+                stats=stats, crease_corner_index=corners[0], crease_corner_normals=corners[1],
+                crease_edge_index=corners[2])
 
 
 def _snap_creases(vertices, faces, sources, lo, hi, third, *, max_move, iterations=4):

@@ -38,6 +38,10 @@ class Mesh:
     crease_corner_index, crease_corner_normals : ndarray, shapes (C,) and (C, 3), optional
         :meth:`crease_corners`, when the producer computed them already (the CSG layer does); None computes
         them from the sources when needed.
+    crease_edge_index : ndarray of int64, shape (H,), optional
+        The edges between faces of different sources as half-edge ids ``3 * face + k`` (from corner ``k``
+        to corner ``k + 1``; one or both halves of each edge), when the producer knows them (the CSG layer
+        does): renderers need them marked sharp.
     """
 
     vertices: np.ndarray
@@ -48,6 +52,7 @@ class Mesh:
     stats: dict = field(default_factory=dict)
     crease_corner_index: np.ndarray = None
     crease_corner_normals: np.ndarray = None
+    crease_edge_index: np.ndarray = None
 
     def __post_init__(self):
         self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64).reshape(-1, 3)

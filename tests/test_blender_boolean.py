@@ -31,6 +31,25 @@ def mesh_volume(obj):
     w = np.array(obj.matrix_world, dtype=float)
     return volume(v @ w[:3, :3].T + w[:3, 3], f)
 
+def edge_keys(v, pairs):
+    return np.unique(np.sort(pairs, axis=1) @ np.array([len(v), 1]))
+
+def sharp_edges(obj):
+    me = obj.data
+    v, _f, _src = blender_arrays(obj)
+    ev = np.zeros(len(me.edges) * 2, np.int32); me.attributes[".edge_verts"].data.foreach_get("value", ev)
+    sharp = np.zeros(len(me.edges), bool); me.attributes["sharp_edge"].data.foreach_get("value", sharp)
+    return edge_keys(v, ev.reshape(-1, 2)[sharp])
+
+def source_boundary_edges(obj):
+    v, f, src = blender_arrays(obj)
+    halves = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    keys = np.sort(halves, axis=1) @ np.array([len(v), 1])
+    order = np.argsort(keys, kind="stable")
+    k, s = keys[order], np.tile(src, 3)[order]
+    assert np.all(k[0::2] == k[1::2])
+    return np.unique(k[0::2][s[0::2] != s[1::2]])
+
 def inside_leaf(obj, pts_world):
     # analytic inside of a leaf (f < 0 within its bounds box), points in Blender world axes
     w = np.array(obj.matrix_world.inverted(), dtype=float)
@@ -150,6 +169,8 @@ def test_boolean_operations_volumes(tmp_path):
         expect = want.mean() * box
         got = mesh_volume(r)
         assert abs(got - expect) < 0.02 * expect + 0.02, (op, got, expect)
+        # the edges between the operands' surfaces (and the cut faces), and only those, are sharp
+        assert np.array_equal(sharp_edges(r), source_boundary_edges(r)) and len(sharp_edges(r)) > 20
         if op == "DIFFERENCE":   # two unit spheres at distance d: lens volume pi (4 + d) (2 - d)^2 / 12
             dist = np.linalg.norm([0.7, 0.2, 0.1])
             assert abs(got - (4 / 3 * np.pi - np.pi * (4 + dist) * (2 - dist) ** 2 / 12)) < 0.02, got

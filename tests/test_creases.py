@@ -92,3 +92,29 @@ def test_csg_crease_corners_agree_with_the_generic_computation():
     plane = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     plane /= np.linalg.norm(plane, axis=1, keepdims=True)
     np.testing.assert_allclose(ours[cut], np.repeat(plane[:, None], 3, axis=1), atol=1e-9)
+
+
+def _source_boundary_edges(m):
+    """Sorted keys of the undirected edges whose two faces have different sources (brute force)."""
+    halves = np.concatenate([m.faces[:, [0, 1]], m.faces[:, [1, 2]], m.faces[:, [2, 0]]])
+    src = np.tile(m.face_source, 3)
+    keys = np.sort(halves, axis=1) @ np.array([len(m.vertices), 1])
+    order = np.argsort(keys, kind="stable")
+    k, s = keys[order], src[order]
+    assert np.all(k[0::2] == k[1::2])  # closed: two faces an edge
+    return np.unique(k[0::2][s[0::2] != s[1::2]])
+
+
+def test_csg_crease_edges_are_the_edges_between_sources():
+    torus = Poly(presets.get("torus").polynomial, "quartic")
+    cut = ((-1.6, -0.25, -1.6), (1.6, 1.6, 0.3))  # the bounds cut the union: cut faces meet both surfaces
+    for shape, bounds in ((CSG("difference", [sphere(), torus.rotated([90, 0, 0])]), ((-1.2,) * 3, (1.2,) * 3)),
+                          (CSG("union", [torus, sphere(0.5).translated([1, 0, 0])]), cut),
+                          (CSG("intersection", [sphere(), sphere().translated([0.8, 0, 0])]), ((-2,) * 3, (2,) * 3))):
+        m = polyprims.mesh(shape, bounds=bounds, resolution=48)
+        h = m.crease_edge_index
+        f, k = h // 3, h % 3
+        ends = np.sort(np.stack([m.faces[f, k], m.faces[f, (k + 1) % 3]], axis=1), axis=1)
+        found = np.unique(ends @ np.array([len(m.vertices), 1]))
+        expected = _source_boundary_edges(m)
+        assert len(expected) > 30 and np.array_equal(found, expected)
