@@ -24,6 +24,10 @@ def extent(o):
     v, _f, _src = blender_arrays(o)
     return float(v[:, 0].max())
 
+def state(name):
+    # exact coefficients, face count and extent of the mesh
+    return obj(name).polyprim.coefficients, len(obj(name).data.polygons), extent(obj(name))
+
 def remeshes_on_update():
     before = len(remesh.REMESH_LOG)
     bpy.context.view_layer.update()
@@ -45,22 +49,22 @@ def test_undo_redo_of_a_coefficient_edit_restores_equation_and_mesh(tmp_path):
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=32))
     name = bpy.context.active_object.name
     push("add sphere")
-    before = (obj(name).polyprim.coefficients, len(obj(name).data.polygons), extent(obj(name)))
+    before = state(name)
     assert abs(before[2] - 1) < 0.01, before
     ok(bpy.ops.object.polyprim_term_set(i=0, j=0, k=0, value="-0.25"))   # radius 1 -> 0.5
     bpy.context.view_layer.update()
     push("edit constant term")
-    edited = (obj(name).polyprim.coefficients, len(obj(name).data.polygons), extent(obj(name)))
+    edited = state(name)
     assert abs(edited[2] - 0.5) < 0.01 and obj(name).polyprim.remesh_count == 2, edited
 
     ok(bpy.ops.ed.undo())
-    undone = (obj(name).polyprim.coefficients, len(obj(name).data.polygons), extent(obj(name)))
+    undone = state(name)
     assert undone == before, (undone, before)   # bit-identical coefficients, the same mesh
     assert obj(name).polyprim.remesh_count == 1
     assert remeshes_on_update() == 0   # the restored mesh matches the restored equation: nothing to redo
 
     ok(bpy.ops.ed.redo())
-    assert (obj(name).polyprim.coefficients, len(obj(name).data.polygons), extent(obj(name))) == edited
+    assert state(name) == edited
     assert remeshes_on_update() == 0
 
     # live editing still works after undo and redo (the depsgraph handler survives the memfile reload)
