@@ -579,14 +579,19 @@ class DirectiveEngine:
 
     def _skip_parens(self, tok):
         self.expect_sym("(")
+        self.skip_balanced("(", ")", f"unbalanced parentheses in #{tok.value}", at=tok)
+
+    def skip_balanced(self, opening, closing, message, *, at=None):
+        """Read tokens (running directives) up to the ``closing`` symbol that balances an ``opening`` one
+        already read; at the end of the input raise ``message`` at ``at`` (by default the end)."""
         depth = 1
         while depth:
             t = self.tok()
             if t.kind == EOF:
-                self.error(f"unbalanced parentheses in #{tok.value}", tok)
-            if t.is_sym("("):
+                self.error(message, at or t)
+            if t.is_sym(opening):
                 depth += 1
-            elif t.is_sym(")"):
+            elif t.is_sym(closing):
                 depth -= 1
 
     def _d_include(self, tok):

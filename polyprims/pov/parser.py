@@ -180,15 +180,7 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
     def skip_block(self, opened=False):
         """Skip a ``{ ... }`` block (``opened``: the '{' was read already), running directives inside."""
         open_tok = self.peek() if opened else self.expect_sym("{")
-        depth = 1
-        while depth:
-            t = self.tok()
-            if t.kind == EOF:
-                self.error(f"missing '}}' to close the block opened at {open_tok.where()}", t)
-            if t.is_sym("{"):
-                depth += 1
-            elif t.is_sym("}"):
-                depth -= 1
+        self.skip_balanced("{", "}", f"missing '}}' to close the block opened at {open_tok.where()}")
 
     def _inside_call(self, t):
         self.expect_sym("(")
