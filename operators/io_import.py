@@ -17,7 +17,6 @@ are closed, cut by the box.
 """
 
 import os
-import re
 
 import bpy
 import numpy as np
@@ -312,8 +311,8 @@ def import_pov(context, filepath, *, resolution=64, include_path=()):
     dirs = [os.path.dirname(os.path.abspath(filepath)), *include_path]
     dirs += [d for d in POV_INCLUDE_DIRS if os.path.isdir(d)]
     scene = pov_io.load(filepath, include_path=dirs)
-    with open(filepath, encoding="utf-8", errors="replace") as fh:
-        local_names = re.findall(r"#\s*(?:declare|local)\s+([A-Za-z_]\w*)", fh.read())
+    here = os.path.abspath(filepath)
+    local_names = [name for name, path in scene.declared_in.items() if os.path.abspath(path) == here]
     plan = Plan(scene, filename=filepath, local_names=local_names)
     return build(context, plan, resolution=resolution), plan.warnings
 

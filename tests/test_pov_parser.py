@@ -1,6 +1,7 @@
 """The SDL tokenizer, expressions, directives and objects, against analytic truth and (batched) real POV-Ray."""
 
 import math
+import os
 import shutil
 from pathlib import Path
 
@@ -175,6 +176,7 @@ def test_include_search_and_local_scope(tmp_path):
     scene = polyprims.load(main, include_path=[inc])
     assert scene.objects[0].inside([[0.9, 0, 0], [1.1, 0, 0]]).tolist() == [True, False]
     assert set(scene.declared) == {"Thing", "Near"}
+    assert {n: os.path.basename(f) for n, f in scene.declared_in.items()} == {"Thing": "thing.inc", "Near": "near.inc"}
 
 
 def test_debug_warning_and_skipped_constructs():

@@ -78,6 +78,7 @@ class DirectiveEngine:
         self.frames = []
         self.conds = []
         self.scopes = [{}]
+        self.declared_in = {}  # name -> file of its last #declare/#local as an object
         self.warnings = []
         self._warned = set()
         self._file_cache = {}
@@ -517,6 +518,7 @@ class DirectiveEngine:
                     break
         if isinstance(value, Shape):
             value.name = name
+            self.declared_in[name] = tok.filename
         scope[name] = value
 
     def _d_undef(self, tok):

@@ -77,7 +77,8 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
             else:
                 self.error(f"expected an object or a directive, found {t.describe()}", t)
         declared = {name: value for name, value in self.scopes[0].items() if isinstance(value, Shape)}
-        return Scene(objects, declared, list(self.warnings))
+        files = {name: self.declared_in[name] for name in declared if name in self.declared_in}
+        return Scene(objects, declared, list(self.warnings), files)
 
     # -- declarations -------------------------------------------------------------------------
 

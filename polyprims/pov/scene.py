@@ -18,8 +18,11 @@ class Scene:
         ``shapesq.inc`` contribute theirs), by name.
     warnings : list of str
         ``"file:line:col: message"`` for each construct that was skipped, and ``#debug``/``#warning`` text.
+    declared_in : dict of str to str
+        For each name of ``declared``, the file (as the parser was given it or found it) of its declaration.
     """
 
     objects: list = field(default_factory=list)
     declared: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
+    declared_in: dict = field(default_factory=dict)
