@@ -23,7 +23,10 @@ one per leaf) and its triangle index there, so each output face knows its leaf, 
 
 Normals are the exact gradients of each vertex's primitive (the vertices lie on the primitives'
 surfaces to the mesher's float64 accuracy), flipped on subtracted operands; area-weighted face normals
-on box faces and where the gradient vanishes.
+on box faces and where the gradient vanishes. Where primitives meet, crease vertices are moved onto both
+exact surfaces, the corners of the other side get their own primitive's normal (a cut face its plane's),
+and the result lists those corners and the crease edges (``Mesh.crease_corner_index``,
+``Mesh.crease_edge_index``) for renderers that need them sharp.
 
 Limits. A clipped shape inside a union is the solid ``A ∩ S`` whose cut faces are dropped at the end, so
 another operand's surface inside ``A ∩ S`` is not shown through the opening (POV-Ray would show it).
@@ -555,14 +558,15 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     lo, hi, third, seam = vertex_sources(len(vertices), faces, face_source, owner=owner, seams=True)
     snapped = _snap_creases(vertices, faces, walk.sources, lo, hi, third, max_move=walk.step)
     normals = _output_normals(vertices, faces, face_source, face_sign, walk.sources, by_faces, owner=owner)
-    corners = (seam, _crease_corner_normals(vertices, faces, face_source, face_sign, walk.sources, seam, by_faces),
-               _crease_half_edges(faces, face_source, owner, lo != hi, seam))
-    if not keep.all():
+    if keep.all():
+        corners = (seam, _crease_corner_normals(vertices, faces, face_source, face_sign, walk.sources, seam, by_faces),
+                   _crease_half_edges(faces, face_source, owner, lo != hi, seam))
+    else:  # dropping the faces of clipping solids changes where the creases are: Mesh finds them itself
         faces = faces[keep]
         face_source = face_source[keep]
         vertices, normals, faces = _compact(vertices, normals, faces)
         genus = None  # an open surface
-        corners = (None, None, None)  # dropping the faces of clipping solids changes where the creases are
+        corners = (None, None, None)
     if len(faces) == 0 and not any(m.endswith("empty result") for m in walk.messages):
         walk.messages.append("the result is empty (disjoint, cancelling or empty operands); empty result")
     t2 = perf_counter()
