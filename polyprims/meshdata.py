@@ -295,7 +295,8 @@ class Mesh:
 
     # ------------------------------------------------------------------ files
     def write(self, path):
-        """Write the mesh to ``.ply`` (binary, float64 vertices), ``.obj`` (text) or ``.stl`` (binary).
+        """Write the mesh to ``.ply`` (binary, float64 vertices), ``.obj`` (text, with the sharp crease corners
+        of :meth:`corner_normals`) or ``.stl`` (binary).
 
         Parameters
         ----------
@@ -335,12 +336,16 @@ class Mesh:
             fh.write(f.tobytes())
 
     def _write_obj(self, path):
+        # vertex normals, then one more per crease corner (sharp creases, see corner_normals)
+        crease, crease_normals = self.crease_corners()
+        normal_index = self.faces.ravel().copy()
+        normal_index[crease] = len(self.vertices) + np.arange(len(crease))
         with open(path, "w", encoding="ascii") as fh:
             fh.write("# polyprims\n")
             np.savetxt(fh, self.vertices, fmt="v %.17g %.17g %.17g")
-            np.savetxt(fh, self.normals, fmt="vn %.17g %.17g %.17g")
-            idx = self.faces + 1
-            np.savetxt(fh, np.repeat(idx, 2, axis=1), fmt="f %d//%d %d//%d %d//%d")
+            np.savetxt(fh, np.concatenate([self.normals, crease_normals]), fmt="vn %.17g %.17g %.17g")
+            refs = np.stack([self.faces.ravel(), normal_index], axis=1).reshape(-1, 6) + 1
+            np.savetxt(fh, refs, fmt="f %d//%d %d//%d %d//%d")
 
     def _write_stl(self, path):
         a, b, c = self._corners()

@@ -118,3 +118,18 @@ def test_csg_crease_edges_are_the_edges_between_sources():
         found = np.unique(ends @ np.array([len(m.vertices), 1]))
         expected = _source_boundary_edges(m)
         assert len(expected) > 30 and np.array_equal(found, expected)
+
+
+def test_obj_files_keep_the_sharp_crease_corners(tmp_path):
+    m = polyprims.mesh(CSG("difference", [sphere(), sphere(0.7).translated([0, 0, 0.9])]),
+                       bounds=((-1.2,) * 3, (1.2,) * 3), resolution=32)
+    path = tmp_path / "crease.obj"
+    m.write(path)
+    lines = path.read_text().splitlines()
+    v = np.array([ln.split()[1:] for ln in lines if ln.startswith("v ")], float)
+    vn = np.array([ln.split()[1:] for ln in lines if ln.startswith("vn ")], float)
+    refs = np.array([[c.split("//") for c in ln.split()[1:]] for ln in lines if ln.startswith("f ")], int) - 1
+    np.testing.assert_array_equal(v, m.vertices)
+    np.testing.assert_array_equal(refs[:, :, 0], m.faces)
+    assert len(vn) == len(m.vertices) + len(m.crease_corners()[0]) > len(m.vertices)
+    np.testing.assert_array_equal(vn[refs[:, :, 1]], m.corner_normals())
