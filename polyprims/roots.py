@@ -144,6 +144,10 @@ def _linear(c, deg, lo, hi):
     return rows[inside], x[inside], rows[edge]
 
 
+#: Highest degree counted from the Sturm chain's two end evaluations alone (see count_roots).
+_COUNT_BY_CHAIN = 10
+
+
 def count_roots(coeffs, lo, hi, *, method="sturm"):
     """Number of distinct real roots of each polynomial in the closed interval [lo, hi].
 
@@ -166,8 +170,11 @@ def count_roots(coeffs, lo, hi, *, method="sturm"):
 
     Notes
     -----
-    No root location is done: one chain per row and two chain evaluations.  The count is exact
-    for the input except for leading coefficients dropped as negligible (module docstring).
+    Up to degree 10 no root location is done: one chain per row and two chain evaluations.  From
+    degree 11 on the roots are isolated (as :func:`real_roots` does, without polishing them) and
+    counted: there the two evaluations alone miscounted about 1 row in 300 with roots closer than
+    1e-8, which isolation detects and sends to the certified tiers.  The count is exact for the input
+    except for leading coefficients dropped as negligible (module docstring).
     """
     if method not in ("sturm", "exact"):
         raise ValueError(f"method must be 'sturm' or 'exact', got {method!r}")
@@ -178,6 +185,11 @@ def count_roots(coeffs, lo, hi, *, method="sturm"):
         ex = np.flatnonzero(deg >= 1)
         count[ex] = _exact_rows(c, deg, lo, hi, ex)[0]
         return count
+    high = np.flatnonzero(deg > _COUNT_BY_CHAIN)
+    if high.size:
+        span = float(np.max(hi[high] - lo[high]))  # any point of an isolating bracket will do
+        count[high] = np.diff(real_roots(c[high], lo[high], hi[high], tol=span)[1])
+        deg = np.where(deg > _COUNT_BY_CHAIN, -1, deg)
     lin_rows, _, lin_edge = _linear(c, deg, lo, hi)
     count[lin_rows] = 1
     exact = [lin_edge]

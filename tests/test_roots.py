@@ -316,6 +316,14 @@ def test_random_batches_match_exact_counts(n, real_fraction):
             assert abs(x - float(r)) <= bound(c[m], r)
 
 
+@pytest.mark.parametrize("n, seed, rows", [(12, 19, 500), (16, 23, 260)])
+def test_counts_of_close_pairs_at_high_degree_are_exact(n, seed, rows):
+    # every root real and in places 1e-9 apart: batches where the chain's two end evaluations alone
+    # miscounted rows (3, 179, 461, 490 of the first; 120, 179, 239, 251 of the second)
+    c = random_batch(np.random.default_rng(seed), n, 1500, real_fraction=1.0)[:rows]
+    np.testing.assert_array_equal(R.count_roots(c, 0, 1), R.count_roots(c, 0, 1, method="exact"))
+
+
 @pytest.mark.parametrize("n", [2, 3, 4])
 def test_closed_form_matches_sturm(n):
     rng = np.random.default_rng(7 + n)
