@@ -29,9 +29,10 @@ Sturm count, which is trusted only when the chain passed the health check above;
 heuristic (the residual is bounded against coefficient norms, not against ``|p_{k+1}|`` at the
 zeros of ``p_k``), validated against exact counts: no disagreement on tens of thousands of random
 and clustered rows of degree <= 10 (pairs down to 1e-9 apart, triples to 1e-6); at degree >= 12
-with root pairs closer than ~1e-8, a few rows per thousand can still disagree with the exact
-count of the rounded input (``count_roots``; ``real_roots`` caught those seen so far through its
-sign-change certification).  Use ``method="exact"`` where that matters.
+with root pairs closer than ~1e-8, a few rows per thousand disagreed with the exact count of the
+rounded input when counted from the chain's end values alone.  Isolation catches those (its
+sign-change certification flags them for the certified tiers), so ``roots.count_roots`` isolates from
+degree 11 on; ``method="exact"`` remains the reference.
 """
 
 import numpy as np
