@@ -72,14 +72,15 @@ def make_cases(bpy, quick):
 def run_live_move(addon, bpy, result, operand, repeat):
     """A live boolean after one operand moved: the depsgraph handler's update against ``polyprims.mesh`` for
     the same change. Every run moves the operand somewhere new, so both sides mesh the moved leaf again
-    (the core caches it by its placement) and take the other one from the cache."""
+    (the core caches it by its placement) and take the other one from the cache.
+    """
     remesh = addon.operators.remesh
     result.polyprim.live = True
     bpy.context.view_layer.update()
     assert not remesh.JOBS
     core_times, op_times, tris = [], [], 0
     for k in range(repeat):
-        with remesh.paused():   # the placement for the core side, without the handler meshing it first
+        with remesh.paused():  # the placement for the core side, without the handler meshing it first
             operand.location.x = 0.6 + 0.004 * (2 * k + 1)
             bpy.context.view_layer.update()
         shape, bounds, resolution, options = remesh.mesh_job(result)
@@ -89,7 +90,7 @@ def run_live_move(addon, bpy, result, operand, repeat):
         operand.location.x = 0.6 + 0.004 * (2 * k + 2)
         count = result.polyprim.remesh_count
         t0 = time.perf_counter()
-        bpy.context.view_layer.update()   # the handler remeshes the result for the new placement
+        bpy.context.view_layer.update()  # the handler remeshes the result for the new placement
         op_times.append(time.perf_counter() - t0)
         assert result.polyprim.remesh_count == count + 1
         tris = len(m.faces)
@@ -107,8 +108,16 @@ def run(repeat, quick):
     for label, obj in make_cases(bpy, quick):
         if isinstance(obj, tuple):
             tris, core_times, op_times = run_live_move(addon, bpy, *obj, repeat)
-            rows.append((label, tris, statistics.median(core_times), statistics.median(op_times),
-                         min(core_times), min(op_times)))
+            rows.append(
+                (
+                    label,
+                    tris,
+                    statistics.median(core_times),
+                    statistics.median(op_times),
+                    min(core_times),
+                    min(op_times),
+                )
+            )
             continue
         shape, bounds, resolution, options = remesh.mesh_job(obj)
         core_times, op_times = [], []
@@ -126,26 +135,42 @@ def run(repeat, quick):
             bpy.context.view_layer.update()
             op_times.append(time.perf_counter() - t0)
             assert result == {"FINISHED"}, result
-        rows.append((label, len(m.faces), statistics.median(core_times), statistics.median(op_times),
-                     min(core_times), min(op_times)))
+        rows.append(
+            (
+                label,
+                len(m.faces),
+                statistics.median(core_times),
+                statistics.median(op_times),
+                min(core_times),
+                min(op_times),
+            )
+        )
     return rows
 
 
 def report(rows, out_png):
     """Print the table, write it as Markdown next to the plot, and write a bar chart of the overhead."""
-    md = ["| case | triangles | core ms (median) | operator ms (median) | Blender adds (median) | adds (min) |",
-          "|---|---:|---:|---:|---:|---:|"]
+    md = [
+        "| case | triangles | core ms (median) | operator ms (median) | Blender adds (median) | adds (min) |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
     for label, tris, core, op, core_min, op_min in rows:
-        md.append(f"| {label} | {tris} | {1000 * core:.1f} | {1000 * op:.1f} | {100 * (op / core - 1):.1f}% | "
-                  f"{100 * (op_min / core_min - 1):.1f}% |")
+        md.append(
+            f"| {label} | {tris} | {1000 * core:.1f} | {1000 * op:.1f} | {100 * (op / core - 1):.1f}% | "
+            f"{100 * (op_min / core_min - 1):.1f}% |"
+        )
     out_png.parent.mkdir(parents=True, exist_ok=True)
     out_png.with_suffix(".md").write_text("# Blender side vs core meshing time\n\n" + "\n".join(md) + "\n")
     print("medians and minima of alternating runs; 'adds' = operator time / core time - 1")
-    print(f"{'case':26s} {'triangles':>10s} {'core ms':>9s} {'operator ms':>12s} {'adds (median)':>14s} "
-          f"{'adds (min)':>11s}")
+    print(
+        f"{'case':26s} {'triangles':>10s} {'core ms':>9s} {'operator ms':>12s} {'adds (median)':>14s} "
+        f"{'adds (min)':>11s}"
+    )
     for label, tris, core, op, core_min, op_min in rows:
-        print(f"{label:26s} {tris:10d} {1000 * core:9.1f} {1000 * op:12.1f} {100 * (op / core - 1):13.1f}% "
-              f"{100 * (op_min / core_min - 1):10.1f}%")
+        print(
+            f"{label:26s} {tris:10d} {1000 * core:9.1f} {1000 * op:12.1f} {100 * (op / core - 1):13.1f}% "
+            f"{100 * (op_min / core_min - 1):10.1f}%"
+        )
     worst = max(r[3] / r[2] - 1 for r in rows)
     worst_min = max(r[5] / r[4] - 1 for r in rows)
     print(f"worst overhead {100 * worst:.1f}% by medians, {100 * worst_min:.1f}% by minima (target <= 30%)")

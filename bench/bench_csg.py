@@ -29,8 +29,11 @@ from polyprims.leafcache import LeafCache  # noqa: E402
 from polyprims.polynomial import Polynomial  # noqa: E402
 from polyprims.shapes import CSG, Poly  # noqa: E402
 
-OPS = {"union": manifold3d.OpType.Add, "intersection": manifold3d.OpType.Intersect,
-       "difference": manifold3d.OpType.Subtract}
+OPS = {
+    "union": manifold3d.OpType.Add,
+    "intersection": manifold3d.OpType.Intersect,
+    "difference": manifold3d.OpType.Subtract,
+}
 
 
 def torus(big=1.0, small=0.3):
@@ -40,13 +43,16 @@ def torus(big=1.0, small=0.3):
 
 
 def sphere(radius, centre):
-    return Poly.from_pov("quadric", [1, 1, 1, 0, 0, 0, 0, 0, 0, -radius**2]).translated(centre)
+    return Poly.from_pov("quadric", [1, 1, 1, 0, 0, 0, 0, 0, 0, -(radius**2)]).translated(centre)
 
 
 def bare_from_arrays(meshes, op):
-    mans = [manifold3d.Manifold(manifold3d.Mesh64(np.ascontiguousarray(m.vertices),
-                                                  np.ascontiguousarray(m.faces, dtype=np.uint64)))
-            for m in meshes]
+    mans = [
+        manifold3d.Manifold(
+            manifold3d.Mesh64(np.ascontiguousarray(m.vertices), np.ascontiguousarray(m.faces, dtype=np.uint64))
+        )
+        for m in meshes
+    ]
     out = manifold3d.Manifold.batch_boolean(mans, OPS[op]).to_mesh64()
     return np.array(out.vert_properties)[:, :3], np.array(out.tri_verts, dtype=np.int64)
 
@@ -58,32 +64,57 @@ def bare_boolean(mans, op):
 
 def accuracy_table():
     """Volumes of analytic CSG cases against their exact values, at two resolutions over [-2, 2]³."""
+
     def box(lo, hi):
-        return CSG("intersection", [Poly.from_pov("plane", [*n, d]) for n, d in (
-            ((-1, 0, 0), -lo[0]), ((1, 0, 0), hi[0]), ((0, -1, 0), -lo[1]), ((0, 1, 0), hi[1]),
-            ((0, 0, -1), -lo[2]), ((0, 0, 1), hi[2]))])
+        return CSG(
+            "intersection",
+            [
+                Poly.from_pov("plane", [*n, d])
+                for n, d in (
+                    ((-1, 0, 0), -lo[0]),
+                    ((1, 0, 0), hi[0]),
+                    ((0, -1, 0), -lo[1]),
+                    ((0, 1, 0), hi[1]),
+                    ((0, 0, -1), -lo[2]),
+                    ((0, 0, 1), hi[2]),
+                )
+            ],
+        )
 
     ball = 4 / 3 * np.pi
     lens = np.pi * 5 / 12  # two unit balls, centres 1 apart
     r = 1.2
     cap = np.pi * (r - 1) ** 2 * (3 * r - (r - 1)) / 3
-    cases = [("sphere ∪ sphere", CSG("union", [sphere(1, (0, 0, 0)), sphere(1, (1, 0, 0))]), 2 * ball - lens, 0),
-             ("sphere ∩ box (an octant)", CSG("intersection", [sphere(1, (0, 0, 0)), box((0, 0, 0), (2, 2, 2))]),
-              ball / 8, 0),
-             ("box − sphere r = 1.2 (a frame)", CSG("difference", [box((-1, -1, -1), (1, 1, 1)), sphere(r, (0, 0, 0))]),
-              8 - (4 / 3 * np.pi * r**3 - 6 * cap), 5),
-             ("torus ∩ {x < 0}", CSG("intersection", [torus(), Poly.from_pov("plane", [1, 0, 0, 0])]),
-              np.pi**2 * 0.09, 0),
-             ("torus ∩ {y < 0}", CSG("intersection", [torus(), Poly.from_pov("plane", [0, 1, 0, 0])]),
-              np.pi**2 * 0.09, 1)]
-    rows = ["Analytic volumes over [-2, 2]³ (manifold3d genus: 1 - χ/2):", "",
-            "| case | resolution | exact volume | mesh volume | relative error | genus (expected) | status |",
-            "|---|---|---|---|---|---|---|"]
+    cases = [
+        ("sphere ∪ sphere", CSG("union", [sphere(1, (0, 0, 0)), sphere(1, (1, 0, 0))]), 2 * ball - lens, 0),
+        (
+            "sphere ∩ box (an octant)",
+            CSG("intersection", [sphere(1, (0, 0, 0)), box((0, 0, 0), (2, 2, 2))]),
+            ball / 8,
+            0,
+        ),
+        (
+            "box − sphere r = 1.2 (a frame)",
+            CSG("difference", [box((-1, -1, -1), (1, 1, 1)), sphere(r, (0, 0, 0))]),
+            8 - (4 / 3 * np.pi * r**3 - 6 * cap),
+            5,
+        ),
+        ("torus ∩ {x < 0}", CSG("intersection", [torus(), Poly.from_pov("plane", [1, 0, 0, 0])]), np.pi**2 * 0.09, 0),
+        ("torus ∩ {y < 0}", CSG("intersection", [torus(), Poly.from_pov("plane", [0, 1, 0, 0])]), np.pi**2 * 0.09, 1),
+    ]
+    rows = [
+        "Analytic volumes over [-2, 2]³ (manifold3d genus: 1 - χ/2):",
+        "",
+        "| case | resolution | exact volume | mesh volume | relative error | genus (expected) | status |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for res in (64, 128):
         for name, shape, exact, genus in cases:
             m = csg.mesh_tree(shape, ((-2, -2, -2), (2, 2, 2)), res, cache=LeafCache())
-            rows.append(f"| {name} | {res} | {exact:.6f} | {m.volume():.6f} | {abs(m.volume() / exact - 1):.2e} | "
-                        f"{m.stats['genus']} ({genus}) | {m.to_manifold().status().name} |")
+            rows.append(
+                f"| {name} | {res} | {exact:.6f} | {m.volume():.6f} | {abs(m.volume() / exact - 1):.2e} | "
+                f"{m.stats['genus']} ({genus}) | {m.to_manifold().status().name} |"
+            )
     return rows
 
 
@@ -117,14 +148,18 @@ def main(argv=None):
     leaves = [entry.mesh for entry in cache.values()]
     tri = [len(m.faces) for m in leaves]
     mans = [entry.manifold for entry in cache.values()]
-    lines.append(f"Two linked tori R = 1, r = 0.3 at grid step {args.step} (resolution {resolution} over "
-                 f"{bounds}): {tri[0]:,} and {tri[1]:,} triangles. Meshing both leaves the first time: "
-                 f"{t_first:.2f} s (of which leaves {warm.stats['time_leaves']:.2f} s). Medians of {args.repeat}, "
-                 f"interleaved, one process, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} "
-                 f"at the start.")
+    lines.append(
+        f"Two linked tori R = 1, r = 0.3 at grid step {args.step} (resolution {resolution} over "
+        f"{bounds}): {tri[0]:,} and {tri[1]:,} triangles. Meshing both leaves the first time: "
+        f"{t_first:.2f} s (of which leaves {warm.stats['time_leaves']:.2f} s). Medians of {args.repeat}, "
+        f"interleaved, one process, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} "
+        f"at the start."
+    )
     lines.append("")
-    lines.append("| operation | result triangles | bare from arrays (ms) | bare boolean (ms) | polyprims mesh_tree, "
-                 "leaves cached (ms) | polyprims / bare from arrays | polyprims / bare boolean |")
+    lines.append(
+        "| operation | result triangles | bare from arrays (ms) | bare boolean (ms) | polyprims mesh_tree, "
+        "leaves cached (ms) | polyprims / bare from arrays | polyprims / bare boolean |"
+    )
     lines.append("|---|---|---|---|---|---|---|")
     for op in OPS:
         tree = CSG(op, [a, b])
@@ -140,8 +175,10 @@ def main(argv=None):
         med = {k: float(np.median(v)) for k, v in runs.items()}
         # ratios of runs adjacent in time (paired), robust to the machine's load drifting during the run
         paired = {k: float(np.median(np.divide(runs["ours"], runs[k]))) for k in ("arrays", "boolean")}
-        lines.append(f"| {op} | {len(result.faces):,} | {1e3 * med['arrays']:.1f} | {1e3 * med['boolean']:.1f} | "
-                     f"{1e3 * med['ours']:.1f} | {paired['arrays']:.2f}x | {paired['boolean']:.2f}x |")
+        lines.append(
+            f"| {op} | {len(result.faces):,} | {1e3 * med['arrays']:.1f} | {1e3 * med['boolean']:.1f} | "
+            f"{1e3 * med['ours']:.1f} | {paired['arrays']:.2f}x | {paired['boolean']:.2f}x |"
+        )
     lines.append("")
     lines.append("Ratios are medians of the per-round ratios (each round runs the three side by side).")
 
@@ -161,8 +198,10 @@ def main(argv=None):
         counts.append(again.stats["leaves_meshed"])
     s, r = float(np.median(scratch)), float(np.median(remesh))
     lines.append("")
-    lines.append(f"Tree `difference {{ union {{ torus torus }} sphere sphere sphere }}` (5 leaves), same grid; then "
-                 f"one sphere moved (leaves meshed again: {sorted(set(counts))}).")
+    lines.append(
+        f"Tree `difference {{ union {{ torus torus }} sphere sphere sphere }}` (5 leaves), same grid; then "
+        f"one sphere moved (leaves meshed again: {sorted(set(counts))})."
+    )
     lines.append("")
     lines.append("| run | time (s) | ratio |")
     lines.append("|---|---|---|")

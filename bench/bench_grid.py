@@ -54,9 +54,11 @@ def main(argv=None):
         f"| term-by-term NumPy (baseline) | {t_base:.3f} | 1.0 | {m_base / 2**20:.0f} |",
         f"| polyprims `evaluate_grid` | {t_ours:.3f} | {t_base / t_ours:.1f}x faster | {m_ours / 2**20:.0f} |",
     ]
-    text = (f"Dense random quartic (35 terms) on {args.n}³ = {args.n**3:,} nodes, best of {args.repeat}, "
-            f"one run; max relative difference {err:.1e}. The output array alone is "
-            f"{args.n**3 * 8 / 2**20:.0f} MiB.\n\n" + "\n".join(rows) + "\n")
+    text = (
+        f"Dense random quartic (35 terms) on {args.n}³ = {args.n**3:,} nodes, best of {args.repeat}, "
+        f"one run; max relative difference {err:.1e}. The output array alone is "
+        f"{args.n**3 * 8 / 2**20:.0f} MiB.\n\n" + "\n".join(rows) + "\n"
+    )
     print(text)
     os.makedirs(os.path.join(os.path.dirname(__file__), "results"), exist_ok=True)
     with open(os.path.join(os.path.dirname(__file__), "results", "grid.md"), "w") as f:

@@ -65,7 +65,7 @@ def compare(roots, offsets, exact, rows=None):
     rows = range(len(exact)) if rows is None else rows
     bad, err = 0, 0.0
     for i, m in enumerate(rows):
-        got = roots[offsets[i]:offsets[i + 1]]
+        got = roots[offsets[i] : offsets[i + 1]]
         ref = exact[m]
         if got.size != len(ref):
             bad += 1
@@ -106,23 +106,29 @@ def main(argv=None):
     ap.add_argument("--no-plot", action="store_true")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(0)
-    lines = [f"Random polynomials, N(0, 1) coefficients, M = {args.m:,} per case, best of {args.repeat}, one run "
-             f"(2-core machine). Counts and errors against the exact answer (python-flint) for every row. "
-             f"Ratios moved by up to ~20 % between runs on the shared machine; compare columns within a table.",
-             ""]
+    lines = [
+        f"Random polynomials, N(0, 1) coefficients, M = {args.m:,} per case, best of {args.repeat}, one run "
+        f"(2-core machine). Counts and errors against the exact answer (python-flint) for every row. "
+        f"Ratios moved by up to ~20 % between runs on the shared machine; compare columns within a table.",
+        "",
+    ]
     plot = []
     for n in (4, 7):
         for lo, hi in ((0.0, 1.0), (-2.0, 2.0)):
             res, t_eig, t_eig_only = run_case(n, lo, hi, args.m, args.repeat, rng, min(args.loop_m, args.m))
-            lines += [f"### degree {n}, interval [{lo:g}, {hi:g}]", "",
-                      "| method | µs / polynomial | time / (companion + eigvals + filter) | time / eigvals only "
-                      "| count errors | max abs root error |",
-                      "|---|---|---|---|---|---|"]
+            lines += [
+                f"### degree {n}, interval [{lo:g}, {hi:g}]",
+                "",
+                "| method | µs / polynomial | time / (companion + eigvals + filter) | time / eigvals only "
+                "| count errors | max abs root error |",
+                "|---|---|---|---|---|---|",
+            ]
             for name, t, bad, err in res:
                 bad_s = "n/a" if bad is None else (f"{bad:g}" if isinstance(bad, float) else str(bad))
                 err_s = "n/a" if err is None else f"{err:.1e}"
-                lines.append(f"| {name} | {t / args.m * 1e6:.2f} | {t / t_eig:.2f} | {t / t_eig_only:.2f} "
-                             f"| {bad_s} | {err_s} |")
+                lines.append(
+                    f"| {name} | {t / args.m * 1e6:.2f} | {t / t_eig:.2f} | {t / t_eig_only:.2f} | {bad_s} | {err_s} |"
+                )
             lines.append("")
             plot.append((f"deg {n} [{lo:g},{hi:g}]", res))
     text = "\n".join(lines)

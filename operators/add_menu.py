@@ -30,8 +30,9 @@ def vector_for(kind, polynomial):
     return polynomial.padded(order).to_pov_vector(), order
 
 
-def new_polyprim_object(context, name, *, kind, coefficients, order, bounds_pov, operator=None, link=True,
-                        settings=None):
+def new_polyprim_object(
+    context, name, *, kind, coefficients, order, bounds_pov, operator=None, link=True, settings=None
+):
     """Create a mesh object carrying a polyprim (not yet meshed).
 
     Parameters
@@ -103,10 +104,16 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
                 poly, bounds = preset_lib.default_polynomial(kind, self.order if kind == "POLY" else None)
                 name = dict((k, label) for k, label, *_ in ADD_KINDS)[kind]
             vector, order = vector_for(kind, poly)
-            obj = new_polyprim_object(context, name, kind=kind, coefficients=vector, order=order,
-                                      bounds_pov=bounds, operator=self,
-                                      settings={"resolution": self.resolution,
-                                                "preset": "" if self.preset == "NONE" else self.preset})
+            obj = new_polyprim_object(
+                context,
+                name,
+                kind=kind,
+                coefficients=vector,
+                order=order,
+                bounds_pov=bounds,
+                operator=self,
+                settings={"resolution": self.resolution, "preset": "" if self.preset == "NONE" else self.preset},
+            )
             remesh.remesh_object(obj, reason="add")
         except (remesh.MeshingError, ValueError, KeyError) as exc:
             self.report({"ERROR"}, str(exc))

@@ -28,7 +28,8 @@ from . import axes, remesh
 
 def sdl_name(name, taken):
     """An SDL identifier for ``name``: word characters only, not starting with a digit, not all lowercase
-    (POV-Ray's keywords are lowercase), unique among ``taken`` (which it is added to)."""
+    (POV-Ray's keywords are lowercase), unique among ``taken`` (which it is added to).
+    """
     base = re.sub(r"\W", "_", name, flags=re.ASCII) or "Object"
     if base[0].isdigit() or base == base.lower():
         base = "PP_" + base
@@ -126,8 +127,11 @@ class EXPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ExportHelper):
 
     filename_ext = ".pov"
     filter_glob: StringProperty(default="*.pov;*.inc", options={"HIDDEN"})
-    use_selection: BoolProperty(name="Selected Only", default=True,
-                                description="Export the selected polyprim objects only (else all visible ones)")
+    use_selection: BoolProperty(
+        name="Selected Only",
+        default=True,
+        description="Export the selected polyprim objects only (else all visible ones)",
+    )
 
     def execute(self, context):
         if self.use_selection:

@@ -32,9 +32,15 @@ from .boolean import make_result
 
 POV_INCLUDE_DIRS = ("/usr/share/povray-3.7/include", "/usr/share/povray/include", "/usr/local/share/povray/include")
 DEFAULT_HALF_SIZE = 2.0
-KINDS = {"poly": "POLY", "cubic": "CUBIC", "quartic": "QUARTIC", "quadric": "QUADRIC", "plane": "PLANE",
-         "polynomial": "POLY"}
-CSG_OPS = {op: name for name, op in remesh.OPS.items()}   # core operation -> Blender enum
+KINDS = {
+    "poly": "POLY",
+    "cubic": "CUBIC",
+    "quartic": "QUARTIC",
+    "quadric": "QUADRIC",
+    "plane": "PLANE",
+    "polynomial": "POLY",
+}
+CSG_OPS = {op: name for name, op in remesh.OPS.items()}  # core operation -> Blender enum
 
 
 # ---------------------------------------------------------------------------------------------- boxes
@@ -110,7 +116,7 @@ class Plan:
 
     def __init__(self, scene, *, filename, local_names=()):
         self.warnings = list(scene.warnings)
-        self.items = []   # ("leaf", spec) or ("csg", spec), children before parents
+        self.items = []  # ("leaf", spec) or ("csg", spec), children before parents
         self.top = []
         self.filename = filename
         self.local_names = set(local_names)
@@ -171,30 +177,40 @@ class Plan:
             self.warnings.append(f"{label}: inverse on a CSG is not supported; imported without it")
         children = [self.add(c, outer_box=outer, path=path + [shape.op]) for c in shape.children]
         name = self.name_of(shape, shape.op.title())
-        self.items.append(("csg", {"op": CSG_OPS[shape.op], "children": children, "name": name,
-                                   "pigment": shape.pigment}))
+        self.items.append(
+            ("csg", {"op": CSG_OPS[shape.op], "children": children, "name": name, "pigment": shape.pigment})
+        )
         return len(self.items) - 1
 
     @staticmethod
     def boxed_leaf(shape):
         """``(leaf, box)`` when ``shape`` is ``intersection { primitive, box or planes }`` (one primitive and
         planes closing a box in the primitive's axes; a bare box counts with its first plane as primitive),
-        else None. Such a solid is exactly one polyprim leaf with bounds."""
+        else None. Such a solid is exactly one polyprim leaf with bounds.
+        """
         if shape.op != "intersection" or shape.inverse or not shape.children:
             return None
 
         def is_box(c):
-            return (isinstance(c, CSG) and c.op == "intersection" and not c.inverse and not c.clipped_by
-                    and c.children and all(isinstance(p, Poly) and p.polynomial.degree == 1 and not p.inverse
-                                           and not p.clipped_by for p in c.children))
+            return (
+                isinstance(c, CSG)
+                and c.op == "intersection"
+                and not c.inverse
+                and not c.clipped_by
+                and c.children
+                and all(
+                    isinstance(p, Poly) and p.polynomial.degree == 1 and not p.inverse and not p.clipped_by
+                    for p in c.children
+                )
+            )
 
         bare = [c for c in shape.children if isinstance(c, Poly)]
         boxes = [c for c in shape.children if is_box(c)]
         if len(bare) + len(boxes) != len(shape.children):
             return None
-        candidates = sorted(bare, key=lambda c: c.polynomial.degree == 1)   # a non-plane primitive first
+        candidates = sorted(bare, key=lambda c: c.polynomial.degree == 1)  # a non-plane primitive first
         if not bare and len(boxes) == 1:
-            candidates = [boxes[0].children[0]]   # a bare box: its first plane, cut by the box itself
+            candidates = [boxes[0].children[0]]  # a bare box: its first plane, cut by the box itself
         for leaf in candidates:
             planes = [p for b in boxes for p in b.children] + [p for p in bare if p is not leaf]
             if not planes or any(p.polynomial.degree != 1 or p.inverse or p.clipped_by for p in planes):
@@ -218,8 +234,10 @@ class Plan:
         if box is None:
             h = DEFAULT_HALF_SIZE
             box = (np.full(3, -h), np.full(3, h))
-            self.warnings.append(f"{label}: no finite bounds in the file; meshed in a cube of half size {h:g} "
-                                 f"(edit Bounds in the object's POV Polynomial panel)")
+            self.warnings.append(
+                f"{label}: no finite bounds in the file; meshed in a cube of half size {h:g} "
+                f"(edit Bounds in the object's POV Polynomial panel)"
+            )
         kind = KINDS[leaf.kind]
         if kind == "PLANE":
             normal, d = leaf.polynomial.to_plane()
@@ -231,11 +249,22 @@ class Plan:
             if kind == "POLY" and order < 2:
                 coefficients, order = leaf.polynomial.padded(2).to_pov_vector(), 2
         name = self.name_of(naming or leaf, (leaf.source or leaf.kind).title())
-        self.items.append(("leaf", {
-            "kind": kind, "order": order, "coefficients": coefficients, "name": name,
-            "bounds": (tuple(float(v) for v in box[0]), tuple(float(v) for v in box[1])),
-            "matrix": axes.pov_to_blender_matrix(leaf.transform), "inverse": leaf.inverse, "sturm": leaf.sturm,
-            "pigment": leaf.pigment}))
+        self.items.append(
+            (
+                "leaf",
+                {
+                    "kind": kind,
+                    "order": order,
+                    "coefficients": coefficients,
+                    "name": name,
+                    "bounds": (tuple(float(v) for v in box[0]), tuple(float(v) for v in box[1])),
+                    "matrix": axes.pov_to_blender_matrix(leaf.transform),
+                    "inverse": leaf.inverse,
+                    "sturm": leaf.sturm,
+                    "pigment": leaf.pigment,
+                },
+            )
+        )
         return len(self.items) - 1
 
 
@@ -268,7 +297,7 @@ def build(context, plan, *, resolution, collection=None):
         with remesh.paused():
             _create(context, plan, objects, created, materials, collection, resolution)
             new = set(created)
-            for obj in remesh.polyprim_objects():   # leaves first, then boolean results
+            for obj in remesh.polyprim_objects():  # leaves first, then boolean results
                 if obj in new:
                     remesh.remesh_object(obj, reason="import")
     except Exception:
@@ -287,10 +316,16 @@ def _create(context, plan, objects, created, materials, collection, resolution):
 
     for index, (what, spec) in enumerate(plan.items):
         if what == "leaf":
-            obj = new_polyprim_object(context, spec["name"], kind=spec["kind"], coefficients=spec["coefficients"],
-                                      order=spec["order"], bounds_pov=spec["bounds"], link=False,
-                                      settings={"resolution": resolution, "inverse": spec["inverse"],
-                                                "sturm": spec["sturm"]})
+            obj = new_polyprim_object(
+                context,
+                spec["name"],
+                kind=spec["kind"],
+                coefficients=spec["coefficients"],
+                order=spec["order"],
+                bounds_pov=spec["bounds"],
+                link=False,
+                settings={"resolution": resolution, "inverse": spec["inverse"], "sturm": spec["sturm"]},
+            )
             collection.objects.link(obj)
             obj.matrix_world = mathutils.Matrix(spec["matrix"].tolist())
             created.append(obj)
@@ -328,8 +363,9 @@ class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
     filter_glob: StringProperty(default="*.pov;*.inc", options={"HIDDEN"})
     files: CollectionProperty(type=bpy.types.OperatorFileListElement, options={"HIDDEN", "SKIP_SAVE"})
     directory: StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})
-    resolution: IntProperty(name="Resolution", min=4, max=1024, default=64,
-                            description="Grid resolution of the imported objects")
+    resolution: IntProperty(
+        name="Resolution", min=4, max=1024, default=64, description="Grid resolution of the imported objects"
+    )
 
     def execute(self, context):
         paths = [os.path.join(self.directory, f.name) for f in self.files if f.name] if self.files else []
@@ -400,4 +436,3 @@ def register_menus():
 def unregister_menus():
     """Remove from File ▸ Import."""
     bpy.types.TOPBAR_MT_file_import.remove(menu_import)
-

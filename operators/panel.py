@@ -79,8 +79,9 @@ class OBJECT_OT_polyprim_term_set(bpy.types.Operator):
     i: IntProperty(name="x^", min=0, max=35)
     j: IntProperty(name="y^", min=0, max=35)
     k: IntProperty(name="z^", min=0, max=35)
-    value: bpy.props.StringProperty(name="Coefficient", default="1.0",
-                                    description="Exact decimal value (parsed as a float64)")
+    value: bpy.props.StringProperty(
+        name="Coefficient", default="1.0", description="Exact decimal value (parsed as a float64)"
+    )
 
     def execute(self, context):
         obj = _active_polyprim(context, report=self.report)
@@ -123,8 +124,9 @@ class OBJECT_OT_polyprim_fix_hidden(bpy.types.Operator):
             if pg.stat_detached <= 0:
                 break
         if pg.stat_detached > 0:
-            self.report({"WARNING"}, f"{pg.stat_detached} detached hidden crossings remain at resolution "
-                                     f"{pg.stat_resolution}")
+            self.report(
+                {"WARNING"}, f"{pg.stat_detached} detached hidden crossings remain at resolution {pg.stat_resolution}"
+            )
         return {"FINISHED"}
 
 
@@ -197,8 +199,11 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
                 box.label(text=f"… {sum(1 for v in coeffs if v != 0) - MAX_LISTED_TERMS} more")
                 break
             row = box.row(align=True)
-            op = row.operator(OBJECT_OT_polyprim_term_pick.bl_idname, text=f"{c:.6g} {monomial(i, j, k)}",
-                              emboss=(i, j, k) == (pg.term_i, pg.term_j, pg.term_k))
+            op = row.operator(
+                OBJECT_OT_polyprim_term_pick.bl_idname,
+                text=f"{c:.6g} {monomial(i, j, k)}",
+                emboss=(i, j, k) == (pg.term_i, pg.term_j, pg.term_k),
+            )
             op.i, op.j, op.k = i, j, k
             op = row.operator(OBJECT_OT_polyprim_term_remove.bl_idname, text="", icon="X")
             op.i, op.j, op.k = i, j, k
@@ -259,5 +264,10 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
             box.label(text=pg.last_message[:120], icon="INFO")
 
 
-CLASSES = (OBJECT_OT_polyprim_term_pick, OBJECT_OT_polyprim_term_remove, OBJECT_OT_polyprim_term_set,
-           OBJECT_OT_polyprim_fix_hidden, OBJECT_PT_polyprim)
+CLASSES = (
+    OBJECT_OT_polyprim_term_pick,
+    OBJECT_OT_polyprim_term_remove,
+    OBJECT_OT_polyprim_term_set,
+    OBJECT_OT_polyprim_fix_hidden,
+    OBJECT_PT_polyprim,
+)

@@ -18,8 +18,16 @@ Bounds are in the object's local Blender axes; the coefficients are in POV's obj
 import hashlib
 
 import bpy
-from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty,
-                       IntProperty, PointerProperty, StringProperty)
+from bpy.props import (
+    BoolProperty,
+    CollectionProperty,
+    EnumProperty,
+    FloatProperty,
+    FloatVectorProperty,
+    IntProperty,
+    PointerProperty,
+    StringProperty,
+)
 
 from ..polyprims.polynomial import MAX_ORDER, Polynomial, pov_terms, term_count
 from .bounds import place_empty
@@ -32,7 +40,7 @@ KIND_ITEMS = [
     ("POLY", "Poly", "poly: a surface of any order from 2 to 35", "MESH_MONKEY", 4),
     ("CSG", "Boolean", "a boolean (CSG) result of other polyprim objects", "MOD_BOOLEAN", 5),
 ]
-KIND_NUMBER = {item[0]: item[4] for item in KIND_ITEMS}   # the raw value of each kind (for self["kind"] = ...)
+KIND_NUMBER = {item[0]: item[4] for item in KIND_ITEMS}  # the raw value of each kind (for self["kind"] = ...)
 FIXED_ORDER = {"PLANE": 1, "QUADRIC": 2, "CUBIC": 3, "QUARTIC": 4}
 FIXED_KIND = {v: k for k, v in FIXED_ORDER.items()}
 
@@ -117,12 +125,12 @@ def _order_update(self, context):
 
 def _kind_update(self, context):
     if self.kind == "CSG":
-        if not self.operands:   # a primitive cannot become a boolean by hand: back to its natural kind
+        if not self.operands:  # a primitive cannot become a boolean by hand: back to its natural kind
             self.last_message = "use Polyprim Boolean (object.polyprim_boolean) to make a boolean result"
             self["kind"] = KIND_NUMBER[FIXED_KIND.get(self.order, "POLY")]
         _tag(self)
         return
-    if "coefficients_exact" not in self:   # a boolean result turned into a primitive: start from zero
+    if "coefficients_exact" not in self:  # a boolean result turned into a primitive: start from zero
         self._store([0.0] * term_count(self.order), self.order)
     fixed = FIXED_ORDER.get(self.kind)
     if fixed is not None and self.order != fixed:
@@ -188,34 +196,75 @@ class PolyprimSettings(bpy.types.PropertyGroup):
 
     enabled: BoolProperty(name="Polyprim", default=False, description="This object is a polynomial primitive")
     kind: EnumProperty(name="Kind", items=KIND_ITEMS, default="QUARTIC", update=_kind_update)
-    order: IntProperty(name="Order", min=1, max=MAX_ORDER, default=4, update=_order_update,
-                       description="Order of the polynomial (Poly: 2..35)")
-    bounds_min: FloatVectorProperty(name="Bounds Min", size=3, subtype="XYZ", default=(-1.0, -1.0, -1.0),
-                                    update=_bounds_update, description="Lower corner of the meshed box (local axes)")
-    bounds_max: FloatVectorProperty(name="Bounds Max", size=3, subtype="XYZ", default=(1.0, 1.0, 1.0),
-                                    update=_bounds_update, description="Upper corner of the meshed box (local axes)")
-    resolution: IntProperty(name="Resolution", min=4, max=2048, soft_max=512, default=96, update=_setting_update,
-                            description="Grid nodes along the longest side of the bounds")
-    sturm: BoolProperty(name="Sturm", default=False, update=_setting_update,
-                        description="Use the slower, exact Sturm root isolation (POV's sturm keyword)")
+    order: IntProperty(
+        name="Order",
+        min=1,
+        max=MAX_ORDER,
+        default=4,
+        update=_order_update,
+        description="Order of the polynomial (Poly: 2..35)",
+    )
+    bounds_min: FloatVectorProperty(
+        name="Bounds Min",
+        size=3,
+        subtype="XYZ",
+        default=(-1.0, -1.0, -1.0),
+        update=_bounds_update,
+        description="Lower corner of the meshed box (local axes)",
+    )
+    bounds_max: FloatVectorProperty(
+        name="Bounds Max",
+        size=3,
+        subtype="XYZ",
+        default=(1.0, 1.0, 1.0),
+        update=_bounds_update,
+        description="Upper corner of the meshed box (local axes)",
+    )
+    resolution: IntProperty(
+        name="Resolution",
+        min=4,
+        max=2048,
+        soft_max=512,
+        default=96,
+        update=_setting_update,
+        description="Grid nodes along the longest side of the bounds",
+    )
+    sturm: BoolProperty(
+        name="Sturm",
+        default=False,
+        update=_setting_update,
+        description="Use the slower, exact Sturm root isolation (POV's sturm keyword)",
+    )
     refine: EnumProperty(name="Refine", items=REFINE_ITEMS, default="AUTO", update=_setting_update)
-    inverse: BoolProperty(name="Inverse", default=False, update=_tag,
-                          description="Swap inside and outside (POV's inverse keyword)")
-    live: BoolProperty(name="Live", default=True, update=_tag,
-                       description="Remesh automatically whenever something this object depends on changes")
+    inverse: BoolProperty(
+        name="Inverse", default=False, update=_tag, description="Swap inside and outside (POV's inverse keyword)"
+    )
+    live: BoolProperty(
+        name="Live",
+        default=True,
+        update=_tag,
+        description="Remesh automatically whenever something this object depends on changes",
+    )
     accuracy: EnumProperty(name="Accuracy", items=ACCURACY_ITEMS, default="STANDARD", update=_accuracy_update)
     operation: EnumProperty(name="Operation", items=OPERATION_ITEMS, default="UNION", update=_tag)
     operands: CollectionProperty(type=PolyprimOperand)
-    bounds_empty: PointerProperty(type=bpy.types.Object, name="Bounds Empty",
-                                  description="Box-display empty whose box sets the bounds in the viewport")
+    bounds_empty: PointerProperty(
+        type=bpy.types.Object,
+        name="Bounds Empty",
+        description="Box-display empty whose box sets the bounds in the viewport",
+    )
     preset: StringProperty(name="Preset", default="")
 
     # Term editor: the term chosen by its exponents, its value as exact text.
     term_i: IntProperty(name="x^", min=0, max=MAX_ORDER, default=0)
     term_j: IntProperty(name="y^", min=0, max=MAX_ORDER, default=0)
     term_k: IntProperty(name="z^", min=0, max=MAX_ORDER, default=0)
-    term_value: StringProperty(name="Coefficient", get=_get_term_value, set=_set_term_value,
-                               description="Coefficient of the chosen term (exact decimal)")
+    term_value: StringProperty(
+        name="Coefficient",
+        get=_get_term_value,
+        set=_set_term_value,
+        description="Coefficient of the chosen term (exact decimal)",
+    )
 
     # Figures of the last meshing.
     mesh_hash: StringProperty(default="", options={"HIDDEN"})
@@ -249,8 +298,11 @@ class PolyprimSettings(bpy.types.PropertyGroup):
         self._store(vals, self.order)
         _tag(self)
 
-    coefficients = property(_get_coefficients, _set_coefficients,
-                            doc="The full POV vector (poly term order of ``order``) as exact float64 values.")
+    coefficients = property(
+        _get_coefficients,
+        _set_coefficients,
+        doc="The full POV vector (poly term order of ``order``) as exact float64 values.",
+    )
 
     def set_polynomial(self, kind, coefficients, order=None):
         """Set kind, order and the full POV vector at once (exact).
@@ -267,9 +319,10 @@ class PolyprimSettings(bpy.types.PropertyGroup):
             raise ValueError("a POLY needs its order")
         vals = [float(v) for v in coefficients]
         if len(vals) != term_count(order):
-            raise ValueError(f"a {kind.lower()} of order {order} needs {term_count(order)} coefficients, "
-                             f"got {len(vals)}")
-        self["kind"] = KIND_NUMBER[kind]   # raw: the kind update would remap
+            raise ValueError(
+                f"a {kind.lower()} of order {order} needs {term_count(order)} coefficients, got {len(vals)}"
+            )
+        self["kind"] = KIND_NUMBER[kind]  # raw: the kind update would remap
         self._store(vals, order)
         self.order = order
         _tag(self)
@@ -294,9 +347,17 @@ class PolyprimSettings(bpy.types.PropertyGroup):
 
     def settings_key(self):
         """Bytes identifying everything the mesh of this leaf depends on (not its transform)."""
-        parts = [self.kind, str(self.order), repr(self.coefficients), repr(tuple(self.bounds_min)),
-                 repr(tuple(self.bounds_max)), str(self.resolution), str(self.sturm),
-                 self.refine, str(self.inverse)]
+        parts = [
+            self.kind,
+            str(self.order),
+            repr(self.coefficients),
+            repr(tuple(self.bounds_min)),
+            repr(tuple(self.bounds_max)),
+            str(self.resolution),
+            str(self.sturm),
+            self.refine,
+            str(self.inverse),
+        ]
         return hashlib.sha1("|".join(parts).encode()).hexdigest()
 
 

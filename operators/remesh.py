@@ -69,8 +69,10 @@ def local_bounds_pov(obj):
     pg = obj.polyprim
     lo, hi = np.array(pg.bounds_min, float), np.array(pg.bounds_max, float)
     if np.any(hi <= lo):
-        raise MeshingError(f"{obj.name}: bounds max must exceed bounds min on every axis "
-                           f"(min {tuple(np.round(lo, 4))}, max {tuple(np.round(hi, 4))})")
+        raise MeshingError(
+            f"{obj.name}: bounds max must exceed bounds min on every axis "
+            f"(min {tuple(np.round(lo, 4))}, max {tuple(np.round(hi, 4))})"
+        )
     return axes.blender_to_pov_bounds(lo, hi)
 
 
@@ -84,8 +86,10 @@ def box_shape(bounds):
     asks for the boxes of all its operands again.
     """
     (x0, y0, z0), (x1, y1, z1) = bounds
-    planes = [core.Poly.from_pov("plane", v) for v in (
-        (-1, 0, 0, -x0), (1, 0, 0, x1), (0, -1, 0, -y0), (0, 1, 0, y1), (0, 0, -1, -z0), (0, 0, 1, z1))]
+    planes = [
+        core.Poly.from_pov("plane", v)
+        for v in ((-1, 0, 0, -x0), (1, 0, 0, x1), (0, -1, 0, -y0), (0, 1, 0, y1), (0, 0, -1, -z0), (0, 0, 1, z1))
+    ]
     return core.CSG("intersection", planes, local_bounds=bounds)
 
 
@@ -147,8 +151,10 @@ def boolean_shape(obj, *, _depth=0):
     shape = core.CSG(OPS[obj.polyprim.operation], [p for p, _ in parts])
     bounds = combine_bounds(obj.polyprim.operation, [b for _, b in parts])
     if bounds is None:
-        raise MeshingError(f"{obj.name}: the operands' bounds do not overlap, so the {OPS[obj.polyprim.operation]} "
-                           "is empty; move the operands or enlarge their bounds")
+        raise MeshingError(
+            f"{obj.name}: the operands' bounds do not overlap, so the {OPS[obj.polyprim.operation]} "
+            "is empty; move the operands or enlarge their bounds"
+        )
     return shape, bounds
 
 
@@ -182,7 +188,7 @@ def mesh_job(obj):
     pg = obj.polyprim
     if pg.kind == "CSG":
         shape, bounds = boolean_shape(obj)
-        resolution = int(pg.resolution)   # one grid step for the whole tree (set from the operands at creation)
+        resolution = int(pg.resolution)  # one grid step for the whole tree (set from the operands at creation)
         if bounds is None:
             return shape, None, resolution, {}
         # Pad so that no operand's box face lies exactly on the meshing box.
@@ -278,16 +284,23 @@ def write_mesh(obj, m):
     me.update(calc_edges=True)
     if n_f:
         me.shade_smooth()
-        if not _set_attribute(me, "custom_normal", normals.ravel(), key="vector", data_type="FLOAT_VECTOR",
-                              domain=domain):
+        if not _set_attribute(
+            me, "custom_normal", normals.ravel(), key="vector", data_type="FLOAT_VECTOR", domain=domain
+        ):
             if domain == "CORNER":
                 me.normals_split_custom_set(normals)
             else:
                 me.normals_split_custom_set_from_vertices(normals)
         elif domain == "CORNER":
             _mark_creases_sharp(me, m.face_source, getattr(m, "crease_edge_index", None))
-        _set_attribute(me, "polyprim_source", np.asarray(m.face_source, dtype=np.int32), key="value",
-                       data_type="INT", domain="FACE")
+        _set_attribute(
+            me,
+            "polyprim_source",
+            np.asarray(m.face_source, dtype=np.int32),
+            key="value",
+            data_type="INT",
+            domain="FACE",
+        )
     me.update()
 
 

@@ -12,5 +12,15 @@ from .meshing import mesh
 from .pov import Scene, dumps, load, loads
 
 __all__ = [
-    "PolyprimsError", "PovSyntaxError", "Polynomial", "Shape", "Poly", "CSG", "mesh", "loads", "load", "dumps", "Scene",
+    "PolyprimsError",
+    "PovSyntaxError",
+    "Polynomial",
+    "Shape",
+    "Poly",
+    "CSG",
+    "mesh",
+    "loads",
+    "load",
+    "dumps",
+    "Scene",
 ]

@@ -48,13 +48,15 @@ def surfaces():
     one = Polynomial.from_terms({(0, 0, 0): 1.0})
 
     def t7(t):
-        return t ** 7 * 64.0 - t ** 5 * 112.0 + t ** 3 * 56.0 - t * 7.0
+        return t**7 * 64.0 - t**5 * 112.0 + t**3 * 56.0 - t * 7.0
 
     big, small = 1.0, 0.3
     return {
-        "sphere": (_tight(x ** 2 + y ** 2 + z ** 2 - one), ((-1.2,) * 3, (1.2,) * 3)),
-        "torus": (_tight((x ** 2 + y ** 2 + z ** 2 + one * (big ** 2 - small ** 2)) ** 2
-                         - (x ** 2 + z ** 2) * (4 * big ** 2)), ((-1.5,) * 3, (1.5,) * 3)),
+        "sphere": (_tight(x**2 + y**2 + z**2 - one), ((-1.2,) * 3, (1.2,) * 3)),
+        "torus": (
+            _tight((x**2 + y**2 + z**2 + one * (big**2 - small**2)) ** 2 - (x**2 + z**2) * (4 * big**2)),
+            ((-1.5,) * 3, (1.5,) * 3),
+        ),
         "kummer (singular)": (presets.get("KUMMER").polynomial, presets.get("KUMMER").bounds),
         "chmutov 7": (_tight(t7(x) + t7(y) + t7(z) + one), ((-1.1,) * 3, (1.1,) * 3)),
     }
@@ -113,7 +115,7 @@ def level_set(poly, bounds, resolution):
     terms = [(c, i, j, k) for (i, j, k), c in poly.terms().items()]
 
     def sdf(x, y, z):
-        return -sum(c * x ** i * y ** j * z ** k for c, i, j, k in terms)
+        return -sum(c * x**i * y**j * z**k for c, i, j, k in terms)
 
     axes = grid_axes(bounds, resolution)
     step = float(axes[0][1] - axes[0][0])
@@ -123,8 +125,7 @@ def level_set(poly, bounds, resolution):
     return np.asarray(m.vert_properties, float)[:, :3], np.asarray(m.tri_verts, np.int64)
 
 
-def run(*, resolutions=(41, 81, 151), solvers=("auto", "sturm", "closed"), level_set_max=81, repeat=3,
-        log=print):
+def run(*, resolutions=(41, 81, 151), solvers=("auto", "sturm", "closed"), level_set_max=81, repeat=3, log=print):
     """Measure every method; returns a list of row dicts.
 
     ``level_set`` (a Python callback per point) runs up to ``level_set_max`` nodes a side, and at every
@@ -136,34 +137,77 @@ def run(*, resolutions=(41, 81, 151), solvers=("auto", "sturm", "closed"), level
             step = float(grid_axes(bounds, res)[0][1] - grid_axes(bounds, res)[0][0])
             t, (v, f) = best_time(lambda: baseline(poly, bounds, res), repeat)
             ve, ce = _errors(poly, v, f, bounds)
-            rows.append(dict(surface=name, resolution=res, step=step, method="baseline (numpy+skimage linear)",
-                             time=t, triangles=len(f), vertex_error=ve, chordal_error=ce))
+            rows.append(
+                dict(
+                    surface=name,
+                    resolution=res,
+                    step=step,
+                    method="baseline (numpy+skimage linear)",
+                    time=t,
+                    triangles=len(f),
+                    vertex_error=ve,
+                    chordal_error=ce,
+                )
+            )
             log(_fmt(rows[-1]))
             for solver in solvers:
                 t, m = best_time(lambda: mesh_leaf(poly, bounds, res, solver=solver, refine="off"), repeat)
                 ve, ce = _errors(poly, m.vertices, m.faces, bounds)
-                rows.append(dict(surface=name, resolution=res, step=step, method=f"polyprims solver={solver}",
-                                 time=t, triangles=len(m.faces), vertex_error=ve, chordal_error=ce,
-                                 hidden=m.stats["hidden_crossings"], stages=m.stats["time"]))
+                rows.append(
+                    dict(
+                        surface=name,
+                        resolution=res,
+                        step=step,
+                        method=f"polyprims solver={solver}",
+                        time=t,
+                        triangles=len(m.faces),
+                        vertex_error=ve,
+                        chordal_error=ce,
+                        hidden=m.stats["hidden_crossings"],
+                        stages=m.stats["time"],
+                    )
+                )
                 log(_fmt(rows[-1]))
             if res <= level_set_max or name == "torus":
                 t, (v, f) = best_time(lambda: level_set(poly, bounds, res), 1)
                 ve, ce = _errors(poly, v, f, bounds)
-                rows.append(dict(surface=name, resolution=res, step=step, method="manifold3d level_set (tol)",
-                                 time=t, triangles=len(f), vertex_error=ve, chordal_error=ce))
+                rows.append(
+                    dict(
+                        surface=name,
+                        resolution=res,
+                        step=step,
+                        method="manifold3d level_set (tol)",
+                        time=t,
+                        triangles=len(f),
+                        vertex_error=ve,
+                        chordal_error=ce,
+                    )
+                )
                 log(_fmt(rows[-1]))
         t, m = best_time(lambda: mesh_leaf(poly, bounds, resolutions[0]), 1)
         ve, ce = _errors(poly, m.vertices, m.faces, bounds)
-        rows.append(dict(surface=name, resolution=m.stats["resolution"], step=float(m.stats["step"][0]),
-                         method=f"polyprims refine=auto from {resolutions[0]}", time=t, triangles=len(m.faces),
-                         vertex_error=ve, chordal_error=ce, hidden=m.stats["hidden_crossings"]))
+        rows.append(
+            dict(
+                surface=name,
+                resolution=m.stats["resolution"],
+                step=float(m.stats["step"][0]),
+                method=f"polyprims refine=auto from {resolutions[0]}",
+                time=t,
+                triangles=len(m.faces),
+                vertex_error=ve,
+                chordal_error=ce,
+                hidden=m.stats["hidden_crossings"],
+            )
+        )
         log(_fmt(rows[-1]))
     return rows
 
 
 def _fmt(r):
-    return (f"{r['surface']:18s} {r['resolution']:4d} {r['method']:34s} {r['time'] * 1e3:9.1f} ms "
-            f"{r['triangles']:8d} tri  vertex {r['vertex_error']:.1e}  chordal {r['chordal_error']:.1e}")
+    return (
+        f"{r['surface']:18s} {r['resolution']:4d} {r['method']:34s} {r['time'] * 1e3:9.1f} ms "
+        f"{r['triangles']:8d} tri  vertex {r['vertex_error']:.1e}  chordal {r['chordal_error']:.1e}"
+    )
 
 
 def peak_memory_512(resolution=512):
@@ -202,18 +246,28 @@ def targets(rows, *, repeat=7, log=print):
         times["no_scan"] = min(times["no_scan"], time.perf_counter() - t0)
     ve, _ = _errors(poly, m.vertices, m.faces, bounds)
     ls = [r for r in rows if r["surface"] == "torus" and r["resolution"] == 151 and "level_set" in r["method"]]
-    out = {"baseline_s": times["baseline"], "polyprims_s": times["polyprims"],
-           "ratio_to_baseline": times["polyprims"] / times["baseline"], "vertex_error": ve,
-           "no_scan_s": times["no_scan"], "no_scan_ratio": times["no_scan"] / times["baseline"],
-           "stages": m.stats["time"]}
+    out = {
+        "baseline_s": times["baseline"],
+        "polyprims_s": times["polyprims"],
+        "ratio_to_baseline": times["polyprims"] / times["baseline"],
+        "vertex_error": ve,
+        "no_scan_s": times["no_scan"],
+        "no_scan_ratio": times["no_scan"] / times["baseline"],
+        "stages": m.stats["time"],
+    }
     if ls:
         out["level_set_s"] = ls[0]["time"]
         out["speedup_over_level_set"] = ls[0]["time"] / times["polyprims"]
-    log(f"torus 151: polyprims {times['polyprims'] * 1e3:.1f} ms, baseline {times['baseline'] * 1e3:.1f} ms, "
+    log(
+        f"torus 151: polyprims {times['polyprims'] * 1e3:.1f} ms, baseline {times['baseline'] * 1e3:.1f} ms, "
         f"ratio {out['ratio_to_baseline']:.2f} (target <= 1.5; {out['no_scan_ratio']:.2f} without the hidden-crossing "
         f"scan); vertex error {ve:.1e} (target <= 1e-12)"
-        + (f"; level_set {out['level_set_s']:.2f} s = {out['speedup_over_level_set']:.0f}x slower (target >= 20x)"
-           if ls else ""))
+        + (
+            f"; level_set {out['level_set_s']:.2f} s = {out['speedup_over_level_set']:.0f}x slower (target >= 20x)"
+            if ls
+            else ""
+        )
+    )
     return out
 
 
@@ -221,33 +275,48 @@ def write_results(rows, target, memory, directory=_RESULTS):
     """Markdown table, raw figures (JSON) and log-log plots (errors against time) into ``directory``."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    lines = ["# Mesher benchmark", "",
-             "Measured side by side in one run (`python -m polyprims bench`); best of several runs, level_set once.",
-             "Errors are first-order distances |f|/|∇f| in world units, at vertices and at triangle centroids "
-             "(chordal), leaving out the cut caps on the box.", "",
-             "| surface | nodes/side | step | method | time (ms) | triangles | vertex error | chordal error |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Mesher benchmark",
+        "",
+        "Measured side by side in one run (`python -m polyprims bench`); best of several runs, level_set once.",
+        "Errors are first-order distances |f|/|∇f| in world units, at vertices and at triangle centroids "
+        "(chordal), leaving out the cut caps on the box.",
+        "",
+        "| surface | nodes/side | step | method | time (ms) | triangles | vertex error | chordal error |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['surface']} | {r['resolution']} | {r['step']:.4g} | {r['method']} | "
-                     f"{r['time'] * 1e3:.1f} | {r['triangles']} | {r['vertex_error']:.1e} | {r['chordal_error']:.1e} |")
-    lines += ["", "## Targets (torus R = 1, r = 0.3 in [-1.5, 1.5]³, 151 nodes a side)", "",
-              f"- time: polyprims {target['polyprims_s'] * 1e3:.1f} ms vs baseline {target['baseline_s'] * 1e3:.1f} ms:"
-              f" ratio {target['ratio_to_baseline']:.2f} (target <= 1.5); without the hidden-crossing scan "
-              f"(`scan_hidden=False`) {target['no_scan_s'] * 1e3:.1f} ms, ratio {target['no_scan_ratio']:.2f}",
-              f"- vertex error: {target['vertex_error']:.1e} (target <= 1e-12; baseline about 2.5e-4)"]
+        lines.append(
+            f"| {r['surface']} | {r['resolution']} | {r['step']:.4g} | {r['method']} | "
+            f"{r['time'] * 1e3:.1f} | {r['triangles']} | {r['vertex_error']:.1e} | {r['chordal_error']:.1e} |"
+        )
+    lines += [
+        "",
+        "## Targets (torus R = 1, r = 0.3 in [-1.5, 1.5]³, 151 nodes a side)",
+        "",
+        f"- time: polyprims {target['polyprims_s'] * 1e3:.1f} ms vs baseline {target['baseline_s'] * 1e3:.1f} ms:"
+        f" ratio {target['ratio_to_baseline']:.2f} (target <= 1.5); without the hidden-crossing scan "
+        f"(`scan_hidden=False`) {target['no_scan_s'] * 1e3:.1f} ms, ratio {target['no_scan_ratio']:.2f}",
+        f"- vertex error: {target['vertex_error']:.1e} (target <= 1e-12; baseline about 2.5e-4)",
+    ]
     if "level_set_s" in target:
-        lines.append(f"- manifold3d level_set: {target['level_set_s']:.2f} s, "
-                     f"{target['speedup_over_level_set']:.0f}x slower than polyprims (target >= 20x)")
+        lines.append(
+            f"- manifold3d level_set: {target['level_set_s']:.2f} s, "
+            f"{target['speedup_over_level_set']:.0f}x slower than polyprims (target >= 20x)"
+        )
     stages = ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in target["stages"].items())
     lines.append(f"- polyprims stages (fastest run): {stages}")
     if memory is not None:
-        lines.append(f"- torus quartic at 512 nodes a side: {memory[0]:.1f} s, peak RSS {memory[1] / 2**30:.2f} GiB "
-                     f"(target < 4 GiB), {memory[2]} triangles, vertex error {memory[3]:.1e}")
+        lines.append(
+            f"- torus quartic at 512 nodes a side: {memory[0]:.1f} s, peak RSS {memory[1] / 2**30:.2f} GiB "
+            f"(target < 4 GiB), {memory[2]} triangles, vertex error {memory[3]:.1e}"
+        )
     lines += ["", "![error against time](mesher.png)", ""]
     (directory / "mesher.md").write_text("\n".join(lines), encoding="utf-8")
     plain = [{k: v for k, v in r.items()} for r in rows]
-    (directory / "mesher.json").write_text(json.dumps({"rows": plain, "target": target, "memory_512": memory},
-                                                      indent=1, default=float), encoding="utf-8")
+    (directory / "mesher.json").write_text(
+        json.dumps({"rows": plain, "target": target, "memory_512": memory}, indent=1, default=float), encoding="utf-8"
+    )
 
     import matplotlib
 
@@ -256,8 +325,9 @@ def write_results(rows, target, memory, directory=_RESULTS):
 
     names = list(dict.fromkeys(r["surface"] for r in rows))
     fig, axs = plt.subplots(2, len(names), figsize=(5 * len(names), 8.4), squeeze=False)
-    for row, (key, label) in enumerate((("vertex_error", "max vertex error |f|/|∇f|"),
-                                        ("chordal_error", "max chordal error (centroids)"))):
+    for row, (key, label) in enumerate(
+        (("vertex_error", "max vertex error |f|/|∇f|"), ("chordal_error", "max chordal error (centroids)"))
+    ):
         for ax, name in zip(axs[row], names):
             methods = list(dict.fromkeys(r["method"] for r in rows if r["surface"] == name))
             for method in methods:
@@ -299,4 +369,3 @@ def main(argv=None):
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main(sys.argv[1:]))
-

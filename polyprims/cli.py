@@ -22,14 +22,16 @@ class _UsageError(Exception):
 
 
 def _build_parser():
-    p = argparse.ArgumentParser(prog="python -m polyprims",
-                                description="POV-Ray algebraic primitives: inspect, classify points, mesh.")
+    p = argparse.ArgumentParser(
+        prog="python -m polyprims", description="POV-Ray algebraic primitives: inspect, classify points, mesh."
+    )
     sub = p.add_subparsers(dest="command", required=True)
 
     def scene_args(sp):
         sp.add_argument("file", help="POV-Ray scene (.pov/.inc)")
-        sp.add_argument("-I", "--include", action="append", default=[], metavar="DIR",
-                        help="extra #include folder (repeatable)")
+        sp.add_argument(
+            "-I", "--include", action="append", default=[], metavar="DIR", help="extra #include folder (repeatable)"
+        )
 
     sp = sub.add_parser("info", help="list the objects, declarations and warnings of a scene")
     scene_args(sp)
@@ -40,8 +42,13 @@ def _build_parser():
     sp = sub.add_parser("mesh", help="mesh a scene object and write .ply, .obj or .stl")
     scene_args(sp)
     sp.add_argument("--object", metavar="NAME", help="a #declare'd object (default: union of all top-level objects)")
-    sp.add_argument("--bounds", nargs=6, type=float, metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
-                    help="meshing box (default: the object's own finite bounds)")
+    sp.add_argument(
+        "--bounds",
+        nargs=6,
+        type=float,
+        metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
+        help="meshing box (default: the object's own finite bounds)",
+    )
     sp.add_argument("--resolution", type=int, default=128, help="grid nodes along the longest side (default 128)")
     sp.add_argument("-o", "--output", required=True, metavar="OUT", help="output file: .ply, .obj or .stl")
     sub.add_parser("bench", help="run the benchmarks (polyprims.benchmarks)")
@@ -73,9 +80,14 @@ def _describe(shape, indent=0):
     from .shapes import Poly
 
     pad = "  " * indent
-    flags = "".join([" inverse" if shape.inverse else "", " sturm" if getattr(shape, "sturm", False) else "",
-                     f" clipped_by[{len(shape.clipped_by)}]" if shape.clipped_by else "",
-                     " bounded_by" if shape.bounded_by is not None else ""])
+    flags = "".join(
+        [
+            " inverse" if shape.inverse else "",
+            " sturm" if getattr(shape, "sturm", False) else "",
+            f" clipped_by[{len(shape.clipped_by)}]" if shape.clipped_by else "",
+            " bounded_by" if shape.bounded_by is not None else "",
+        ]
+    )
     if isinstance(shape, Poly):
         src = f" (from {shape.source})" if shape.source else ""
         lines = [f"{pad}{shape.kind} order {shape.order}{src}{flags}: {shape.polynomial.equation()}"]
@@ -96,8 +108,10 @@ def _bounds_text(shape):
 
 def _cmd_info(args, out):
     scene = _load(args)
-    out.write(f"{args.file}: {len(scene.objects)} object(s), {len(scene.declared)} declared object(s), "
-              f"{len(scene.warnings)} warning(s)\n")
+    out.write(
+        f"{args.file}: {len(scene.objects)} object(s), {len(scene.declared)} declared object(s), "
+        f"{len(scene.warnings)} warning(s)\n"
+    )
     for i, shape in enumerate(scene.objects):
         name = f" {shape.name}" if shape.name else ""
         out.write(f"object {i}{name}: bounds {_bounds_text(shape)}\n")

@@ -118,7 +118,7 @@ def _newton(P, z, steps):
         dp = np.zeros_like(z)
         for j in range(1, d + 1):
             dp = dp * z + p
-            p = p * z + P[:, j:j + 1]
+            p = p * z + P[:, j : j + 1]
         step = p / dp
         z = z - step
         corr = np.abs(step)
@@ -126,7 +126,7 @@ def _newton(P, z, steps):
     az = np.abs(z)
     s = np.broadcast_to(np.abs(P[:, :1]), z.shape).copy()
     for j in range(1, d + 1):
-        s = s * az + np.abs(P[:, j:j + 1])
+        s = s * az + np.abs(P[:, j : j + 1])
     err = 2 * (d + 1) * _EPS * s / np.abs(dp)
     return z, corr, err
 
@@ -156,7 +156,7 @@ def closed_form_roots(c, s, deg, lo, hi, k, rows):
         if sel.size == 0:
             continue
         rr = rows[sel]
-        P = s[rr, n1 - 1 - d:]
+        P = s[rr, n1 - 1 - d :]
         with np.errstate(all="ignore"):
             z = complex_roots_2_4(P)
             z, corr, err = _newton(P, z, 3)

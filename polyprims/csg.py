@@ -118,8 +118,10 @@ def check_bounds(bounds, what="bounds"):
 def check_resolution(resolution):
     """Validate ``resolution`` (grid nodes along the longest side) and return it as an int."""
     if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or not 3 <= resolution <= 4096:
-        raise PolyprimsError(f"resolution must be an integer from 3 to 4096 (grid nodes along the longest side of "
-                             f"the bounds), got {resolution!r}")
+        raise PolyprimsError(
+            f"resolution must be an integer from 3 to 4096 (grid nodes along the longest side of "
+            f"the bounds), got {resolution!r}"
+        )
     return int(resolution)
 
 
@@ -153,8 +155,10 @@ def root_bounds(shape, bounds, resolution):
     fb = shape.finite_bounds()
     if bounds is None:
         if fb is None:
-            raise PolyprimsError(f"shape {_label(shape)} is infinite (no clipped_by, bounded_by or finite CSG): "
-                                 f"pass bounds=((x0, y0, z0), (x1, y1, z1))")
+            raise PolyprimsError(
+                f"shape {_label(shape)} is infinite (no clipped_by, bounded_by or finite CSG): "
+                f"pass bounds=((x0, y0, z0), (x1, y1, z1))"
+            )
         fb = np.array(fb, dtype=np.float64)
         size = max(float(np.max(fb[1] - fb[0])), 1e-9)
         box = _grow(fb, _PAD_STEPS * size / max(resolution - 1 - 2 * _PAD_STEPS, 1))
@@ -190,10 +194,13 @@ def _to_manifold(vertices, faces):
         return manifold3d.Manifold(), -1, "NoError"
     oid = manifold3d.Manifold.reserve_ids(1)
     tri = np.ascontiguousarray(faces, dtype=np.uint64)
-    mesh = manifold3d.Mesh64(np.ascontiguousarray(vertices, dtype=np.float64), tri,
-                             run_index=np.array([0, tri.size], dtype=np.uint64),
-                             run_original_id=np.array([oid], dtype=np.uint32),
-                             face_id=np.arange(len(tri), dtype=np.uint64))
+    mesh = manifold3d.Mesh64(
+        np.ascontiguousarray(vertices, dtype=np.float64),
+        tri,
+        run_index=np.array([0, tri.size], dtype=np.uint64),
+        run_original_id=np.array([oid], dtype=np.uint32),
+        face_id=np.arange(len(tri), dtype=np.uint64),
+    )
     man = manifold3d.Manifold(mesh)
     if man.status() != _OK and mesh.merge():
         man = manifold3d.Manifold(mesh)
@@ -230,7 +237,8 @@ class _Walk:
 
     def leaf_box(self, limit):
         """The box leaves under ``limit`` are meshed in: ``limit`` snapped outwards to the grid lattice of
-        the root box, plus one grid step, so that its faces lie strictly outside ``limit``."""
+        the root box, plus one grid step, so that its faces lie strictly outside ``limit``.
+        """
         lo = self.origin + (np.floor((limit[0] - self.origin) / self.step + 1e-9) - 1) * self.step
         hi = self.origin + (np.ceil((limit[1] - self.origin) / self.step - 1e-9) + 1) * self.step
         return _box(lo, hi)
@@ -251,8 +259,15 @@ class _Walk:
     # -------------------------------------------------------------- leaves
     def leaf(self, poly, box, *, clip, label):
         res = grid_resolution(box, self.step)
-        key = (poly.polynomial.key(), _float_key(poly.transform), bool(poly.inverse), bool(getattr(poly, "sturm", 0)),
-               _float_key(box), res, self.options_key)
+        key = (
+            poly.polynomial.key(),
+            _float_key(poly.transform),
+            bool(poly.inverse),
+            bool(getattr(poly, "sturm", 0)),
+            _float_key(box),
+            res,
+            self.options_key,
+        )
         entry = self.cache.get(key) if self.cache is not None else None
         if entry is None:
             entry = self._mesh_leaf(poly, box, res, label)
@@ -286,8 +301,9 @@ class _Walk:
         t0 = perf_counter()
         degenerate = _degenerate(poly)
         if degenerate:  # kept in the cache entry, so that every use repeats the message
-            return _LeafEntry(self._empty(warnings=[f"{degenerate}; treated as empty"]), manifold3d.Manifold(), -1,
-                              "NoError")
+            return _LeafEntry(
+                self._empty(warnings=[f"{degenerate}; treated as empty"]), manifold3d.Manifold(), -1, "NoError"
+            )
         mesh = self.mesher.mesh_leaf(poly, (tuple(box[0]), tuple(box[1])), res, **self.options)
         man, oid, status = _to_manifold(mesh.vertices, mesh.faces)
         self.time_leaves += perf_counter() - t0
@@ -316,8 +332,10 @@ class _Walk:
             result = self.leaf(leaf, self.leaf_box(limit), clip=clip, label=label)
         elif isinstance(shape, CSG):
             inner = matrix @ np.asarray(shape.transform, dtype=np.float64)
-            parts = [self.solid(child, inner, limit, clip=clip, path=f"{path}.{shape.op}[{i}]", pigment=pigment)
-                     for i, child in enumerate(shape.children)]
+            parts = [
+                self.solid(child, inner, limit, clip=clip, path=f"{path}.{shape.op}[{i}]", pigment=pigment)
+                for i, child in enumerate(shape.children)
+            ]
             result = _combine(shape.op, parts)
             if not parts:
                 self.messages.append(f"{label}: no children; empty")
@@ -368,8 +386,11 @@ def _inside(man, box):
 def _within(points, box):
     """True when every point (N, 3) lies in the box (2, 3)."""
     # column by column: NumPy's reductions along the short axis of an (N, 3) array are several times slower
-    return all(points[:, k].min() >= box[0, k] and points[:, k].max() <= box[1, k]
-               for k in range(3)) if len(points) else True
+    return (
+        all(points[:, k].min() >= box[0, k] and points[:, k].max() <= box[1, k] for k in range(3))
+        if len(points)
+        else True
+    )
 
 
 def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=(), owner=None, at=None):
@@ -411,8 +432,9 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
     present = np.flatnonzero(np.bincount(vsrc + 1, minlength=len(sources) + 1)[1:])
     for s in present:
         sel = np.flatnonzero(vsrc == s)
-        _, g = sources[s].world_value_gradient(np.take(vertices, sel if verts is None else verts[sel], axis=0),
-                                               value=False)
+        _, g = sources[s].world_value_gradient(
+            np.take(vertices, sel if verts is None else verts[sel], axis=0), value=False
+        )
         gn = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
         good = np.isfinite(gn) & (gn > 0)
         all_good = bool(good.all())
@@ -437,7 +459,8 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
 
 def _output_normals(vertices, faces, face_source, face_sign, sources, by_faces=(), owner=None):
     """Unit vertex normals of the boolean result: exact gradients (:func:`gradient_normals`), and
-    area-weighted face normals on box faces and where the gradient vanishes."""
+    area-weighted face normals on box faces and where the gradient vanishes.
+    """
     normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces, owner=owner)
     bad = ~(np.einsum("ij,ij->i", normals, normals) > 0.25)  # rows are unit or zero
     if bad.any():
@@ -449,7 +472,8 @@ def _output_normals(vertices, faces, face_source, face_sign, sources, by_faces=(
 def _crease_corner_normals(vertices, faces, face_source, face_sign, sources, corners, by_faces=()):
     """Unit normals (C, 3) of the corners (flat indices 3 * face + k) whose face's source is not their vertex
     normal's: the exact gradient of the face's source (:func:`gradient_normals`), the face's own normal
-    on box faces and where the gradient vanishes."""
+    on box faces and where the gradient vanishes.
+    """
     at = faces.ravel()[corners], corners // 3
     normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces, at=at)
     bad = np.flatnonzero(~(np.einsum("ij,ij->i", normals, normals) > 0.25))
@@ -559,8 +583,11 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     snapped = _snap_creases(vertices, faces, walk.sources, lo, hi, third, max_move=walk.step)
     normals = _output_normals(vertices, faces, face_source, face_sign, walk.sources, by_faces, owner=owner)
     if keep.all():
-        corners = (seam, _crease_corner_normals(vertices, faces, face_source, face_sign, walk.sources, seam, by_faces),
-                   _crease_half_edges(faces, face_source, owner, lo != hi, seam))
+        corners = (
+            seam,
+            _crease_corner_normals(vertices, faces, face_source, face_sign, walk.sources, seam, by_faces),
+            _crease_half_edges(faces, face_source, owner, lo != hi, seam),
+        )
     else:  # dropping the faces of clipping solids changes where the creases are: Mesh finds them itself
         faces = faces[keep]
         face_source = face_source[keep]
@@ -585,9 +612,17 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         "step": walk.step,
         "crease_vertices_snapped": len(snapped),
     }
-    return Mesh(vertices=vertices, faces=faces, normals=normals, face_source=face_source, sources=walk.sources,
-                stats=stats, crease_corner_index=corners[0], crease_corner_normals=corners[1],
-                crease_edge_index=corners[2])
+    return Mesh(
+        vertices=vertices,
+        faces=faces,
+        normals=normals,
+        face_source=face_source,
+        sources=walk.sources,
+        stats=stats,
+        crease_corner_index=corners[0],
+        crease_corner_normals=corners[1],
+        crease_edge_index=corners[2],
+    )
 
 
 def _snap_creases(vertices, faces, sources, lo, hi, third, *, max_move, iterations=4):
@@ -635,10 +670,11 @@ def _snap_creases(vertices, faces, sources, lo, hi, third, *, max_move, iteratio
 
 def _undo_flips(vertices, faces, original, index):
     """Put back moved vertices (``index``) of triangles that a move turned over (slivers at a crease);
-    returns which of ``index`` went back."""
+    returns which of ``index`` went back.
+    """
     moved = np.zeros(len(vertices), bool)
     moved[index] = True
-    near = faces[_touches(moved, faces)]      # only triangles with a moved corner can have turned over
+    near = faces[_touches(moved, faces)]  # only triangles with a moved corner can have turned over
 
     def normals(v):
         t = np.take(v, near, axis=0)
@@ -664,7 +700,8 @@ def _touches(mask, faces):
 
 def _face_sources(out, uses, n_faces):
     """Per output face: source index (-1 for boxes), gradient sign (see :func:`gradient_normals`) and
-    whether it is kept (False for faces of clipping solids)."""
+    whether it is kept (False for faces of clipping solids).
+    """
     face_source = np.full(n_faces, -1, dtype=np.int32)
     face_sign = np.ones(n_faces)
     keep = np.ones(n_faces, dtype=bool)

@@ -94,5 +94,5 @@ class GridPolynomial:
         vx = self._vander(0)
         rows = max(1, int(max_bytes // (8 * ny * nz)))
         for i0 in range(0, nx, rows):
-            out[i0:i0 + rows] = (vx[i0:i0 + rows] @ lines).reshape(-1, ny, nz)
+            out[i0 : i0 + rows] = (vx[i0 : i0 + rows] @ lines).reshape(-1, ny, nz)
         return out

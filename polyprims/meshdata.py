@@ -68,15 +68,17 @@ class Mesh:
         if len(self.face_source) != len(self.faces) or len(self.normals) != len(self.vertices):
             raise PolyprimsError("face_source must have one entry per face and normals one row per vertex")
         if (self.crease_corner_index is None) != (self.crease_corner_normals is None) or (
-                self.crease_corner_index is not None
-                and np.shape(self.crease_corner_normals) != (len(self.crease_corner_index), 3)):
+            self.crease_corner_index is not None
+            and np.shape(self.crease_corner_normals) != (len(self.crease_corner_index), 3)
+        ):
             raise PolyprimsError("crease_corner_index (C,) and crease_corner_normals (C, 3) go together")
 
     @classmethod
     def empty(cls, *, stats=None):
         """A mesh with no vertices and no faces."""
-        return cls(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.int32),
-                   [], dict(stats or {}))
+        return cls(
+            np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.int32), [], dict(stats or {})
+        )
 
     @classmethod
     def box(cls, lo, hi):
@@ -84,8 +86,23 @@ class Mesh:
         lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         # vertex index = 4*ix + 2*iy + iz; counter-clockwise seen from outside
-        faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-                          [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], dtype=np.int64)
+        faces = np.array(
+            [
+                [0, 1, 3],
+                [0, 3, 2],
+                [4, 6, 7],
+                [4, 7, 5],
+                [0, 4, 5],
+                [0, 5, 1],
+                [2, 3, 7],
+                [2, 7, 6],
+                [0, 2, 6],
+                [0, 6, 4],
+                [1, 5, 7],
+                [1, 7, 3],
+            ],
+            dtype=np.int64,
+        )
         return cls(corners, faces, None, np.full(12, -1, np.int32))
 
     # ------------------------------------------------------------------ measures
@@ -170,7 +187,8 @@ class Mesh:
 
     def _oriented_gradients(self, verts, src, fallback):
         """Unit gradients of ``sources[src]`` at ``vertices[verts]``, turned to agree with ``fallback``
-        (kept where the source is -1, has no gradient, or the gradient vanishes)."""
+        (kept where the source is -1, has no gradient, or the gradient vanishes).
+        """
         out = fallback.copy()
         for k in np.unique(src[src >= 0]).tolist():
             source = self.sources[k] if k < len(self.sources) else None
@@ -264,9 +282,11 @@ class Mesh:
         import manifold3d
 
         face_id = np.where(self.face_source < 0, 0, self.face_source.astype(np.int64) + 1 + source_offset)
-        mesh = manifold3d.Mesh64(vert_properties=np.ascontiguousarray(self.vertices, dtype=np.float64),
-                                 tri_verts=np.ascontiguousarray(self.faces, dtype=np.uint64),
-                                 face_id=np.ascontiguousarray(face_id, dtype=np.uint64))
+        mesh = manifold3d.Mesh64(
+            vert_properties=np.ascontiguousarray(self.vertices, dtype=np.float64),
+            tri_verts=np.ascontiguousarray(self.faces, dtype=np.uint64),
+            face_id=np.ascontiguousarray(face_id, dtype=np.uint64),
+        )
         return manifold3d.Manifold(mesh)
 
     @classmethod
@@ -376,8 +396,9 @@ def area_weighted_normals(vertices, faces):
     tri = vertices[faces]
     fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     idx = faces.ravel()
-    return np.stack([np.bincount(idx, weights=np.repeat(fn[:, k], 3), minlength=len(vertices)) for k in range(3)],
-                    axis=1)
+    return np.stack(
+        [np.bincount(idx, weights=np.repeat(fn[:, k], 3), minlength=len(vertices)) for k in range(3)], axis=1
+    )
 
 
 def vertex_owners(n_vertices, faces, *, prefer=None):
@@ -430,8 +451,9 @@ def vertex_sources(n_vertices, faces, face_source, *, owner=None, seams=False):
     # The owner's source, a second one from the corners that disagree with it, and whether any corner
     # disagrees with both.
     # column by column: NumPy's broadcasts over the short axis of an (F, 3) array are several times slower
-    mixed = np.flatnonzero((first[faces[:, 0]] != source) | (first[faces[:, 1]] != source)
-                           | (first[faces[:, 2]] != source))
+    mixed = np.flatnonzero(
+        (first[faces[:, 0]] != source) | (first[faces[:, 1]] != source) | (first[faces[:, 2]] != source)
+    )
     rows, cols = np.nonzero(first[faces[mixed]] != source[mixed, None])
     other_v, other_s = faces[mixed[rows], cols], source[mixed[rows]]
     second = first.copy()
@@ -443,8 +465,14 @@ def vertex_sources(n_vertices, faces, face_source, *, owner=None, seams=False):
 
 def _cross(a, b):
     """Row-wise cross product of two (N, 3) arrays (column by column: np.cross is slow on short rows)."""
-    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+    return np.stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ],
+        axis=1,
+    )
 
 
 def _unit_or(vectors, fallback):

@@ -140,8 +140,19 @@ def _check_resolution(resolution):
 
 
 # ---------------------------------------------------------------------------------------------- public
-def mesh_leaf(poly, bounds, resolution, *, solver="auto", refine="auto", max_bytes=DEFAULT_MAX_BYTES,
-              max_nodes=DEFAULT_MAX_NODES, square_free=True, scan_hidden=True, _depth=0):
+def mesh_leaf(
+    poly,
+    bounds,
+    resolution,
+    *,
+    solver="auto",
+    refine="auto",
+    max_bytes=DEFAULT_MAX_BYTES,
+    max_nodes=DEFAULT_MAX_NODES,
+    square_free=True,
+    scan_hidden=True,
+    _depth=0,
+):
     """Mesh the closed solid ``{f < 0} ∩ box`` of one primitive.
 
     Parameters
@@ -213,10 +224,11 @@ def mesh_leaf(poly, bounds, resolution, *, solver="auto", refine="auto", max_byt
         axes = grid_axes(bounds, resolution)
         shape = tuple(len(a) for a in axes)
         need = estimate_bytes(shape)
-        if need > max_bytes:    # only the requested grid can get here: refinement checks before it grows
+        if need > max_bytes:  # only the requested grid can get here: refinement checks before it grows
             raise PolyprimsError(
                 f"resolution {resolution} needs about {need / 2**30:.2f} GiB for {shape[0]}x{shape[1]}x{shape[2]} "
-                f"nodes, over the limit max_bytes={max_bytes / 2**30:.2f} GiB; lower the resolution or raise max_bytes")
+                f"nodes, over the limit max_bytes={max_bytes / 2**30:.2f} GiB; lower the resolution or raise max_bytes"
+            )
         result = _mesh_grid(polynomial, affine, sign, axes, method, times, scan_hidden)
         if refine == "off" or not result["detached"]:
             break
@@ -225,34 +237,55 @@ def mesh_leaf(poly, bounds, resolution, *, solver="auto", refine="auto", max_byt
         if np.prod(nxt_shape) > max_nodes or estimate_bytes(nxt_shape) > max_bytes:
             local = None
             if _depth < _MAX_LOCAL_DEPTH and len(result["where"]):
-                local = _refine_locally(poly, axes, result, (polynomial, affine, sign), solver=solver,
-                                        max_nodes=max_nodes, max_bytes=max_bytes, square_free=square_free,
-                                        depth=_depth)
+                local = _refine_locally(
+                    poly,
+                    axes,
+                    result,
+                    (polynomial, affine, sign),
+                    solver=solver,
+                    max_nodes=max_nodes,
+                    max_bytes=max_bytes,
+                    square_free=square_free,
+                    depth=_depth,
+                )
             if local is not None:
                 result = local
                 refinements += 1
                 warnings.extend(w for w in result.pop("warnings") if w not in warnings)
                 break
-            warnings.append(f"refinement stopped at resolution {resolution}: resolution {nxt} would exceed "
-                            f"max_nodes={max_nodes} or max_bytes={max_bytes}")
+            warnings.append(
+                f"refinement stopped at resolution {resolution}: resolution {nxt} would exceed "
+                f"max_nodes={max_nodes} or max_bytes={max_bytes}"
+            )
             break
         resolution = nxt
         refinements += 1
     mesh = result["mesh"]
     if result["detached"]:
-        warnings.append(f"{result['detached']} grid edges hold roots their end signs miss and that matter "
-                        "(detached from the meshed surface or deeper than a tenth of the step: thin parts or "
-                        f"gaps the grid does not resolve; {result['hidden']} hidden crossings in all)")
+        warnings.append(
+            f"{result['detached']} grid edges hold roots their end signs miss and that matter "
+            "(detached from the meshed surface or deeper than a tenth of the step: thin parts or "
+            f"gaps the grid does not resolve; {result['hidden']} hidden crossings in all)"
+        )
     times["total"] = perf_counter() - t_start
     mesh.sources = [poly]
-    mesh.stats.update({
-        "resolution": resolution, "grid": tuple(len(a) for a in axes),
-        "step": tuple(float(a[1] - a[0]) for a in axes), "solver": method, "time": times,
-        "vertices": len(mesh.vertices), "triangles": len(mesh.faces),
-        "hidden_crossings": result["hidden"], "hidden_detached": result["detached"],
-        "hidden_tangencies": result["tangencies"],
-        "refinements": refinements, "square_free": sq_info, "warnings": warnings,
-    })
+    mesh.stats.update(
+        {
+            "resolution": resolution,
+            "grid": tuple(len(a) for a in axes),
+            "step": tuple(float(a[1] - a[0]) for a in axes),
+            "solver": method,
+            "time": times,
+            "vertices": len(mesh.vertices),
+            "triangles": len(mesh.faces),
+            "hidden_crossings": result["hidden"],
+            "hidden_detached": result["detached"],
+            "hidden_tangencies": result["tangencies"],
+            "refinements": refinements,
+            "square_free": sq_info,
+            "warnings": warnings,
+        }
+    )
     return mesh
 
 
@@ -288,8 +321,17 @@ def _refine_locally(poly, axes, result, parts, *, solver, max_nodes, max_bytes, 
     if np.prod([len(a) for a in grid_axes((lo, hi), sub_res)]) > max_nodes:
         return None
     try:
-        fine = mesh_leaf(poly, (tuple(lo), tuple(hi)), sub_res, solver=solver, refine="auto", max_nodes=max_nodes,
-                         max_bytes=max_bytes, square_free=square_free, _depth=depth + 1)
+        fine = mesh_leaf(
+            poly,
+            (tuple(lo), tuple(hi)),
+            sub_res,
+            solver=solver,
+            refine="auto",
+            max_nodes=max_nodes,
+            max_bytes=max_bytes,
+            square_free=square_free,
+            _depth=depth + 1,
+        )
     except PolyprimsError:  # over the memory budget: keep the coarse mesh (the caller warns)
         return None
     parts_out = [coarse.to_manifold(), Mesh.box(lo, hi).to_manifold(), fine.to_manifold()]
@@ -299,7 +341,7 @@ def _refine_locally(poly, axes, result, parts, *, solver, max_nodes, max_bytes, 
     if joined.status() != manifold3d.Error.NoError:
         return None
     mesh = Mesh.from_manifold(joined)
-    mesh.vertices = mesh.vertices.copy()       # writable: the seam vertices move below
+    mesh.vertices = mesh.vertices.copy()  # writable: the seam vertices move below
     polynomial, affine, sign = parts
     on_surface = np.zeros(len(mesh.vertices), bool)
     on_surface[mesh.faces[mesh.face_source >= 0].ravel()] = True
@@ -308,15 +350,24 @@ def _refine_locally(poly, axes, result, parts, *, solver, max_nodes, max_bytes, 
     size = float(np.max(steps * last))
     errors = _normals_and_errors(mesh, polynomial, affine, sign, on_surface, size)
     mesh.stats.update(errors)
-    mesh.stats.update(nudged_vertices=coarse.stats.get("nudged_vertices", 0) + fine.stats.get("nudged_vertices", 0),
-                      flipped_slivers=coarse.stats.get("flipped_slivers", 0) + fine.stats.get("flipped_slivers", 0))
+    mesh.stats.update(
+        nudged_vertices=coarse.stats.get("nudged_vertices", 0) + fine.stats.get("nudged_vertices", 0),
+        flipped_slivers=coarse.stats.get("flipped_slivers", 0) + fine.stats.get("flipped_slivers", 0),
+    )
     inside_box = np.all((where >= lo) & (where <= hi), axis=1)
     outside = int((~inside_box).sum())
-    message = (f"refined locally in the box {np.round(lo, 6).tolist()} to {np.round(hi, 6).tolist()} at "
-               f"resolution {fine.stats['resolution']} (the whole grid at that step would exceed the budget)")
-    return {"mesh": mesh, "hidden": fine.stats["hidden_crossings"] + outside,
-            "detached": fine.stats["hidden_detached"] + outside, "tangencies": result["tangencies"],
-            "where": where[~inside_box], "warnings": [message] + list(fine.stats.get("warnings", ()))}
+    message = (
+        f"refined locally in the box {np.round(lo, 6).tolist()} to {np.round(hi, 6).tolist()} at "
+        f"resolution {fine.stats['resolution']} (the whole grid at that step would exceed the budget)"
+    )
+    return {
+        "mesh": mesh,
+        "hidden": fine.stats["hidden_crossings"] + outside,
+        "detached": fine.stats["hidden_detached"] + outside,
+        "tangencies": result["tangencies"],
+        "where": where[~inside_box],
+        "warnings": [message] + list(fine.stats.get("warnings", ())),
+    }
 
 
 def _snap_to_planes(vertices, on_surface, polynomial, affine, box, bounds, steps, *, iterations=4):
@@ -393,9 +444,11 @@ def _square_free(polynomial):
     big = np.abs(square_free.coeffs).max()
     square_free = Polynomial(np.ldexp(square_free.coeffs, -int(np.frexp(big)[1])), square_free.order)
     mults = sorted({int(m) for _, m in factors if m > 1})
-    info = (f"the polynomial has repeated factors (multiplicities {mults}); its square-free part (degree "
-            f"{square_free.degree}) is meshed so that the surface shows. The true solid {{f < 0}} differs from "
-            "this mesh by what only even-multiplicity factors enclose: use it in CSG with care")
+    info = (
+        f"the polynomial has repeated factors (multiplicities {mults}); its square-free part (degree "
+        f"{square_free.degree}) is meshed so that the surface shows. The true solid {{f < 0}} differs from "
+        "this mesh by what only even-multiplicity factors enclose: use it in CSG with care"
+    )
     return square_free, info
 
 
@@ -420,10 +473,10 @@ def _mesh_grid(polynomial, affine, sign, axes, method, times, scan_hidden=True):
     if not inside.any():
         mesh = Mesh.empty()
         hidden, detached, tangencies, where = _hidden_crossings(gp, inside, times) if scan_hidden else (None,) * 4
-        mesh.stats.update(max_vertex_error=0.0, ill_conditioned_vertices=0, singular_vertices=0, nudged_vertices=0,
-                          flipped_slivers=0)
-        return {"mesh": mesh, "hidden": hidden, "detached": detached, "tangencies": tangencies,
-                "where": where}
+        mesh.stats.update(
+            max_vertex_error=0.0, ill_conditioned_vertices=0, singular_vertices=0, nudged_vertices=0, flipped_slivers=0
+        )
+        return {"mesh": mesh, "hidden": hidden, "detached": detached, "tangencies": tangencies, "where": where}
     # Cells with no inside corner give no triangles: marching cubes runs only on the index box of the
     # inside nodes grown by one layer, padded with outside values where that box reaches the bounds.
     proj = inside.any(axis=2)
@@ -434,10 +487,10 @@ def _mesh_grid(polynomial, affine, sign, axes, method, times, scan_hidden=True):
     lo = np.maximum(np.array([x0, y0, z0]) - 1, 0)
     hi = np.minimum(np.array([x1, y1, z1]) + 1, [nx, ny, nz])
     vol = np.ones(tuple(hi - lo + 2), np.float32)
-    block = inside[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
+    block = inside[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
     vol[1:-1, 1:-1, 1:-1][block] = -1.0
     verts, faces, _, _ = marching_cubes(vol, 0.0, method="lorensen", allow_degenerate=True)
-    verts = verts.astype(np.float64) + lo            # padded index units of the full grid
+    verts = verts.astype(np.float64) + lo  # padded index units of the full grid
     del vol, block
     t2 = perf_counter()
     times["marching_cubes"] = times.get("marching_cubes", 0.0) + t2 - t1
@@ -460,8 +513,7 @@ def _mesh_grid(polynomial, affine, sign, axes, method, times, scan_hidden=True):
     times["weld_normals"] = times.get("weld_normals", 0.0) + t4 - t3
     hidden, detached, tangencies, where = _hidden_crossings(gp, inside, times) if scan_hidden else (None,) * 4
     mesh.stats.update(errors)
-    return {"mesh": mesh, "hidden": hidden, "detached": detached, "tangencies": tangencies,
-            "where": where}
+    return {"mesh": mesh, "hidden": hidden, "detached": detached, "tangencies": tangencies, "where": where}
 
 
 def _place_vertices(verts, axes, gp, lines, method):
@@ -475,7 +527,7 @@ def _place_vertices(verts, axes, gp, lines, method):
     v2 = np.rint(verts * 2.0).astype(np.int64)
     odd = (v2 & 1).astype(bool)
     axis = np.argmax(odd, axis=1)
-    node = (v2 - odd) // 2 - 1          # start node of the edge, unpadded (may be -1 on the edge axis)
+    node = (v2 - odd) // 2 - 1  # start node of the edge, unpadded (may be -1 on the edge axis)
     rows = np.arange(len(v2))
     start = node[rows, axis]
     cap_low = start < 0
@@ -491,7 +543,7 @@ def _place_vertices(verts, axes, gp, lines, method):
     sel = np.flatnonzero(on_surface)
     ax = axis[sel]
     i = idx[sel, ax]
-    columns = np.empty((lines[0].shape[0], sel.size))       # edge polynomials, one column each
+    columns = np.empty((lines[0].shape[0], sel.size))  # edge polynomials, one column each
     lo, hi = np.empty(sel.size), np.empty(sel.size)
     for a in range(3):
         mine = np.flatnonzero(ax == a)
@@ -619,8 +671,11 @@ def _bracketed_newton(c, a, b, *, iterations=100):
             newton = x - fx / dfx
         ok = np.isfinite(newton) & (newton >= a) & (newton <= b)
         xn = np.where(ok, newton, a + 0.5 * (b - a))
-        done = (fx == 0) | (ok & (np.abs(xn - x) <= 2 * np.spacing(np.abs(x) + np.spacing(1.0)))) | \
-            (np.nextafter(a, b) >= b)
+        done = (
+            (fx == 0)
+            | (ok & (np.abs(xn - x) <= 2 * np.spacing(np.abs(x) + np.spacing(1.0))))
+            | (np.nextafter(a, b) >= b)
+        )
         xn = np.where(fx == 0, x, xn)
         if done.any():
             out[active[done]] = np.clip(xn[done], a[done], b[done])
@@ -632,7 +687,7 @@ def _bracketed_newton(c, a, b, *, iterations=100):
     return out
 
 
-_NUDGE = 2.0 ** -40
+_NUDGE = 2.0**-40
 """Fraction of its edge (about 1e-12, at least 4 ulps) by which a vertex is moved off a node where merging
 at the node would pinch."""
 
@@ -660,7 +715,7 @@ def _weld(vertices, faces, keys, flags, nudge, n_nodes):
         floor = 4 * np.spacing(np.abs(vertices[split])) * np.sign(step)
         step = np.where(np.abs(_NUDGE * step) >= np.abs(floor), _NUDGE * step, floor)
         vertices[split] += step
-        keys[split] = n_nodes + len(keys) + np.arange(int(split.sum()))   # unique, not on a node any more
+        keys[split] = n_nodes + len(keys) + np.arange(int(split.sum()))  # unique, not on a node any more
         nudge = np.where(split[:, None], 0.0, nudge)
         nudged += int(split.sum())
     return v, f, fl, nudged
@@ -683,7 +738,7 @@ def _merge(vertices, faces, keys, flags, n_nodes):
     bad = np.zeros(0, np.int64)
     if np.all(counts == 1):
         return vertices, faces, flags, bad, rep
-    member = np.zeros(nv, bool)                      # vertices of groups with more than one member
+    member = np.zeros(nv, bool)  # vertices of groups with more than one member
     member[shared[counts[inverse] > 1]] = True
     touch = member[faces].any(axis=1)
     local = rep[faces[touch]]
@@ -736,7 +791,7 @@ def _flip_slivers(vertices, faces, at_node, *, rounds=4):
     """
     flips = 0
     for _ in range(rounds):
-        near = np.flatnonzero(at_node[faces].any(axis=1))    # only these can have collinear corners
+        near = np.flatnonzero(at_node[faces].any(axis=1))  # only these can have collinear corners
         v = vertices[faces[near]]
         area2 = np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
         slivers = near[area2 == 0]
@@ -856,8 +911,8 @@ def _bernstein_matrix(n, a, b):
     a = np.asarray(a, dtype=np.float64)
     w = np.asarray(b, dtype=np.float64) - a
     k = np.arange(n + 1)
-    binom = np.array([[comb(int(kk), int(mm)) for kk in k] for mm in k], dtype=np.float64)   # [m, k] = C(k, m)
-    expo = np.clip(k[None, :] - k[:, None], 0, None)                                       # k - m where >= 0
+    binom = np.array([[comb(int(kk), int(mm)) for kk in k] for mm in k], dtype=np.float64)  # [m, k] = C(k, m)
+    expo = np.clip(k[None, :] - k[:, None], 0, None)  # k - m where >= 0
     # q(u) = p(a + w u): d_m = sum_k c_k C(k, m) a^(k-m) w^m   (c lowest first)
     shift = binom * a[..., None, None] ** expo * w[..., None, None] ** k[:, None]
     bern = np.array([[comb(int(i), int(m)) / comb(n, int(m)) if m <= i else 0.0 for m in k] for i in k])
@@ -875,7 +930,7 @@ def _variations(b, axis=-1):
 
 
 def _halve(b):
-    """de Casteljau split at the midpoint: Bernstein coefficients (P, n+1) -> left, right (P, n+1)."""
+    """De Casteljau split at the midpoint: Bernstein coefficients (P, n+1) -> left, right (P, n+1)."""
     n = b.shape[1] - 1
     left = np.empty_like(b)
     right = np.empty_like(b)
@@ -919,7 +974,7 @@ def _hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
     for axis in range(3):
         m = shape[axis]
         others = [b for b in range(3) if b != axis]
-        coeffs = np.ascontiguousarray(gp.line_coeffs(axis).reshape(n + 1, -1))   # (n+1, L), highest first
+        coeffs = np.ascontiguousarray(gp.line_coeffs(axis).reshape(n + 1, -1))  # (n+1, L), highest first
         params = gp.params[axis]
         ds = (params[-1] - params[0]) / (m - 1)
         starts = np.arange(0, m - 1, seg_len)
@@ -940,7 +995,7 @@ def _hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
         nodes = starts[seg][:, None] + np.arange(seg_len + 1)
         valid = nodes[:, 1:] <= m - 1
         cls = flat[base[:, None] + np.minimum(nodes, m - 1) * strides[axis]]
-        ch_edges = (cls[:, 1:] != cls[:, :-1]) & valid                 # (P, seg_len)
+        ch_edges = (cls[:, 1:] != cls[:, :-1]) & valid  # (P, seg_len)
         sus = _variations(pieces) > ch_edges.sum(axis=1)
         if not sus.any():
             continue
@@ -981,7 +1036,7 @@ def _hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
             pieces = np.concatenate([left, right])
             owner = np.concatenate([owner, owner])
             width = np.concatenate([0.5 * width, 0.5 * width])
-            lo = np.concatenate([lo, lo + width[:len(lo)]])
+            lo = np.concatenate([lo, lo + width[: len(lo)]])
         if len(owner):
             a = np.maximum(lo, params[0] + edge[owner] * ds + tol)
             b = np.minimum(lo + width, params[0] + (edge[owner] + 1) * ds - tol)
@@ -994,9 +1049,15 @@ def _hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
         if not mask.any():
             continue
         det = _detached(inside, axis, line[mask], edge[mask], shape)
-        depth = _depth(gp, axis, coeffs[:, line[mask]].T, params[0] + edge[mask] * ds, ds,
-                       ch_end_inside=flat_inside_at(flat, strides, axis, others, shape, line[mask], edge[mask]),
-                       line=line[mask])
+        depth = _depth(
+            gp,
+            axis,
+            coeffs[:, line[mask]].T,
+            params[0] + edge[mask] * ds,
+            ds,
+            ch_end_inside=flat_inside_at(flat, strides, axis, others, shape, line[mask], edge[mask]),
+            line=line[mask],
+        )
         wide = depth > 1e-9 * step
         hidden += int(extra[mask][wide].sum())
         tangencies += int(extra[mask][~wide].sum())
@@ -1051,8 +1112,8 @@ def _depth(gp, axis, coeffs, lo, ds, *, ch_end_inside, line, samples=33):
     t = lo[:, None] + ds * np.linspace(0.0, 1.0, samples)[None, :]
     vals = np.zeros_like(t)
     for k in range(coeffs.shape[1]):
-        vals = vals * t + coeffs[:, k:k + 1]
-    signed = np.where(ch_end_inside[:, None], vals, -vals)        # > 0 means the other class
+        vals = vals * t + coeffs[:, k : k + 1]
+    signed = np.where(ch_end_inside[:, None], vals, -vals)  # > 0 means the other class
     best = np.argmax(signed, axis=1)
     rows = np.arange(len(t))
     depth = np.zeros(len(t))

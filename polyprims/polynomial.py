@@ -15,7 +15,7 @@ does) and evaluate in object space: :meth:`Polynomial.evaluate_grid` and :meth:`
 take lines in object space with a centred parameter for that reason.
 """
 
-from functools import cached_property, lru_cache
+from functools import cached_property, cache
 from math import comb
 
 import numpy as np
@@ -29,8 +29,9 @@ _SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 def monomial(i, j, k):
     """The monomial x^i y^j z^k as text: ``'x²yz³'`` for (2, 1, 3), ``''`` for the constant."""
-    return "".join(name + (str(e).translate(_SUPERSCRIPTS) if e > 1 else "")
-                   for name, e in (("x", i), ("y", j), ("z", k)) if e)
+    return "".join(
+        name + (str(e).translate(_SUPERSCRIPTS) if e > 1 else "") for name, e in (("x", i), ("y", j), ("z", k)) if e
+    )
 
 
 def term_count(order):
@@ -57,8 +58,9 @@ def pov_terms(order):
     >>> pov_terms(2).tolist()[:4]
     [[2, 0, 0], [1, 1, 0], [1, 0, 1], [1, 0, 0]]
     """
-    rows = [(i, j, k) for i in range(order, -1, -1) for j in range(order - i, -1, -1)
-            for k in range(order - i - j, -1, -1)]
+    rows = [
+        (i, j, k) for i in range(order, -1, -1) for j in range(order - i, -1, -1) for k in range(order - i - j, -1, -1)
+    ]
     return np.array(rows, dtype=np.int64).reshape(-1, 3)
 
 
@@ -68,7 +70,7 @@ def _check_order(order, what="order"):
     return int(order)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _above_order(order):
     """(n+1, n+1, n+1) bool mask of the exponents with ``i + j + k > order``."""
     i, j, k = np.indices((order + 1,) * 3)
@@ -86,7 +88,8 @@ def _as_points(points):
 
 def _monomial_values(coords, monos, out):
     """Fill ``out`` (M, N) with the monomials ``monos`` (M, 3) at points ``coords`` (3, N): power tables by
-    successive products (within a few ulps of pow() for n <= 35), then one product a monomial."""
+    successive products (within a few ulps of pow() for n <= 35), then one product a monomial.
+    """
     n = max(int(monos.max()) if monos.size else 0, 1)
     pw = np.empty((3, n + 1, coords.shape[1]))
     pw[:, 0] = 1.0
@@ -135,7 +138,7 @@ class Polynomial:
         n = c.shape[0] - 1
         order = n if order is None else _check_order(order)
         if order < n:
-            if np.any(c[order + 1:]) or np.any(c[:, order + 1:]) or np.any(c[:, :, order + 1:]):
+            if np.any(c[order + 1 :]) or np.any(c[:, order + 1 :]) or np.any(c[:, :, order + 1 :]):
                 raise PolyprimsError(f"order {order} is below the polynomial's size {n}")
             c = c[: order + 1, : order + 1, : order + 1]
         elif order > n:
@@ -306,7 +309,8 @@ class Polynomial:
     def _point_tables(self):
         """Monomials (M, 3) that evaluation at points needs, and the (4, M) matrix that maps their values to
         the value (row 0) and the gradient (rows 1..3): the nonzero terms first, then the further monomials
-        of the three partial derivatives."""
+        of the three partial derivatives.
+        """
         exps, vals = self._sparse
         rows = {tuple(e): [float(v), 0.0, 0.0, 0.0] for e, v in zip(exps.tolist(), vals)}
         for (i, j, k), c in zip(exps.tolist(), vals.tolist()):
@@ -345,10 +349,10 @@ class Polynomial:
         table = np.empty((len(monos), min(chunk, n_points)))
         with np.errstate(over="ignore", invalid="ignore"):  # huge points or coefficients give inf, as pow() would
             for s in range(0, n_points, chunk):
-                t = _monomial_values(coords[:, s:s + chunk], monos, table[:, :min(chunk, n_points - s)])
-                out[:len(rows), s:s + chunk] = matrix @ t
+                t = _monomial_values(coords[:, s : s + chunk], monos, table[:, : min(chunk, n_points - s)])
+                out[: len(rows), s : s + chunk] = matrix @ t
                 if magnitude:
-                    out[-1, s:s + chunk] = np.abs(matrix[0]) @ np.abs(t)
+                    out[-1, s : s + chunk] = np.abs(matrix[0]) @ np.abs(t)
         return out
 
     def evaluate(self, points, *, chunk=None):
@@ -381,7 +385,8 @@ class Polynomial:
 
     def gradient(self, points, *, chunk=None):
         """Exact gradient at points, shape (N, 3): the partial derivatives share one table of their
-        monomials."""
+        monomials.
+        """
         return self.at_coordinates(_as_points(points).T, [1, 2, 3], chunk=chunk).T
 
     def value_and_gradient(self, points, *, magnitude=False, chunk=None):
@@ -397,7 +402,8 @@ class Polynomial:
     @cached_property
     def _line_tables(self):
         """Index tables for :meth:`restrict`: for every term and every split of its exponents
-        between origin and direction, the positions in the per-line power tables and the weight."""
+        between origin and direction, the positions in the per-line power tables and the weight.
+        """
         n = self._order
         exps, vals = self._sparse
         rows = []
@@ -406,8 +412,11 @@ class Polynomial:
             a1, a2, a3 = a1.ravel(), a2.ravel(), a3.ravel()
             w = c * np.array([comb(i, a) for a in range(i + 1)])[a1]
             w = w * np.array([comb(j, a) for a in range(j + 1)])[a2] * np.array([comb(k, a) for a in range(k + 1)])[a3]
-            rows.append(np.stack([(i - a1) * (n + 1) + a1, (j - a2) * (n + 1) + a2, (k - a3) * (n + 1) + a3,
-                                  a1 + a2 + a3, w], axis=1))
+            rows.append(
+                np.stack(
+                    [(i - a1) * (n + 1) + a1, (j - a2) * (n + 1) + a2, (k - a3) * (n + 1) + a3, a1 + a2 + a3, w], axis=1
+                )
+            )
         table = np.concatenate(rows) if rows else np.zeros((0, 5))
         ex, ey, ez, deg = (table[:, a].astype(np.int64) for a in range(4))
         weights = np.zeros((len(table), n + 1))
@@ -449,9 +458,13 @@ class Polynomial:
         e = np.arange(n + 1)
         chunk = max(1, int(chunk_bytes // (8 * (len(ex) + 3 * (n + 1) ** 2))))
         for s in range(0, len(o), chunk):
-            tabs = [((o[s:s + chunk, a, None] ** e)[:, :, None] * (d[s:s + chunk, a, None] ** e)[:, None, :])
-                    .reshape(-1, (n + 1) ** 2) for a in range(3)]
-            out[s:s + chunk] = (tabs[0][:, ex] * tabs[1][:, ey] * tabs[2][:, ez]) @ weights
+            tabs = [
+                ((o[s : s + chunk, a, None] ** e)[:, :, None] * (d[s : s + chunk, a, None] ** e)[:, None, :]).reshape(
+                    -1, (n + 1) ** 2
+                )
+                for a in range(3)
+            ]
+            out[s : s + chunk] = (tabs[0][:, ex] * tabs[1][:, ey] * tabs[2][:, ez]) @ weights
         return out
 
     def _restrict_horner(self, o, d):
@@ -583,7 +596,7 @@ class Polynomial:
         m = da + 1
         mine = self._coeffs[:m, :m, :m]
         for (i, j, k), v in zip(*other._sparse):
-            res[i:i + m, j:j + m, k:k + m] += v * mine
+            res[i : i + m, j : j + m, k : k + m] += v * mine
         return Polynomial(res, n)
 
     __rmul__ = __mul__

@@ -106,7 +106,7 @@ def _exact_rows(c, deg, lo, hi, rows):
     n1 = c.shape[1]
     counts, rr, xx, mm = [], [], [], []
     for r in rows.tolist():
-        cnt, xs, ms = exact_real_roots(c[r, n1 - 1 - deg[r]:], lo[r], hi[r])
+        cnt, xs, ms = exact_real_roots(c[r, n1 - 1 - deg[r] :], lo[r], hi[r])
         counts.append(cnt)
         rr.extend([r] * len(xs))
         xx.extend(xs)
@@ -121,7 +121,7 @@ def _groups(deg):
 
 
 def _group_chain(s, lo_s, hi_s, d, rows):
-    P = s[rows, s.shape[1] - 1 - d:]
+    P = s[rows, s.shape[1] - 1 - d :]
     C, bad = sturm.build_chain(P)
     beta = 2 * (d + 1) * sturm.EPS * np.abs(P).sum(axis=1)
     a = lo_s[rows]
@@ -274,9 +274,7 @@ def real_roots(coeffs, lo, hi, *, tol=None, method="sturm", return_multiplicity=
     for d, rows in _groups(np.where(todo, deg, -1)):
         P, C, beta, a, b, Vlo, Vhi, plo, phi, flag = _group_chain(s, lo_s, hi_s, d, rows)
         g = np.flatnonzero(~flag)
-        brackets, (erow, ex), flagged = sturm.isolate(
-            C[:, g], beta[g], a[g], b[g], Vlo[g], Vhi[g], plo[g], phi[g]
-        )
+        brackets, (erow, ex), flagged = sturm.isolate(C[:, g], beta[g], a[g], b[g], Vlo[g], Vhi[g], plo[g], phi[g])
         # rows the Sturm path flagged: certified Bernstein isolation first, exact for what it cannot decide
         f = np.concatenate([np.flatnonzero(flag), g[flagged]])
         if f.size:

@@ -58,8 +58,18 @@ class Shape:
         A known finite box around the solid in object space (set for spheres, tori, boxes...).
     """
 
-    def __init__(self, *, transform=None, inverse=False, sturm=False, clipped_by=None, bounded_by=None,
-                 pigment=None, name=None, local_bounds=None):
+    def __init__(
+        self,
+        *,
+        transform=None,
+        inverse=False,
+        sturm=False,
+        clipped_by=None,
+        bounded_by=None,
+        pigment=None,
+        name=None,
+        local_bounds=None,
+    ):
         self.transform = np.eye(4) if transform is None else np.array(transform, dtype=np.float64).reshape(4, 4)
         self.inverse = bool(inverse)
         self.sturm = bool(sturm)
@@ -300,9 +310,13 @@ class Poly(Shape):
         if p.degree != 2:
             return None
         c = p.padded(max(p.order, 2)).coeffs
-        q = np.array([[c[2, 0, 0], c[1, 1, 0] / 2, c[1, 0, 1] / 2],
-                      [c[1, 1, 0] / 2, c[0, 2, 0], c[0, 1, 1] / 2],
-                      [c[1, 0, 1] / 2, c[0, 1, 1] / 2, c[0, 0, 2]]])
+        q = np.array(
+            [
+                [c[2, 0, 0], c[1, 1, 0] / 2, c[1, 0, 1] / 2],
+                [c[1, 1, 0] / 2, c[0, 2, 0], c[0, 1, 1] / 2],
+                [c[1, 0, 1] / 2, c[0, 1, 1] / 2, c[0, 0, 2]],
+            ]
+        )
         g = np.array([c[1, 0, 0], c[0, 1, 0], c[0, 0, 1]])
         if np.linalg.eigvalsh(q).min() <= 0:
             return None

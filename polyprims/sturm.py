@@ -89,7 +89,7 @@ def build_chain(P):
             nxt = -r / rn[:, None]
             nxt[bad_k] = 0.0
             nxt[bad_k, 0] = 1.0  # keep later steps finite; the row is discarded anyway
-            C[k + 1:, :, k + 1] = nxt.T
+            C[k + 1 :, :, k + 1] = nxt.T
             a, b = b, nxt
     return C, bad
 

@@ -37,8 +37,9 @@ def blender_ext_tool() -> Path | None:
     return load_build_tool().blender_ext_path()
 
 
-def run_python(code: str, *, env: dict | None = None, cwd: Path | None = None, timeout: float = 300,
-               check: bool = True) -> subprocess.CompletedProcess:
+def run_python(
+    code: str, *, env: dict | None = None, cwd: Path | None = None, timeout: float = 300, check: bool = True
+) -> subprocess.CompletedProcess:
     """Run ``code`` in a fresh ``sys.executable`` process; on failure raise with its output.
 
     ``env`` entries are added to (not substituted for) the current environment; a value of None removes the
@@ -51,24 +52,40 @@ def run_python(code: str, *, env: dict | None = None, cwd: Path | None = None, t
             full_env.pop(key, None)
         else:
             full_env[key] = str(value)
-    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=full_env, cwd=cwd or ROOT,
-                          capture_output=True, text=True, timeout=timeout)
+    proc = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        env=full_env,
+        cwd=cwd or ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     if check and proc.returncode != 0:
-        raise AssertionError(f"child process failed with exit status {proc.returncode}\n"
-                             f"--- stdout ---\n{proc.stdout[-6000:]}\n--- stderr ---\n{proc.stderr[-6000:]}")
+        raise AssertionError(
+            f"child process failed with exit status {proc.returncode}\n"
+            f"--- stdout ---\n{proc.stdout[-6000:]}\n--- stderr ---\n{proc.stderr[-6000:]}"
+        )
     return proc
 
 
-def run_bpy(code: str, *, user_resources: Path, env: dict | None = None, cwd: Path | None = None,
-            timeout: float = 300, check: bool = True) -> subprocess.CompletedProcess:
+def run_bpy(
+    code: str,
+    *,
+    user_resources: Path,
+    env: dict | None = None,
+    cwd: Path | None = None,
+    timeout: float = 300,
+    check: bool = True,
+) -> subprocess.CompletedProcess:
     """Run ``code`` (which should ``import bpy``) in a fresh process with its own Blender user folder.
 
     ``BLENDER_USER_RESOURCES`` points at ``user_resources`` so that installed extensions and preferences
     never touch the real user's Blender folders.
     """
     user_resources.mkdir(parents=True, exist_ok=True)
-    return run_python(code, env={"BLENDER_USER_RESOURCES": user_resources, **(env or {})}, cwd=cwd,
-                      timeout=timeout, check=check)
+    return run_python(
+        code, env={"BLENDER_USER_RESOURCES": user_resources, **(env or {})}, cwd=cwd, timeout=timeout, check=check
+    )
 
 
 @pytest.fixture(scope="session")
@@ -90,9 +107,20 @@ def extension_zip(tmp_path_factory, blender_ext) -> Path:
     excludes, relative imports) without downloading wheels; ``make extension`` builds the full zips.
     """
     out = tmp_path_factory.mktemp("extension")
-    subprocess.run([sys.executable, str(ROOT / "tools" / "build_extension.py"), "--no-wheels",
-                    "--output-dir", str(out / "dist"), "--staging", str(out / "stage")],
-                   check=True, capture_output=True, text=True)
+    subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "tools" / "build_extension.py"),
+            "--no-wheels",
+            "--output-dir",
+            str(out / "dist"),
+            "--staging",
+            str(out / "stage"),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     zips = sorted((out / "dist").glob("*.zip"))
     assert len(zips) == 1, zips
     return zips[0]
@@ -108,6 +136,7 @@ def installed_extension(tmp_path, extension_zip):
     ``sys.path``, the working directory is the temporary folder, and the name ``MODULE`` holds the extension's
     package name (``bl_ext.user_default.polyprims``). ``before`` runs after ``import bpy``, before the install.
     """
+
     def run(code: str, *, zip_path: Path | None = None, before: str = "", **kwargs) -> subprocess.CompletedProcess:
         prelude = f"""
         import sys, os
@@ -133,5 +162,7 @@ def installed_extension(tmp_path, extension_zip):
 
 def needs_povray():
     """A skip marker for tests that run the real POV-Ray."""
-    return pytest.mark.skipif(shutil.which("povray") is None, reason="povray is not installed (apt-get install "
-                              "povray); POV-Ray oracle tests skipped")
+    return pytest.mark.skipif(
+        shutil.which("povray") is None,
+        reason="povray is not installed (apt-get install povray); POV-Ray oracle tests skipped",
+    )

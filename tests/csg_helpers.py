@@ -19,8 +19,14 @@ def plane(normal, d, **modifiers):
 
 def box(lo, hi, **modifiers):
     """A box as the intersection of six planes (inside where every plane is negative)."""
-    faces = [plane((-1, 0, 0), -lo[0]), plane((1, 0, 0), hi[0]), plane((0, -1, 0), -lo[1]),
-             plane((0, 1, 0), hi[1]), plane((0, 0, -1), -lo[2]), plane((0, 0, 1), hi[2])]
+    faces = [
+        plane((-1, 0, 0), -lo[0]),
+        plane((1, 0, 0), hi[0]),
+        plane((0, -1, 0), -lo[1]),
+        plane((0, 1, 0), hi[1]),
+        plane((0, 0, -1), -lo[2]),
+        plane((0, 0, 1), hi[2]),
+    ]
     return CSG("intersection", faces, **modifiers)
 
 
@@ -63,10 +69,14 @@ def parity_inside(mesh, points, *, rays=3, seed=0, chunk=256):
         lo, hi = tri.min(axis=1), tri.max(axis=1)
         count = np.zeros(len(pts), dtype=np.int64)
         for s in range(0, len(pts), chunk):
-            p = pts[s:s + chunk]
-            mask = ((p[:, None, 0] >= lo[None, :, 0]) & (p[:, None, 0] <= hi[None, :, 0])
-                    & (p[:, None, 1] >= lo[None, :, 1]) & (p[:, None, 1] <= hi[None, :, 1])
-                    & (p[:, None, 2] < hi[None, :, 2]))
+            p = pts[s : s + chunk]
+            mask = (
+                (p[:, None, 0] >= lo[None, :, 0])
+                & (p[:, None, 0] <= hi[None, :, 0])
+                & (p[:, None, 1] >= lo[None, :, 1])
+                & (p[:, None, 1] <= hi[None, :, 1])
+                & (p[:, None, 2] < hi[None, :, 2])
+            )
             pi, fi = np.nonzero(mask)
             a, b, c = tri[fi, 0], tri[fi, 1], tri[fi, 2]
             q = p[pi]
@@ -77,6 +87,6 @@ def parity_inside(mesh, points, *, rays=3, seed=0, chunk=256):
             l3 = 1.0 - l1 - l2
             z = l1 * a[:, 2] + l2 * b[:, 2] + l3 * c[:, 2]
             hit = (d != 0) & (l1 >= 0) & (l2 >= 0) & (l3 >= 0) & (z > q[:, 2])
-            count[s:s + chunk] = np.bincount(pi[hit], minlength=len(p))
+            count[s : s + chunk] = np.bincount(pi[hit], minlength=len(p))
         votes += count % 2
     return 2 * votes > rays

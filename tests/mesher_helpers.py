@@ -23,7 +23,7 @@ def sphere(r=1.0, c=(0.0, 0.0, 0.0)):
 
 def torus(big=1.0, small=0.3):
     """POV's torus: around the y axis."""
-    return tight((X ** 2 + Y ** 2 + Z ** 2 + ONE * (big ** 2 - small ** 2)) ** 2 - (X ** 2 + Z ** 2) * (4 * big ** 2))
+    return tight((X**2 + Y**2 + Z**2 + ONE * (big**2 - small**2)) ** 2 - (X**2 + Z**2) * (4 * big**2))
 
 
 def box(h):
@@ -50,7 +50,7 @@ def check_valid(m, *, min_kept=0.99):
 
 
 def surface_error(poly, m):
-    """max |f| / |grad f| over surface vertices (not on the box), world units."""
+    """Max |f| / |grad f| over surface vertices (not on the box), world units."""
     on = np.ones(len(m.vertices), bool)
     on[np.unique(m.faces[m.face_source < 0].ravel())] = False
     pts = m.vertices[on]

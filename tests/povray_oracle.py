@@ -35,8 +35,9 @@ def _run(scene, workdir, include_path, extra):
     cmd += ["+L" + os.path.abspath(p) for p in include_path]
     proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, timeout=300)
     if proc.returncode != 0:  # run again with messages on to show POV-Ray's own error
-        loud = subprocess.run([c for c in cmd if c not in ("-GA", "+GF")], cwd=workdir, capture_output=True,
-                              text=True, timeout=300)
+        loud = subprocess.run(
+            [c for c in cmd if c not in ("-GA", "+GF")], cwd=workdir, capture_output=True, text=True, timeout=300
+        )
         raise RuntimeError(f"povray failed ({proc.returncode}):\n{loud.stderr[-1500:]}")
     return proc
 
@@ -78,8 +79,10 @@ def povray_inside(object_sdl, points, include_path=(), prelude="", object_prelud
     lines.append('#fopen PP_F "inside.txt" write')
     for k in range(len(objects)):
         lines.append("#declare PP_I = 0;")
-        lines.append(f"#while (PP_I < PP_N) #write(PP_F, str(inside(PP_Obj{k}, PP_P[PP_I]), 0, 0)) "
-                     "#declare PP_I = PP_I + 1; #end")
+        lines.append(
+            f"#while (PP_I < PP_N) #write(PP_F, str(inside(PP_Obj{k}, PP_P[PP_I]), 0, 0)) "
+            "#declare PP_I = PP_I + 1; #end"
+        )
         lines.append('#write(PP_F, "\\n")')
     lines.append("#fclose PP_F")
     with tempfile.TemporaryDirectory(prefix="polyprims-pov-") as tmp:
@@ -104,13 +107,13 @@ def povray_render(scene_sdl, width=32, height=24, include_path=()):
     # binary PPM: "P6 <w> <h> <maxval>" (with possible '#' comment lines) then one whitespace and the bytes
     fields, pos = [], 0
     while len(fields) < 4:
-        while data[pos:pos + 1].isspace():
+        while data[pos : pos + 1].isspace():
             pos += 1
-        if data[pos:pos + 1] == b"#":
+        if data[pos : pos + 1] == b"#":
             pos = data.index(b"\n", pos) + 1
             continue
         end = pos
-        while not data[end:end + 1].isspace():
+        while not data[end : end + 1].isspace():
             end += 1
         fields.append(data[pos:end])
         pos = end

@@ -43,7 +43,8 @@ def step(obj):
 
 
 def test_add_every_kind_and_preset(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     from polyprims_addon.polyprims import presets
     from polyprims_addon.polyprims.polynomial import term_count
     clear_scene()
@@ -71,11 +72,15 @@ def test_add_every_kind_and_preset(tmp_path):
         assert err < 0.5 * step(obj), (name, err, step(obj))
         assert obj.data.polygons[0].use_smooth and obj.data.has_custom_normals, name
     assert len(bpy.data.objects) == len(names)
-    """, tmp_path, helpers=CHECKS)
+    """,
+        tmp_path,
+        helpers=CHECKS,
+    )
 
 
 def test_sphere_volume_axes_and_normals(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     clear_scene()
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=64))
     obj = bpy.context.active_object
@@ -101,11 +106,15 @@ def test_sphere_volume_axes_and_normals(tmp_path):
     pts = axes.blender_to_pov_points(v[li])
     g = p.gradient(pts); g /= np.linalg.norm(g, axis=1, keepdims=True)
     assert np.percentile(np.einsum("ij,ij->i", axes.pov_to_blender_points(g), n), 5) > 0.999
-    """, tmp_path, helpers=CHECKS)
+    """,
+        tmp_path,
+        helpers=CHECKS,
+    )
 
 
 def test_cut_faces_are_shaded_flat_and_the_surface_smooth(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     clear_scene()
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=48))
     obj = bpy.context.active_object
@@ -137,12 +146,16 @@ def test_cut_faces_are_shaded_flat_and_the_surface_smooth(tmp_path):
     rim = k[0::2][half_src[order][0::2] != half_src[order][1::2]]
     marked = keys(edge_verts.reshape(-1, 2))[sharp]
     assert len(rim) > 20 and np.array_equal(np.sort(marked), np.sort(rim))
-    """, tmp_path, helpers=CHECKS)
+    """,
+        tmp_path,
+        helpers=CHECKS,
+    )
 
 
 def test_coefficients_exact_save_reload_duplicate(tmp_path):
     blend = tmp_path / "scene.blend"
-    run_addon(f"""
+    run_addon(
+        f"""
     import math
     clear_scene()
     ok(bpy.ops.mesh.primitive_polyprim_add(kind="QUARTIC", preset="NONE", resolution=32))
@@ -178,11 +191,15 @@ def test_coefficients_exact_save_reload_duplicate(tmp_path):
     a.polyprim.set_term(0, 0, 0, 0.5)
     bpy.context.view_layer.update()
     assert (a.polyprim.remesh_count, b.polyprim.remesh_count) == (before[0] + 1, before[1])
-    """, tmp_path, helpers=CHECKS)
+    """,
+        tmp_path,
+        helpers=CHECKS,
+    )
 
 
 def test_edit_terms_live_toggle_and_only_changed_objects(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     clear_scene()
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=40))
     sphere = bpy.context.active_object
@@ -250,11 +267,15 @@ def test_edit_terms_live_toggle_and_only_changed_objects(tmp_path):
     assert pg.order == 3 and pg.polynomial().terms() == {e: c for e, c in torus_terms.items() if sum(e) <= 3}
     pg.kind = "CSG"   # refused: booleans come from the boolean operator
     assert pg.kind == "CUBIC" and "polyprim_boolean" in pg.last_message
-    """, tmp_path, helpers=CHECKS)
+    """,
+        tmp_path,
+        helpers=CHECKS,
+    )
 
 
 def test_bounds_empty_and_errors(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     clear_scene()
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=40))
     obj = bpy.context.active_object
@@ -295,12 +316,16 @@ def test_bounds_empty_and_errors(tmp_path):
     plane.polyprim.coefficients = [0, 0, 0, 1]
     msg = refused(bpy.ops.object.polyprim_remesh)
     assert "degenerate plane normal" in msg, msg
-    """, tmp_path, helpers=CHECKS)
+    """,
+        tmp_path,
+        helpers=CHECKS,
+    )
 
 
 def test_linked_objects_keep_exact_coefficients(tmp_path):
     lib = tmp_path / "library.blend"
-    run_addon(f"""
+    run_addon(
+        f"""
     clear_scene()
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="KUMMER", resolution=24))
     obj = bpy.context.active_object
@@ -315,11 +340,14 @@ def test_linked_objects_keep_exact_coefficients(tmp_path):
     assert linked.library is not None
     assert [v.hex() for v in linked.polyprim.coefficients] == [v.hex() for v in vals]
     assert len(linked.data.polygons) > 0
-    """, tmp_path)
+    """,
+        tmp_path,
+    )
 
 
 def test_background_job_and_cancel(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     clear_scene()
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=32))
     obj = bpy.context.active_object
@@ -349,11 +377,14 @@ def test_background_job_and_cancel(tmp_path):
     remesh.wait_jobs(timeout=60)
     assert "zero" in remesh.JOB_ERRORS.get(obj.name, ""), remesh.JOB_ERRORS
     assert "zero" in obj.polyprim.last_message and obj.polyprim.remesh_count == 2
-    """, tmp_path)
+    """,
+        tmp_path,
+    )
 
 
 def test_panel_and_menus_draw_and_register_cycle(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     from polyprims_addon.operators import panel, add_menu
 
     class Layout:
@@ -420,11 +451,14 @@ def test_panel_and_menus_draw_and_register_cycle(tmp_path):
     addon.register()
     assert hasattr(bpy.types, "IO_FH_polyprims_pov")
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=24))
-    """, tmp_path)
+    """,
+        tmp_path,
+    )
 
 
 def test_modal_remesh_progress_cancel_and_errors(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     from types import SimpleNamespace
     Op = remesh.OBJECT_OT_polyprim_remesh
     clear_scene()
@@ -486,4 +520,6 @@ def test_modal_remesh_progress_cancel_and_errors(tmp_path):
     remesh._poll_jobs()
     assert Op.modal(op, context, timer) == {"CANCELLED"}
     assert reports[0][0] == {"ERROR"} and "zero" in reports[0][1], reports
-    """, tmp_path)
+    """,
+        tmp_path,
+    )

@@ -62,7 +62,8 @@ def inside_leaf(obj, pts_world):
 
 
 def test_boolean_updates_only_dependent_results(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     clear_scene()
     a = add("SPHERE")
     b = add("TORUS", location=(0.9, 0, 0))
@@ -147,11 +148,15 @@ def test_boolean_updates_only_dependent_results(tmp_path):
         assert "bounds max must exceed" in str(exc), str(exc)
     assert len(bpy.data.objects) == n_objects
     assert x.parent is None and y.parent is None and not x.hide_get() and not y.hide_render
-    """, tmp_path, helpers=HELPERS)
+    """,
+        tmp_path,
+        helpers=HELPERS,
+    )
 
 
 def test_boolean_operations_volumes(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     clear_scene()
     rng = np.random.default_rng(2)
     pts = rng.uniform(-1.5, 2.0, (300000, 3))   # holds both spheres (b reaches x = 1.7)
@@ -176,11 +181,15 @@ def test_boolean_operations_volumes(tmp_path):
             assert abs(got - (4 / 3 * np.pi - np.pi * (4 + dist) * (2 - dist) ** 2 / 12)) < 0.02, got
         for o in (a, b, r):
             bpy.data.objects.remove(o)
-    """, tmp_path, helpers=HELPERS)
+    """,
+        tmp_path,
+        helpers=HELPERS,
+    )
 
 
 def test_disjoint_intersection_is_reported_not_crashed(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     clear_scene()
     a = add("SPHERE")
     b = add("SPHERE", location=(10, 0, 0))
@@ -194,4 +203,7 @@ def test_disjoint_intersection_is_reported_not_crashed(tmp_path):
     # Nothing half-made: the two operands are still there, visible, and no result object was left.
     assert {o.name for o in bpy.data.objects} == {a.name, b.name}
     assert not a.hide_get() and not b.hide_get()
-    """, tmp_path, helpers=HELPERS)
+    """,
+        tmp_path,
+        helpers=HELPERS,
+    )

@@ -45,7 +45,8 @@ def surface_distance(shape, pts):
 
 @pytest.mark.skipif(not shutil.os.path.isdir(SCENES), reason="POV-Ray sample scenes not installed")
 def test_import_sample_scenes_counts_names_axes(tmp_path):
-    run_addon(f"""
+    run_addon(
+        f"""
     expected = {{
         "torus.pov": ["Quartic"],
         "steiner.pov": ["Steiner_Surface", "Axes"],
@@ -85,7 +86,11 @@ def test_import_sample_scenes_counts_names_axes(tmp_path):
     got = mesh_inside(obj, axes.pov_to_blender_points(pts))
     assert want.sum() > 100 and (~want).sum() > 100
     assert np.mean(got == want) == 1.0, np.mean(got == want)
-    """, tmp_path, helpers=HELPERS, timeout=180)
+    """,
+        tmp_path,
+        helpers=HELPERS,
+        timeout=180,
+    )
 
 
 def test_axes_transformed_leaf_and_pigment(tmp_path):
@@ -98,7 +103,8 @@ def test_axes_transformed_leaf_and_pigment(tmp_path):
     }
     object { Egg scale <1, 2, 1> rotate <30, 20, 10> translate <1, 2, 3> }
     """)
-    run_addon(f"""
+    run_addon(
+        f"""
     path = {str(pov)!r}
     scene = pov_io.load(path)
     shape = scene.objects[0]
@@ -123,12 +129,16 @@ def test_axes_transformed_leaf_and_pigment(tmp_path):
     assert np.array_equal(got, want & inbox), np.mean(got == (want & inbox))
     mat = obj.active_material
     assert mat is not None and np.allclose(mat.diffuse_color[:3], (0.2, 0.4, 0.6))
-    """, tmp_path, helpers=HELPERS)
+    """,
+        tmp_path,
+        helpers=HELPERS,
+    )
 
 
 def test_export_reimport_identical(tmp_path):
     out = tmp_path / "out.pov"
-    run_addon(f"""
+    run_addon(
+        f"""
     clear_scene()
     def add(preset, **kw):
         ok(bpy.ops.mesh.primitive_polyprim_add(preset=preset, resolution=32, **kw))
@@ -188,14 +198,24 @@ def test_export_reimport_identical(tmp_path):
             if before[name]["kind"] == "CSG" and key in ("order", "bounds", "inverse", "sturm"):
                 continue
             assert before[name][key] == after[name][key], (name, key, before[name][key], after[name][key])
-    """, tmp_path, helpers=HELPERS)
+    """,
+        tmp_path,
+        helpers=HELPERS,
+    )
     if shutil.which("povray") is None:
         pytest.skip("povray is not installed: the exported file was re-imported but not rendered")
     scene = tmp_path / "render.pov"
-    scene.write_text(f'#include "{out.name}"\ncamera {{ location <0, 3, -9> look_at <0, 0, 0> }}\n'
-                     'light_source { <5, 10, -10> color rgb 1 }\n')
-    proc = subprocess.run(["povray", "+W32", "+H24", "-D", "-GA", f"+I{scene.name}", "+Orender.png"],
-                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    scene.write_text(
+        f'#include "{out.name}"\ncamera {{ location <0, 3, -9> look_at <0, 0, 0> }}\n'
+        "light_source { <5, 10, -10> color rgb 1 }\n"
+    )
+    proc = subprocess.run(
+        ["povray", "+W32", "+H24", "-D", "-GA", f"+I{scene.name}", "+Orender.png"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert (tmp_path / "render.png").stat().st_size > 0
 
@@ -205,7 +225,8 @@ def test_bad_file_imports_nothing(tmp_path):
     bad.write_text("quartic { <1, 0, 0> }\nsphere { <0, 0, 0>, 1 }\n")
     late = tmp_path / "late.pov"
     late.write_text("sphere { <0, 0, 0>, 1 }\ntorus { 1, 0.2 }\npoly { 4, <1, 2, 3> }\n")
-    run_addon(f"""
+    run_addon(
+        f"""
     clear_scene()
     n_meshes = len(bpy.data.meshes)
     for path, where in (({str(bad)!r}, "bad.pov:1:"), ({str(late)!r}, "late.pov:3:")):
@@ -227,4 +248,7 @@ def test_bad_file_imports_nothing(tmp_path):
     open(empty, "w").write("camera {{ location <0, 0, -5> look_at 0 }}\\n")
     ok(bpy.ops.import_scene.polyprims_pov(filepath=empty))
     assert len(bpy.data.objects) == 0
-    """, tmp_path, helpers=HELPERS)
+    """,
+        tmp_path,
+        helpers=HELPERS,
+    )

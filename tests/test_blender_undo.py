@@ -43,7 +43,8 @@ def select(*objs):
 
 
 def test_undo_redo_of_a_coefficient_edit_restores_equation_and_mesh(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     clear_scene()
     push("start")
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=32))
@@ -78,11 +79,15 @@ def test_undo_redo_of_a_coefficient_edit_restores_equation_and_mesh(tmp_path):
     # undoing the add removes the object
     ok(bpy.ops.ed.undo())
     assert name not in bpy.data.objects, list(bpy.data.objects)
-    """, tmp_path, helpers=HELPERS)
+    """,
+        tmp_path,
+        helpers=HELPERS,
+    )
 
 
 def test_undo_redo_of_a_boolean_and_of_an_operand_move(tmp_path):
-    run_addon("""
+    run_addon(
+        """
     clear_scene()
     push("start")
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=32))
@@ -120,4 +125,7 @@ def test_undo_redo_of_a_boolean_and_of_an_operand_move(tmp_path):
     obj(b).location.x = 0.9
     bpy.context.view_layer.update()
     assert obj(result).polyprim.remesh_count == 2 and lens < len(obj(result).data.polygons) < deeper
-    """, tmp_path, helpers=HELPERS)
+    """,
+        tmp_path,
+        helpers=HELPERS,
+    )

@@ -65,20 +65,24 @@ def test_mesh_writes_each_format(scene, tmp_path, ext):
 
 def test_mesh_with_bounds(scene, tmp_path):
     out_path = tmp_path / "half.ply"
-    status, out, err = run("mesh", scene, "--object", "Ring", "--bounds", -2, -2, -2, 0, 2, 2, "--resolution", 20,
-                           "-o", out_path)
+    status, out, err = run(
+        "mesh", scene, "--object", "Ring", "--bounds", -2, -2, -2, 0, 2, 2, "--resolution", 20, "-o", out_path
+    )
     assert status == 0, err and out_path.exists()
 
 
-@pytest.mark.parametrize("argv, expected", [
-    (["info", "{bad}"], "{bad}:2:1: error: missing '}}'"),
-    (["classify", "{scene}", "--object", "Nope", "--points", "{pts}"], "no declared object named 'Nope'"),
-    (["classify", "{scene}", "--points", "{badpts}"], "{badpts}:2:3: error: not a number: 'oops'"),
-    (["classify", "{scene}", "--points", "{shortpts}"], "{shortpts}:1:1: error: expected \"x y z\""),
-    (["mesh", "{scene}", "-o", "{tmp}/x.gif"], "must end in .ply, .obj or .stl"),
-    (["mesh", "{scene}", "--bounds", "1", "0", "0", "0", "1", "1", "-o", "{tmp}/x.ply"], "--bounds must be"),
-    (["info", "{tmp}/missing.pov"], "missing.pov:0:0: error: cannot read file"),
-])
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["info", "{bad}"], "{bad}:2:1: error: missing '}}'"),
+        (["classify", "{scene}", "--object", "Nope", "--points", "{pts}"], "no declared object named 'Nope'"),
+        (["classify", "{scene}", "--points", "{badpts}"], "{badpts}:2:3: error: not a number: 'oops'"),
+        (["classify", "{scene}", "--points", "{shortpts}"], '{shortpts}:1:1: error: expected "x y z"'),
+        (["mesh", "{scene}", "-o", "{tmp}/x.gif"], "must end in .ply, .obj or .stl"),
+        (["mesh", "{scene}", "--bounds", "1", "0", "0", "0", "1", "1", "-o", "{tmp}/x.ply"], "--bounds must be"),
+        (["info", "{tmp}/missing.pov"], "missing.pov:0:0: error: cannot read file"),
+    ],
+)
 def test_bad_input_exits_2_with_a_located_message(scene, tmp_path, argv, expected):
     bad = tmp_path / "bad.pov"
     bad.write_text("sphere { 0, 1\n")
@@ -98,12 +102,12 @@ def test_bad_input_exits_2_with_a_located_message(scene, tmp_path, argv, expecte
 def test_python_dash_m_entry_point_no_traceback(tmp_path):
     bad = tmp_path / "bad.pov"
     bad.write_text("#declare A = 1;\nquartic { <1, 2> }\n")
-    proc = subprocess.run([sys.executable, "-m", "polyprims", "info", str(bad)], cwd=ROOT, capture_output=True,
-                          text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "polyprims", "info", str(bad)], cwd=ROOT, capture_output=True, text=True
+    )
     assert proc.returncode == 2
     assert proc.stderr.strip() == f"{bad}:2:11: error: quartic needs 35 coefficients, found 2"
-    proc = subprocess.run([sys.executable, "-m", "polyprims", "frobnicate"], cwd=ROOT, capture_output=True,
-                          text=True)
+    proc = subprocess.run([sys.executable, "-m", "polyprims", "frobnicate"], cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
 
 
@@ -126,6 +130,7 @@ def test_mesh_default_is_the_union_of_top_level_objects(scene, tmp_path):
     out_path = tmp_path / "all.obj"
     status, out, err = run("mesh", scene, "--resolution", 40, "-o", out_path)
     assert status == 0, err
-    v = np.array([line.split()[1:4] for line in out_path.read_text().splitlines() if line.startswith("v ")],
-                 dtype=float)
+    v = np.array(
+        [line.split()[1:4] for line in out_path.read_text().splitlines() if line.startswith("v ")], dtype=float
+    )
     assert v[:, 0].min() < -1.2 and v[:, 0].max() > 3.4  # the ring and the ball at x = 3

@@ -59,8 +59,9 @@ def test_csg_crease_vertices_lie_on_both_surfaces():
         seen[np.unique(m.faces[m.face_source == k]), k] = True
     p = m.vertices[seen.all(axis=1)]
     # On the unit sphere and on the sphere of radius 0.7 about (0, 0, 0.9), to rounding.
-    exact = (np.abs(np.linalg.norm(p, axis=1) - 1.0) < 1e-12) & (np.abs(np.linalg.norm(p - [0, 0, 0.9], axis=1) - 0.7)
-                                                                  < 1e-12)
+    exact = (np.abs(np.linalg.norm(p, axis=1) - 1.0) < 1e-12) & (
+        np.abs(np.linalg.norm(p - [0, 0, 0.9], axis=1) - 0.7) < 1e-12
+    )
     assert len(p) > 50 and exact.sum() == m.stats["crease_vertices_snapped"] >= 0.9 * len(p)
     # No triangle turned over: every face still faces out of the solid.
     tri = m.vertices[m.faces]
@@ -75,7 +76,8 @@ def test_csg_crease_vertices_lie_on_both_surfaces():
 
 def test_csg_crease_corners_agree_with_the_generic_computation():
     """The CSG layer hands over its crease corners; recomputing them from the mesh alone gives the same corner
-    normals, except that a box edge keeps each cut face's own plane normal instead of their average."""
+    normals, except that a box edge keeps each cut face's own plane normal instead of their average.
+    """
     torus = Poly(presets.get("torus").polynomial, "quartic")
     shape = CSG("union", [torus, sphere(0.5).translated([1, 0, 0])])
     m = polyprims.mesh(shape, bounds=((-1.6, -0.25, -1.6), (1.6, 1.6, 0.3)), resolution=64)
@@ -84,8 +86,8 @@ def test_csg_crease_corners_agree_with_the_generic_computation():
     ours, theirs = m.corner_normals(), generic.corner_normals()
     differ = np.linalg.norm(ours - theirs, axis=2) > 1e-9
     cut = m.face_source == -1
-    assert not differ[~cut].any()                         # surfaces: the same exact gradients
-    box = np.array(m.stats["bounds"])                     # cut faces: only corners on box edges differ
+    assert not differ[~cut].any()  # surfaces: the same exact gradients
+    box = np.array(m.stats["bounds"])  # cut faces: only corners on box edges differ
     at = m.vertices[m.faces[cut][differ[cut]]]
     assert len(at) and (np.isclose(at[:, None, :], box[None]).sum(axis=(1, 2)) >= 2).all()
     tri = m.vertices[m.faces[cut]]
@@ -108,9 +110,11 @@ def _source_boundary_edges(m):
 def test_csg_crease_edges_are_the_edges_between_sources():
     torus = Poly(presets.get("torus").polynomial, "quartic")
     cut = ((-1.6, -0.25, -1.6), (1.6, 1.6, 0.3))  # the bounds cut the union: cut faces meet both surfaces
-    for shape, bounds in ((CSG("difference", [sphere(), torus.rotated([90, 0, 0])]), ((-1.2,) * 3, (1.2,) * 3)),
-                          (CSG("union", [torus, sphere(0.5).translated([1, 0, 0])]), cut),
-                          (CSG("intersection", [sphere(), sphere().translated([0.8, 0, 0])]), ((-2,) * 3, (2,) * 3))):
+    for shape, bounds in (
+        (CSG("difference", [sphere(), torus.rotated([90, 0, 0])]), ((-1.2,) * 3, (1.2,) * 3)),
+        (CSG("union", [torus, sphere(0.5).translated([1, 0, 0])]), cut),
+        (CSG("intersection", [sphere(), sphere().translated([0.8, 0, 0])]), ((-2,) * 3, (2,) * 3)),
+    ):
         m = polyprims.mesh(shape, bounds=bounds, resolution=48)
         h = m.crease_edge_index
         f, k = h // 3, h % 3
@@ -121,8 +125,11 @@ def test_csg_crease_edges_are_the_edges_between_sources():
 
 
 def test_obj_files_keep_the_sharp_crease_corners(tmp_path):
-    m = polyprims.mesh(CSG("difference", [sphere(), sphere(0.7).translated([0, 0, 0.9])]),
-                       bounds=((-1.2,) * 3, (1.2,) * 3), resolution=32)
+    m = polyprims.mesh(
+        CSG("difference", [sphere(), sphere(0.7).translated([0, 0, 0.9])]),
+        bounds=((-1.2,) * 3, (1.2,) * 3),
+        resolution=32,
+    )
     path = tmp_path / "crease.obj"
     m.write(path)
     lines = path.read_text().splitlines()

@@ -68,8 +68,9 @@ def test_sphere_intersection_sphere_is_the_lens():
     check_solid(m, genus=0, volume=lens(1, 1), rtol=5e-3)
 
 
-@pytest.mark.parametrize("lo, hi, fraction", [((0, 0, 0), (2, 2, 2), 1 / 8), ((0, 0, -2), (2, 2, 2), 1 / 4),
-                                              ((0, -2, -2), (2, 2, 2), 1 / 2)])
+@pytest.mark.parametrize(
+    "lo, hi, fraction", [((0, 0, 0), (2, 2, 2), 1 / 8), ((0, 0, -2), (2, 2, 2), 1 / 4), ((0, -2, -2), (2, 2, 2), 1 / 2)]
+)
 def test_sphere_intersection_box(lo, hi, fraction):
     m = run(CSG("intersection", [sphere(), box(lo, hi)]))
     check_solid(m, genus=0, volume=fraction * SPHERE, rtol=5e-3)
@@ -215,8 +216,9 @@ def test_boxes_sharing_faces_subtract_cleanly():
 
 
 def test_nearly_coincident_faces_still_give_a_valid_mesh():
-    m = run(CSG("difference", [box((-1, -1, -1), (1, 1, 1)), box((0, -1 - 1e-13, -1), (1, 1 + 1e-13, 1))]),
-            resolution=32)
+    m = run(
+        CSG("difference", [box((-1, -1, -1), (1, 1, 1)), box((0, -1 - 1e-13, -1), (1, 1 + 1e-13, 1))]), resolution=32
+    )
     check_solid(m, genus=0, volume=4.0, rtol=1e-9)
     assert m.area() == pytest.approx(16.0, rel=1e-9)
 
@@ -228,8 +230,9 @@ def test_disjoint_intersection_is_empty():
 
 
 def test_disjoint_finite_tree_without_bounds_is_empty_not_an_error():
-    m = polyprims.mesh(CSG("intersection", [sphere(0.5, centre=(-1, 0, 0)), sphere(0.5, centre=(1, 0, 0))]),
-                       resolution=16)
+    m = polyprims.mesh(
+        CSG("intersection", [sphere(0.5, centre=(-1, 0, 0)), sphere(0.5, centre=(1, 0, 0))]), resolution=16
+    )
     assert len(m.faces) == 0 and m.stats["messages"]
 
 
@@ -239,9 +242,14 @@ def test_disjoint_union_has_two_parts():
     assert m.components() == 2
 
 
-@pytest.mark.parametrize("bad", [Polynomial(np.zeros((3, 3, 3))),
-                                 Polynomial.from_terms({(2, 0, 0): 1, (0, 2, 0): 1, (0, 0, 2): 1, (0, 0, 0): -1}) ** 2,
-                                 Polynomial.from_terms({(0, 0, 0): 1.0}, order=2)])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        Polynomial(np.zeros((3, 3, 3))),
+        Polynomial.from_terms({(2, 0, 0): 1, (0, 2, 0): 1, (0, 0, 2): 1, (0, 0, 0): -1}) ** 2,
+        Polynomial.from_terms({(0, 0, 0): 1.0}, order=2),
+    ],
+)
 def test_degenerate_operand_gives_a_valid_mesh_and_a_message(bad):
     m = run(CSG("union", [sphere(), Poly(bad, "poly")]), square_free=False, refine="off")
     check_solid(m, genus=0, volume=SPHERE, rtol=5e-3)
@@ -276,8 +284,10 @@ def test_infinite_shape_without_bounds_is_an_error():
         polyprims.mesh(plane((0, 1, 0), 0))
 
 
-@pytest.mark.parametrize("bounds, match", [(((0, 0, 0), (1, 1)), "bounds"), (((0, 0, 0), (1, 0, 1)), "x0 < x1"),
-                                           (((0, 0, 0), (np.inf, 1, 1)), "finite")])
+@pytest.mark.parametrize(
+    "bounds, match",
+    [(((0, 0, 0), (1, 1)), "bounds"), (((0, 0, 0), (1, 0, 1)), "x0 < x1"), (((0, 0, 0), (np.inf, 1, 1)), "finite")],
+)
 def test_bad_bounds_are_reported(bounds, match):
     with pytest.raises(PolyprimsError, match=match):
         polyprims.mesh(CSG("union", [sphere()]), bounds=bounds)

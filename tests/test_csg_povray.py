@@ -33,12 +33,12 @@ OWN = {
     "Shell": "intersection { sphere { 0, 1.5 } sphere { 0, 1 inverse } }",
     "Ground_Dent": "difference { plane { y, 0.2 } sphere { <0, 0.5, 0>, 1 } }",
     "Nested": "difference { union { sphere { 0, 1 } torus { 1.2, 0.3 } scale <1, 0.6, 1> } "
-              "box { <-2, -0.1, -0.3>, <2, 0.1, 0.3> } rotate <20, 10, 5> translate <0.1, 0.2, 0> }",
+    "box { <-2, -0.1, -0.3>, <2, 0.1, 0.3> } rotate <20, 10, 5> translate <0.1, 0.2, 0> }",
     "Merge_Inverse": "intersection { merge { sphere { <-0.5, 0, 0>, 0.8 } sphere { <0.5, 0, 0>, 0.8 } inverse } "
-                     "sphere { 0, 1.8 } }",
+    "sphere { 0, 1.8 } }",
     "Poly_Csg": "difference { quartic { <%s> sturm rotate <90, 0, 0> } "
-                "quadric { <1, 1, 1>, <0, 0, 0>, <0, 0, 0>, -0.8 } translate <0, 0, 0.3> }"
-                % ", ".join(repr(v) for v in torus(1.0, 0.4).polynomial.to_pov_vector()),
+    "quadric { <1, 1, 1>, <0, 0, 0>, <0, 0, 0>, -0.8 } translate <0, 0, 0.3> }"
+    % ", ".join(repr(v) for v in torus(1.0, 0.4).polynomial.to_pov_vector()),
 }
 FROM_FILE = ["Diff_Many", "Nested_Inverse", "Intersection_3"]
 
@@ -50,7 +50,8 @@ def leaves_with_clips(shape):
 
 def near_any_surface(shape, points, distance):
     """Points within ``distance`` of a leaf surface: a sign change of the leaf's value at one of 26 probes
-    at that distance, or ``|f| / |grad f| < distance``."""
+    at that distance, or ``|f| / |grad f| < distance``.
+    """
     probes = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if i or j or k], float)
     probes *= distance / np.linalg.norm(probes, axis=1)[:, None]
     near = np.zeros(len(points), dtype=bool)
@@ -105,8 +106,10 @@ def test_mesh_containment_matches_povray_inside(scenes, name):
     assert 0 < ref.sum() < len(ref), "the points must fall both inside and outside"
     ours = parity_inside(mesh, points[keep])
     bad = np.flatnonzero(ours != ref)
-    assert bad.size == 0, (f"{name}: {bad.size} of {keep.sum()} points disagree with POV-Ray, first at "
-                           f"{points[keep][bad[0]]} (POV-Ray says inside={ref[bad[0]]})")
+    assert bad.size == 0, (
+        f"{name}: {bad.size} of {keep.sum()} points disagree with POV-Ray, first at "
+        f"{points[keep][bad[0]]} (POV-Ray says inside={ref[bad[0]]})"
+    )
 
 
 @pytest.mark.parametrize("name", ["Clipped_Torus", "Clipped_Bounded"])
@@ -126,10 +129,14 @@ def test_clipped_surface_separates_povray_inside_from_outside(scenes, name):
     clips = [leaf for c in shape.clipped_by for leaf in leaves_with_clips(c)]
     probes = np.concatenate([centre + 0.5 * step * fn, centre - 0.5 * step * fn])
     interior = ~near_any_surface(CSG("union", clips), probes, 1.5 * step)
-    pick = np.flatnonzero(interior[:len(centre)] & interior[len(centre):])
+    pick = np.flatnonzero(interior[: len(centre)] & interior[len(centre) :])
     pick = pick[np.random.default_rng(3).permutation(len(pick))[:300]]
     assert len(pick) > 50
-    ref = povray_inside(f"object {{ {name} }}", np.concatenate([probes[pick], probes[len(centre) + pick]]),
-                        include_path=[DATA], prelude=prelude)
-    outside, inside = ref[:len(pick)], ref[len(pick):]
+    ref = povray_inside(
+        f"object {{ {name} }}",
+        np.concatenate([probes[pick], probes[len(centre) + pick]]),
+        include_path=[DATA],
+        prelude=prelude,
+    )
+    outside, inside = ref[: len(pick)], ref[len(pick) :]
     assert not outside.any() and inside.all(), f"{name}: {np.sum(outside) + np.sum(~inside)} probes on the wrong side"

@@ -58,8 +58,7 @@ def test_showcase_inside_agrees_with_povray():
         points.append(rng.uniform(lo - pad, hi + pad, size=(400, 3)))
         owners.append(k)
     pts = np.concatenate(points)
-    theirs = povray_inside(statements, pts, include_path=[str(ROOT / "examples")],
-                           prelude='#include "showcase.pov"')
+    theirs = povray_inside(statements, pts, include_path=[str(ROOT / "examples")], prelude='#include "showcase.pov"')
     for k, shape in enumerate(scene.objects):
         ours = shape.inside(pts)
         mismatch = np.flatnonzero(ours != theirs[k])

@@ -27,8 +27,11 @@ def bfs_labels(n, edges):
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.integers(1, 60).flatmap(lambda n: st.tuples(
-    st.just(n), st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=90))))
+@given(
+    st.integers(1, 60).flatmap(
+        lambda n: st.tuples(st.just(n), st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=90))
+    )
+)
 def test_matches_breadth_first_search(case):
     n, edges = case
     count, labels = connected_components(n, np.array(edges, dtype=np.int64).reshape(-1, 2))

@@ -21,7 +21,7 @@ def test_sphere_volume_area_converge_and_vertices_exact():
         m = mesh_leaf(p, box(1.3), res)
         check_valid(m)
         assert m.components() == 1 and m.genus() == 0 and m.euler() == 2
-        assert np.all(m.face_source == 0)          # the sphere does not touch the box
+        assert np.all(m.face_source == 0)  # the sphere does not touch the box
         ball, sphere_area = 4 / 3 * math.pi, 4 * math.pi
         errs.append((abs(m.volume() - ball) / ball, abs(m.area() - sphere_area) / sphere_area))
         assert surface_error(p, m) <= 1e-12
@@ -39,21 +39,22 @@ def test_torus_volume_area_genus():
     m = mesh_leaf(torus(big, small), box(1.5), 101)
     check_valid(m)
     assert m.components() == 1 and m.genus() == 1 and m.euler() == 0
-    assert m.volume() == pytest.approx(2 * math.pi ** 2 * big * small ** 2, rel=3e-3)
-    assert m.area() == pytest.approx(4 * math.pi ** 2 * big * small, rel=3e-3)
+    assert m.volume() == pytest.approx(2 * math.pi**2 * big * small**2, rel=3e-3)
+    assert m.area() == pytest.approx(4 * math.pi**2 * big * small, rel=3e-3)
     assert m.stats["max_vertex_error"] <= 1e-12
     assert m.to_manifold().genus() == 1
 
 
-@pytest.mark.parametrize("shift,scale", [((100.0, 0.0, 0.0), 1.0), ((0.0, 0.0, 0.0), 1000.0),
-                                         ((3.0, -2.0, 7.0), 0.001)])
+@pytest.mark.parametrize(
+    "shift,scale", [((100.0, 0.0, 0.0), 1.0), ((0.0, 0.0, 0.0), 1000.0), ((3.0, -2.0, 7.0), 0.001)]
+)
 def test_moved_and_scaled_torus_stays_exact(shift, scale):
     poly = Poly(torus(1.0, 0.3)).scaled((scale, scale, scale)).translated(shift)
     c, h = np.array(shift), 1.4 * scale
     m = mesh_leaf(poly, (tuple(c - h), tuple(c + h)), 61)
     check_valid(m)
     assert m.components() == 1 and m.genus() == 1
-    assert m.volume() == pytest.approx(2 * math.pi ** 2 * 0.09 * scale ** 3, rel=2e-2)
+    assert m.volume() == pytest.approx(2 * math.pi**2 * 0.09 * scale**3, rel=2e-2)
     assert m.stats["max_vertex_error"] <= 1e-12 * scale
     assert m.sources == [poly]
 
@@ -62,7 +63,7 @@ def test_box_cuts_the_sphere_with_exact_caps():
     bounds = ((-0.5, -2.0, -2.0), (0.5, 2.0, 2.0))
     m = mesh_leaf(sphere(), bounds, 81)
     check_valid(m)
-    exact = math.pi * (1.0 - 1.0 / 12.0)        # slab |x| <= 0.5 of the unit ball
+    exact = math.pi * (1.0 - 1.0 / 12.0)  # slab |x| <= 0.5 of the unit ball
     assert m.volume() == pytest.approx(exact, rel=5e-3)
     caps = m.faces[m.face_source < 0]
     assert len(caps) > 0
@@ -77,7 +78,7 @@ def test_inverse_is_the_complement_in_the_box():
     outside = Poly(sphere()).inverted()
     m = mesh_leaf(outside, box(1.5), 61)
     check_valid(m)
-    assert m.components() == 2 and m.euler() == 4     # the box shell and the spherical hole
+    assert m.components() == 2 and m.euler() == 4  # the box shell and the spherical hole
     assert m.volume() == pytest.approx(27.0 - 4 / 3 * math.pi, rel=2e-3)
     # normals of the sphere surface point into the hole (out of the solid)
     on_sphere = np.abs(np.linalg.norm(m.vertices, axis=1) - 1.0) < 1e-9
@@ -91,7 +92,7 @@ def test_normals_are_outward_gradients():
 
 
 def test_plane_through_nodes_is_exact_and_valid():
-    p = tight(X - ONE * 0.5)            # x = 0.5 is a node plane at 41 nodes on [-1, 1]
+    p = tight(X - ONE * 0.5)  # x = 0.5 is a node plane at 41 nodes on [-1, 1]
     m = mesh_leaf(p, box(1.0), 41)
     check_valid(m)
     assert m.volume() == pytest.approx(1.5 * 4.0, rel=1e-12)
@@ -110,7 +111,7 @@ def test_sphere_through_grid_nodes():
 
 def test_squared_sphere_shows_its_surface():
     p = tight(sphere() ** 2)
-    assert np.all(p.evaluate(np.random.default_rng(0).uniform(-1.3, 1.3, (1000, 3))) >= 0)   # no inside at all
+    assert np.all(p.evaluate(np.random.default_rng(0).uniform(-1.3, 1.3, (1000, 3))) >= 0)  # no inside at all
     m = mesh_leaf(p, box(1.3), 41)
     check_valid(m)
     assert m.stats["square_free"] and "square-free" in m.stats["square_free"]
@@ -188,7 +189,7 @@ def test_memory_budget_refuses_before_allocating():
     need = estimate_bytes((2001, 2001, 2001))
     with pytest.raises(PolyprimsError, match=r"resolution 2001 needs about .* GiB .* max_bytes=1\.00 GiB"):
         mesh_leaf(sphere(), box(1), 2001, max_bytes=1 << 30)
-    assert need > 8 * 2001 ** 3 * 0.5
+    assert need > 8 * 2001**3 * 0.5
 
 
 def test_mesh_files_and_manifold_round_trip(tmp_path):
@@ -213,8 +214,22 @@ def test_mesh_files_and_manifold_round_trip(tmp_path):
 
 def test_mesh_measures_on_a_cube():
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
-    f = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
-                  [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
+    f = np.array(
+        [
+            [0, 2, 1],
+            [0, 3, 2],
+            [4, 5, 6],
+            [4, 6, 7],
+            [0, 1, 5],
+            [0, 5, 4],
+            [1, 2, 6],
+            [1, 6, 5],
+            [2, 3, 7],
+            [2, 7, 6],
+            [3, 0, 4],
+            [3, 4, 7],
+        ]
+    )
     m = Mesh(v * 2 + 100.0, f)
     assert m.volume() == pytest.approx(8.0, rel=1e-12)
     assert m.area() == pytest.approx(24.0, rel=1e-12)

@@ -16,12 +16,12 @@ def check_valid(m):
 
 
 def chebyshev7(t):
-    return t ** 7 * 64.0 - t ** 5 * 112.0 + t ** 3 * 56.0 - t * 7.0
+    return t**7 * 64.0 - t**5 * 112.0 + t**3 * 56.0 - t * 7.0
 
 
 def two_spheres(gap):
     c = 1.0 + gap / 2
-    return tight(((X - ONE * c) ** 2 + Y ** 2 + Z ** 2 - ONE) * ((X + ONE * c) ** 2 + Y ** 2 + Z ** 2 - ONE))
+    return tight(((X - ONE * c) ** 2 + Y**2 + Z**2 - ONE) * ((X + ONE * c) ** 2 + Y**2 + Z**2 - ONE))
 
 
 CASES = {
@@ -31,9 +31,9 @@ CASES = {
     "clebsch": (presets.get("CLEBSCH").polynomial, presets.get("CLEBSCH").bounds, (1, 3)),
     "roman": (presets.get("ROMAN").polynomial, presets.get("ROMAN").bounds, None),
     "chmutov7": (tight(chebyshev7(X) + chebyshev7(Y) + chebyshev7(Z) + ONE), ((-1.1,) * 3, (1.1,) * 3), None),
-    "whitney": (tight(X ** 2 - Y ** 2 * Z), ((-1.0,) * 3, (1.0,) * 3), None),
+    "whitney": (tight(X**2 - Y**2 * Z), ((-1.0,) * 3, (1.0,) * 3), None),
     "heart": (presets.get("HEART").polynomial, presets.get("HEART").bounds, (1, 0)),
-    "squared_sphere": (tight((X ** 2 + Y ** 2 + Z ** 2 - ONE) ** 2), ((-1.3,) * 3, (1.3,) * 3), (1, 0)),
+    "squared_sphere": (tight((X**2 + Y**2 + Z**2 - ONE) ** 2), ((-1.3,) * 3, (1.3,) * 3), (1, 0)),
 }
 
 
@@ -66,8 +66,9 @@ def test_weld_nudges_apart_what_would_pinch():
 
     # Two closed tetrahedra whose apexes (vertices 0 and 4) sit on the same grid node (key 0).
     tet = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
-    verts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1],
-                      [0, 0, 0], [-1, 0, 0], [0, -1, 0], [0, 0, -1]], dtype=float)
+    verts = np.array(
+        [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0], [-1, 0, 0], [0, -1, 0], [0, 0, -1]], dtype=float
+    )
     faces = np.concatenate([tet, tet + 4])
     keys = np.array([0, 11, 12, 13, 0, 15, 16, 17])
     nudge = np.zeros((8, 3))
@@ -82,7 +83,7 @@ def test_weld_nudges_apart_what_would_pinch():
 
 def test_thin_torus_auto_refines_to_one_part_of_genus_one():
     poly = torus(1.0, 0.01)
-    bounds = ((-1.05, -0.05, -1.05), (1.05, 0.05, 1.05))   # step 0.05 at 43 nodes
+    bounds = ((-1.05, -0.05, -1.05), (1.05, 0.05, 1.05))  # step 0.05 at 43 nodes
     coarse = mesh_leaf(poly, bounds, 43, refine="off")
     assert coarse.stats["hidden_detached"] > 0
     assert any("detached" in w for w in coarse.stats["warnings"])
@@ -116,7 +117,7 @@ def test_two_spheres_a_hair_apart():
 
 def test_two_spheres_a_hair_apart_separate_in_auto_mode():
     poly = two_spheres(1e-3)
-    bounds = ((-2.1, -1.1, -1.1), (2.13, 1.1, 1.1))       # no node plane in the gap
+    bounds = ((-2.1, -1.1, -1.1), (2.13, 1.1, 1.1))  # no node plane in the gap
     # Doubling the whole grid until the gap is resolved fits the default budget ...
     m = mesh_leaf(poly, bounds, 43)
     check_valid(m)
@@ -127,12 +128,12 @@ def test_two_spheres_a_hair_apart_separate_in_auto_mode():
     check_valid(m)
     assert (m.components(), m.genus(), m.stats["hidden_detached"]) == (2, 0, 0)
     assert any("refined locally" in w for w in m.stats["warnings"])
-    assert m.stats["max_vertex_error"] <= 1e-12              # seam vertices too
+    assert m.stats["max_vertex_error"] <= 1e-12  # seam vertices too
     assert m.volume() == pytest.approx(2 * 4 / 3 * np.pi, rel=5e-3)
 
 
 def test_surface_on_a_box_face_and_tangent_to_node_planes():
-    full = mesh_leaf(tight(X - ONE), ((-1.0,) * 3, (1.0,) * 3), 21)    # x = 1 is the box face
+    full = mesh_leaf(tight(X - ONE), ((-1.0,) * 3, (1.0,) * 3), 21)  # x = 1 is the box face
     check_valid(full)
     assert full.volume() == pytest.approx(8.0, rel=1e-12)
     # y = ±0.3 node planes are tangent to this torus along whole circles

@@ -47,8 +47,7 @@ def test_validator_rejects_a_broken_manifest(blender_ext, tmp_path):
     text = (ROOT / "blender_manifest.toml").read_text().replace('id = "polyprims"', 'id = "poly-prims"')
     (tmp_path / "blender_manifest.toml").write_text(text)
     (tmp_path / "__init__.py").write_text("")
-    proc = subprocess.run([sys.executable, str(blender_ext), "validate", str(tmp_path)], capture_output=True,
-                          text=True)
+    proc = subprocess.run([sys.executable, str(blender_ext), "validate", str(tmp_path)], capture_output=True, text=True)
     assert proc.returncode != 0
     assert 'key "id" invalid' in proc.stdout + proc.stderr
 
@@ -61,16 +60,19 @@ def test_build_copy_of_manifest_lists_wheels(tmp_path, blender_ext):
     manifest = tomllib.loads((tmp_path / "blender_manifest.toml").read_text())
     assert manifest["wheels"] == wheels
     assert manifest["id"] == "polyprims" and "files" in manifest["permissions"]
-    proc = subprocess.run([sys.executable, str(blender_ext), "validate", str(tmp_path)], capture_output=True,
-                          text=True)
+    proc = subprocess.run([sys.executable, str(blender_ext), "validate", str(tmp_path)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
 def test_wheel_selection_drops_numpy_and_duplicate_pure_wheels(tmp_path):
     tool = load_build_tool()
-    names = ["numpy-1.26.4-cp311-cp311-win_amd64.whl", "networkx-3.6.1-py3-none-any.whl",
-             "networkx-3.7-py3-none-any.whl", "scipy-1.17.1-cp311-cp311-win_amd64.whl",
-             "scipy-1.17.1-cp313-cp313-win_amd64.whl"]
+    names = [
+        "numpy-1.26.4-cp311-cp311-win_amd64.whl",
+        "networkx-3.6.1-py3-none-any.whl",
+        "networkx-3.7-py3-none-any.whl",
+        "scipy-1.17.1-cp311-cp311-win_amd64.whl",
+        "scipy-1.17.1-cp313-cp313-win_amd64.whl",
+    ]
     dest = tmp_path / f"full-cp311-{'windows-x64'}"
     dest.mkdir()
     for name in names:
@@ -79,14 +81,24 @@ def test_wheel_selection_drops_numpy_and_duplicate_pure_wheels(tmp_path):
     found = tool.download_wheels("windows-x64", "3.11", cache=tmp_path, minimal=False)
     assert [w.name for w in found if w.name.startswith("numpy")] == []
     kept = [w.name for w in tool.deduplicate_pure(found)]
-    assert kept == ["networkx-3.7-py3-none-any.whl", "scipy-1.17.1-cp311-cp311-win_amd64.whl",
-                    "scipy-1.17.1-cp313-cp313-win_amd64.whl"]
+    assert kept == [
+        "networkx-3.7-py3-none-any.whl",
+        "scipy-1.17.1-cp311-cp311-win_amd64.whl",
+        "scipy-1.17.1-cp313-cp313-win_amd64.whl",
+    ]
     # An abi3 wheel (cp310 on) serves both Pythons: pip's cp313-specific pick of the same release goes.
-    flint = [tmp_path / n for n in ["python_flint-0.9.0-cp310-abi3-win_amd64.whl",
-                                    "python_flint-0.9.0-cp313-cp313-win_amd64.whl",
-                                    "scipy-1.17.1-cp313-cp313-win_amd64.whl"]]
+    flint = [
+        tmp_path / n
+        for n in [
+            "python_flint-0.9.0-cp310-abi3-win_amd64.whl",
+            "python_flint-0.9.0-cp313-cp313-win_amd64.whl",
+            "scipy-1.17.1-cp313-cp313-win_amd64.whl",
+        ]
+    ]
     assert [w.name for w in tool.drop_covered_by_abi3(flint, pythons=["3.11", "3.13"])] == [
-        "python_flint-0.9.0-cp310-abi3-win_amd64.whl", "scipy-1.17.1-cp313-cp313-win_amd64.whl"]
+        "python_flint-0.9.0-cp310-abi3-win_amd64.whl",
+        "scipy-1.17.1-cp313-cp313-win_amd64.whl",
+    ]
     # ... but not when the abi3 wheel starts after the oldest Python.
     late = [tmp_path / "x-1.0-cp312-abi3-win_amd64.whl", tmp_path / "x-1.0-cp311-cp311-win_amd64.whl"]
     assert len(tool.drop_covered_by_abi3(late, pythons=["3.11", "3.13"])) == 2
@@ -98,8 +110,13 @@ def test_wheel_selection_drops_numpy_and_duplicate_pure_wheels(tmp_path):
 def test_extension_zip_contents(extension_zip):
     with zipfile.ZipFile(extension_zip) as zf:
         names = zf.namelist()
-    for required in ["blender_manifest.toml", "__init__.py", "polyprims/__init__.py", "operators/__init__.py",
-                     "LICENSE"]:
+    for required in [
+        "blender_manifest.toml",
+        "__init__.py",
+        "polyprims/__init__.py",
+        "operators/__init__.py",
+        "LICENSE",
+    ]:
         assert required in names
     for name in names:
         top = name.split("/")[0]
@@ -155,7 +172,8 @@ def test_register_unregister_twice_as_a_plain_package(tmp_path):
     # The repository root imported under an arbitrary package name, with the root itself off sys.path:
     # any absolute `import polyprims` / `import operators` inside the add-on would fail here.
     (tmp_path / "pp_addon_under_test").symlink_to(ROOT, target_is_directory=True)
-    run_bpy(f"""
+    run_bpy(
+        f"""
         import os, sys
         ROOT = {str(ROOT)!r}
         sys.path[:] = [p for p in sys.path if os.path.realpath(p or os.getcwd()) != os.path.realpath(ROOT)]
@@ -168,7 +186,9 @@ def test_register_unregister_twice_as_a_plain_package(tmp_path):
         assert "polyprims" not in sys.modules and "operators" not in sys.modules, "absolute imports used"
         assert "pp_addon_under_test.operators" in sys.modules
         print("ok")
-        """, user_resources=tmp_path / "blender_user")
+        """,
+        user_resources=tmp_path / "blender_user",
+    )
 
 
 @needs_bpy
@@ -268,9 +288,20 @@ def test_linux_zip_with_bundled_wheels_installs_and_works_alone(installed_extens
     # The Linux zip exactly as `make extension` builds it (both Pythons; the wheels are cached in build/wheels).
     # Inside Blender, every bundled package must come from the zip's own wheels, and the packages the zip
     # leaves out must not be needed.
-    proc = subprocess.run([sys.executable, str(ROOT / "tools" / "build_extension.py"), "--platforms", "linux-x64",
-                           "--output-dir", str(tmp_path / "dist"),
-                           "--staging", str(tmp_path / "stage")], capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "tools" / "build_extension.py"),
+            "--platforms",
+            "linux-x64",
+            "--output-dir",
+            str(tmp_path / "dist"),
+            "--staging",
+            str(tmp_path / "stage"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     if proc.returncode != 0 and "pip download" in proc.stdout + proc.stderr and "HTTP" in proc.stderr:
         pytest.skip(f"could not download wheels: {proc.stderr[-400:]}")
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -302,7 +333,8 @@ def test_linux_zip_with_bundled_wheels_installs_and_works_alone(installed_extens
 
         sys.meta_path.insert(0, OnlyFromTheExtension())
         """)
-    result = installed_extension(textwrap.dedent("""
+    result = installed_extension(
+        textwrap.dedent("""
         import importlib
         import numpy as np
         import skimage, manifold3d
@@ -316,7 +348,11 @@ def test_linux_zip_with_bundled_wheels_installs_and_works_alone(installed_extens
             sphere = core.Poly.from_terms({(2, 0, 0): 1.0, (0, 2, 0): 1.0, (0, 0, 2): 1.0, (0, 0, 0): -1.0})
             print("meshed", len(core.mesh(sphere, bounds=((-2, -2, -2), (2, 2, 2)), resolution=16).faces))
         print("ok", skimage.__version__)
-        """) + OPERATOR_CHECKS, zip_path=zip_path, before=finder)
+        """)
+        + OPERATOR_CHECKS,
+        zip_path=zip_path,
+        before=finder,
+    )
     assert "ok" in result.stdout and "operators ok" in result.stdout
 
 
@@ -324,8 +360,9 @@ def test_linux_zip_with_bundled_wheels_installs_and_works_alone(installed_extens
 
 
 def _venv_sh(*args, cwd):
-    return subprocess.run(["bash", str(ROOT / "tools" / "venv.sh"), *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd, timeout=300)
+    return subprocess.run(
+        ["bash", str(ROOT / "tools" / "venv.sh"), *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=300
+    )
 
 
 def test_venv_script_reports_a_missing_interpreter(tmp_path):
@@ -347,7 +384,7 @@ def test_venv_script_creates_reuses_and_refreshes_on_a_requirements_change(tmp_p
     assert first.stdout.strip().splitlines()[-1] == f"{venv}/bin/python"
     assert "creating" in first.stderr and "installing" in first.stderr
     again = _venv_sh(venv, req, version, base, cwd=tmp_path)
-    assert again.returncode == 0 and again.stderr == "", again.stderr      # up to date: nothing to do
+    assert again.returncode == 0 and again.stderr == "", again.stderr  # up to date: nothing to do
     req.write_text("# changed\n")
     changed = _venv_sh(venv, req, version, base, cwd=tmp_path)
     assert changed.returncode == 0, changed.stderr

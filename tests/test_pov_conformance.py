@@ -22,13 +22,35 @@ DATA = Path(__file__).parent / "data" / "pov"
 OWN_SCENES = ["transforms", "csg", "macros_loops", "primitives"]
 SAMPLES = Path("/usr/share/doc/povray/examples")
 POV_INCLUDE = Path("/usr/share/povray-3.7/include")
-SHAPESQ = ["Bicorn", "Crossed_Trough", "Cubic_Cylinder", "Cubic_Saddle_1", "Devils_Curve", "Folium", "Glob_5",
-           "Twin_Glob", "Helix", "Helix_1", "Hyperbolic_Torus_40_12", "Lemniscate", "Quartic_Loop_1",
-           "Monkey_Saddle", "Parabolic_Torus_40_12", "Piriform", "Quartic_Paraboloid", "Quartic_Cylinder",
-           "Steiner_Surface", "Torus_40_12", "Witch_Hat", "Sinsurf"]
+SHAPESQ = [
+    "Bicorn",
+    "Crossed_Trough",
+    "Cubic_Cylinder",
+    "Cubic_Saddle_1",
+    "Devils_Curve",
+    "Folium",
+    "Glob_5",
+    "Twin_Glob",
+    "Helix",
+    "Helix_1",
+    "Hyperbolic_Torus_40_12",
+    "Lemniscate",
+    "Quartic_Loop_1",
+    "Monkey_Saddle",
+    "Parabolic_Torus_40_12",
+    "Piriform",
+    "Quartic_Paraboloid",
+    "Quartic_Cylinder",
+    "Steiner_Surface",
+    "Torus_40_12",
+    "Witch_Hat",
+    "Sinsurf",
+]
 SHAPESQ_PRELUDE = '#include "shapes.inc"\n#include "shapesq.inc"\n'
-needs_includes = pytest.mark.skipif(not (POV_INCLUDE / "shapesq.inc").exists(),
-                                    reason="POV-Ray's include files (shapes.inc, shapesq.inc) are not installed")
+needs_includes = pytest.mark.skipif(
+    not (POV_INCLUDE / "shapesq.inc").exists(),
+    reason="POV-Ray's include files (shapes.inc, shapesq.inc) are not installed",
+)
 
 
 def sample_files():
@@ -76,6 +98,7 @@ def compare_with_povray(shapes, sdl_objects, points, **oracle):
 
 # -- loading the sample distribution ------------------------------------------------------------------
 
+
 @pytest.mark.skipif(not sample_files(), reason="POV-Ray's sample scenes (Debian povray-examples) are not installed")
 @pytest.mark.parametrize("path", sample_files(), ids=os.path.basename)
 def test_sample_scene_loads(path):
@@ -109,14 +132,16 @@ def test_all_22_shapesq_shapes_load():
 
 # -- agreement with POV-Ray's inside() ---------------------------------------------------------------
 
+
 def top_level_object_texts(path):
     """Source text of each top-level object statement of a scene file (found with our own tokenizer)."""
     from polyprims.pov.lexer import tokenize
     from polyprims.pov.objects import MODELLED_OBJECTS, SKIPPED_OBJECTS
 
     text = Path(path).read_text(encoding="utf-8", errors="replace")
-    starts = np.concatenate([[0], np.flatnonzero(np.frombuffer(text.encode("utf-32-le"), dtype=np.uint32)
-                                                  == ord("\n")) + 1])
+    starts = np.concatenate(
+        [[0], np.flatnonzero(np.frombuffer(text.encode("utf-32-le"), dtype=np.uint32) == ord("\n")) + 1]
+    )
     offset = lambda tok: int(starts[tok.line - 1]) + tok.col - 1  # noqa: E731
     toks = tokenize(text, str(path))
     spans, depth, i = [], 0, 0
@@ -126,8 +151,14 @@ def top_level_object_texts(path):
             depth += 1
         elif t.is_sym("}"):
             depth -= 1
-        elif (depth == 0 and t.kind == "identifier" and t.value in MODELLED_OBJECTS | SKIPPED_OBJECTS
-              and i + 1 < len(toks) and toks[i + 1].is_sym("{") and not (i and toks[i - 1].is_sym("="))):
+        elif (
+            depth == 0
+            and t.kind == "identifier"
+            and t.value in MODELLED_OBJECTS | SKIPPED_OBJECTS
+            and i + 1 < len(toks)
+            and toks[i + 1].is_sym("{")
+            and not (i and toks[i - 1].is_sym("="))
+        ):
             level, j = 0, i + 1
             while True:
                 level += toks[j].is_sym("{") - toks[j].is_sym("}")
@@ -135,7 +166,7 @@ def top_level_object_texts(path):
                     break
                 j += 1
             if t.value not in SKIPPED_OBJECTS:
-                spans.append(text[offset(t):offset(toks[j]) + 1])
+                spans.append(text[offset(t) : offset(toks[j]) + 1])
             i = j
         i += 1
     return spans
@@ -166,8 +197,9 @@ def test_sample_scene_objects_match_povray():
                 pad = 0.1 * (hi - lo) + 1e-3
                 chunks.append(rng.uniform(lo - pad, hi + pad, (150, 3)))
     pts = np.vstack(chunks)
-    theirs = povray_inside(texts, pts, include_path=sorted({str(Path(p).parent) for p in SCENE_SAMPLES}),
-                           object_preludes=preludes)
+    theirs = povray_inside(
+        texts, pts, include_path=sorted({str(Path(p).parent) for p in SCENE_SAMPLES}), object_preludes=preludes
+    )
     for shape, ref, label in zip(shapes, theirs, labels):
         keep = ~near_surface(shape, pts)
         bad = np.flatnonzero((shape.inside(pts) != ref) & keep)
@@ -196,12 +228,14 @@ def test_own_scenes_inside_matches_povray(name):
     rng = np.random.default_rng(len(name))
     pts = np.vstack([rng.uniform(-2.5, 2.5, (2500, 3)), rng.normal(0, 0.8, (1500, 3))])
     shapes = [scene.declared[n] for n in names]
-    checked = compare_with_povray(shapes, [f"object {{ {n} }}" for n in names], pts, include_path=[DATA],
-                                  prelude=f'#include "{name}.pov"\n')
+    checked = compare_with_povray(
+        shapes, [f"object {{ {n} }}" for n in names], pts, include_path=[DATA], prelude=f'#include "{name}.pov"\n'
+    )
     assert min(checked) > 3000
 
 
 # -- dumps ------------------------------------------------------------------------------------------------
+
 
 def assert_same_tree(a, b):
     assert type(a) is type(b)
@@ -251,8 +285,9 @@ def test_povray_reads_dumps_with_the_same_inside():
     dumped = [polyprims.dumps(scene.declared[n]).split("\n", 3)[3] for n in names]
     rng = np.random.default_rng(5)
     pts = rng.uniform(-2.5, 2.5, (3000, 3))
-    originals = povray_inside([f"object {{ {n} }}" for n in names], pts, include_path=[DATA],
-                              prelude='#include "csg.pov"\n')
+    originals = povray_inside(
+        [f"object {{ {n} }}" for n in names], pts, include_path=[DATA], prelude='#include "csg.pov"\n'
+    )
     again = povray_inside(dumped, pts)
     for n, a, b in zip(names, originals, again):
         keep = ~near_surface(scene.declared[n], pts)
@@ -260,18 +295,22 @@ def test_povray_reads_dumps_with_the_same_inside():
 
 
 @needs_povray
-@pytest.mark.parametrize("name, include, scale", [("Torus_40_12", SHAPESQ_PRELUDE, 0.05),
-                                                  ("Diff_Many", '#include "csg.pov"\n', 1.0)])
+@pytest.mark.parametrize(
+    "name, include, scale", [("Torus_40_12", SHAPESQ_PRELUDE, 0.05), ("Diff_Many", '#include "csg.pov"\n', 1.0)]
+)
 def test_povray_renders_dumps_like_the_original(name, include, scale):
     if "shapesq" in include and not (POV_INCLUDE / "shapesq.inc").exists():
         pytest.skip("shapesq.inc is not installed")
     scene = polyprims.loads(include, include_path=[DATA])
     dumped = polyprims.dumps(scene.declared[name]).split("\n", 3)[3]
-    stage = ("camera { location <0, 3, -6> look_at 0 angle 50 }\n"
-             "light_source { <5, 10, -10> rgb 1 }\nbackground { rgb <0, 0, 0.3> }\n")
+    stage = (
+        "camera { location <0, 3, -6> look_at 0 angle 50 }\n"
+        "light_source { <5, 10, -10> rgb 1 }\nbackground { rgb <0, 0, 0.3> }\n"
+    )
     mods = f"scale {scale} rotate <20, 30, 0> pigment {{ rgb 1 }}"
-    original = povray_render(f"#version 3.7;\n{include}{stage}object {{ {name} {mods} }}\n", 48, 36,
-                             include_path=[DATA])
+    original = povray_render(
+        f"#version 3.7;\n{include}{stage}object {{ {name} {mods} }}\n", 48, 36, include_path=[DATA]
+    )
     copy = povray_render(f"#version 3.7;\n{stage}object {{ {dumped} {mods} }}\n", 48, 36)
     assert original.std() > 5, "the object must be visible"
     same = np.all(original == copy, axis=2).mean()
@@ -286,6 +325,7 @@ def _coefficient_list(rng, count, constant):
 
 def random_object_sdl(rng, depth=0):
     """SDL text of a random object: a primitive or CSG, random transforms in random order, random inverse."""
+
     def vec(scale=1.0, lo=None):
         v = rng.uniform(-scale, scale, 3) if lo is None else rng.uniform(lo, scale, 3)
         return "<" + ", ".join(f"{c:.4f}" for c in v) + ">"

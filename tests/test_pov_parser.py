@@ -34,19 +34,28 @@ def error_of(text, **kw):
 
 # -- tokenizer --------------------------------------------------------------------------------------
 
+
 def test_tokens_positions_comments_and_strings():
     toks = tokenize('a /* x /* nested */ y */ 1.5e2 // c\n"q\\"\\n" <= .5', "f.pov")
     assert [(t.kind, t.value) for t in toks[:-1]] == [
-        ("identifier", "a"), ("number", 150.0), ("string", 'q"\n'), ("symbol", "<="), ("number", 0.5)]
+        ("identifier", "a"),
+        ("number", 150.0),
+        ("string", 'q"\n'),
+        ("symbol", "<="),
+        ("number", 0.5),
+    ]
     assert (toks[2].line, toks[2].col) == (2, 1)
     assert toks[-1].kind == "end of file"
 
 
-@pytest.mark.parametrize("text, where, words", [
-    ('"abc', (1, 1), "unterminated string"),
-    ("x /* never closed", (1, 3), "unterminated /* comment"),
-    ("sphere { 0, 1 } @", (1, 17), "unexpected character"),
-])
+@pytest.mark.parametrize(
+    "text, where, words",
+    [
+        ('"abc', (1, 1), "unterminated string"),
+        ("x /* never closed", (1, 3), "unterminated /* comment"),
+        ("sphere { 0, 1 } @", (1, 17), "unexpected character"),
+    ],
+)
 def test_tokenizer_errors(text, where, words):
     err = error_of(text)
     assert (err.line, err.col) == where and words in err.message
@@ -54,6 +63,7 @@ def test_tokenizer_errors(text, where, words):
 
 
 # -- expressions -----------------------------------------------------------------------------------
+
 
 def test_precedence_and_promotion():
     s = symbols("""
@@ -98,16 +108,34 @@ def test_functions_and_colours():
 
 
 EXPRESSIONS = [
-    "2 + 3 * 4 - -2", "-2 * -3 / 4", "<1, 2> + 1", "2 * <1, 2, 3> - <1, 1>", "(1 < 2) + (2 = 2) * 10",
-    "<1, 2, 3>.y + <4, 5, 6, 7, 8>.transmit", "vrotate(<1, 2, 3>, <30, 40, 50>)",
-    "vaxis_rotate(<1, 0.5, 0>, <1, 1, 1>, 70)", "vcross(<1, 2, 3>, <-1, 0.5, 2>)", "-x + 2 * y - z / 2",
+    "2 + 3 * 4 - -2",
+    "-2 * -3 / 4",
+    "<1, 2> + 1",
+    "2 * <1, 2, 3> - <1, 1>",
+    "(1 < 2) + (2 = 2) * 10",
+    "<1, 2, 3>.y + <4, 5, 6, 7, 8>.transmit",
+    "vrotate(<1, 2, 3>, <30, 40, 50>)",
+    "vaxis_rotate(<1, 0.5, 0>, <1, 1, 1>, 70)",
+    "vcross(<1, 2, 3>, <-1, 0.5, 2>)",
+    "-x + 2 * y - z / 2",
     "mod(-7.5, 2) + div(-7, 2)",
-    "(3 > 2 ? <1, 2, 3> : 0)", "int(-2.7) + floor(-2.7) + ceil(-2.7)", "t + u", "pow(2, 0.5) * sqrt(8)",
-    "select(0, 1, 2) + select(1, 4, 5, 6)", "<1, 2, 3, 4> * <2, 2>", "!(0) + !<0, 1, 0>",
+    "(3 > 2 ? <1, 2, 3> : 0)",
+    "int(-2.7) + floor(-2.7) + ceil(-2.7)",
+    "t + u",
+    "pow(2, 0.5) * sqrt(8)",
+    "select(0, 1, 2) + select(1, 4, 5, 6)",
+    "<1, 2, 3, 4> * <2, 2>",
+    "!(0) + !<0, 1, 0>",
 ]
 
-COLOURS = ["rgb <0.2, 0.3, 0.4> filter 0.5", "rgbft <0.1, 0.2, 0.3, 0.4, 0.5> * 2", "color red 0.5 blue 1",
-           "rgbt <0.1, 0.2, 0.3, 0.4>", "rgb 0.25", "colour rgbf <1, 0.5, 0, 0.25> green 0.75"]
+COLOURS = [
+    "rgb <0.2, 0.3, 0.4> filter 0.5",
+    "rgbft <0.1, 0.2, 0.3, 0.4, 0.5> * 2",
+    "color red 0.5 blue 1",
+    "rgbt <0.1, 0.2, 0.3, 0.4>",
+    "rgb 0.25",
+    "colour rgbf <1, 0.5, 0, 0.25> green 0.75",
+]
 
 
 @needs_povray
@@ -134,6 +162,7 @@ def test_expressions_match_povray():
 
 
 # -- directives --------------------------------------------------------------------------------------
+
 
 def test_conditionals_loops_switch_and_macros():
     s = symbols("""
@@ -180,18 +209,26 @@ def test_include_search_and_local_scope(tmp_path):
 
 
 def test_debug_warning_and_skipped_constructs():
-    scene = polyprims.loads('#debug "hello"\n#warning "careful"\ncamera { location <0, 0, -5> }\n'
-                            'light_source { <1, 1, 1> rgb 1 }\nblob { sphere { 0, 1, 1 } }\nsphere { 0, 1 }\n',
-                            filename="w.pov")
+    scene = polyprims.loads(
+        '#debug "hello"\n#warning "careful"\ncamera { location <0, 0, -5> }\n'
+        "light_source { <1, 1, 1> rgb 1 }\nblob { sphere { 0, 1, 1 } }\nsphere { 0, 1 }\n",
+        filename="w.pov",
+    )
     assert len(scene.objects) == 1
     text = "\n".join(scene.warnings)
-    for expected in ("w.pov:1:2: #debug: hello", "w.pov:2:2: #warning: careful", "w.pov:3:1: skipped camera",
-                     "w.pov:4:1: skipped light_source", "w.pov:5:1: skipped blob"):
+    for expected in (
+        "w.pov:1:2: #debug: hello",
+        "w.pov:2:2: #warning: careful",
+        "w.pov:3:1: skipped camera",
+        "w.pov:4:1: skipped light_source",
+        "w.pov:5:1: skipped blob",
+    ):
         assert expected in text
     assert len(scene.warnings) == 5
 
 
 # -- objects ---------------------------------------------------------------------------------------------
+
 
 def _inside(text, pts):
     scene = polyprims.loads(text)
@@ -204,18 +241,19 @@ def test_primitives_against_analytic_truth():
     p = rng.uniform(-2, 2, (5000, 3))
     x, y, z = p.T
     cases = {
-        "sphere { <0.5, 0, 0>, 1 }": (x - 0.5) ** 2 + y ** 2 + z ** 2 < 1,
+        "sphere { <0.5, 0, 0>, 1 }": (x - 0.5) ** 2 + y**2 + z**2 < 1,
         "box { <1, 1, 1>, <-1, -0.5, 0> }": (np.abs(x) < 1) & (y > -0.5) & (y < 1) & (z > 0) & (z < 1),
-        "torus { 1, 0.3 }": (np.hypot(x, z) - 1) ** 2 + y ** 2 < 0.09,
+        "torus { 1, 0.3 }": (np.hypot(x, z) - 1) ** 2 + y**2 < 0.09,
         "cylinder { <0, -1, 0>, <0, 1, 0>, 0.5 }": (x * x + z * z < 0.25) & (np.abs(y) < 1),
         "cylinder { <0, -1, 0>, <0, 1, 0>, 0.5 open }": (x * x + z * z < 0.25) & (np.abs(y) < 1),
         "cone { <0, 0, 0>, 1, <0, 0, 1>, 0 }": (np.hypot(x, y) < 1 - z) & (z > 0) & (z < 1),
         "plane { <0, 2, 0>, 0.5 }": y < 0.5,
         "quadric { <1, 1, 0>, <0, 0, 0>, <0, 0, 0>, -1 }": x * x + y * y < 1,
-        "polynomial { 4, xyz(4,0,0): 1, xyz(0,4,0): 1, xyz(0,0,4): 1, xyz(0,0,0): -1 }": x ** 4 + y ** 4 + z ** 4 < 1,
-        "sphere { 0, 1 scale <2, 1, 1> translate x rotate 90*y }": ((z + 1) / 2) ** 2 + y ** 2 + x ** 2 < 1,
-        "difference { sphere { 0, 1.5 } sphere { 0, 1 } box { 0, 2 } }":
-            (np.sum(p * p, axis=1) < 2.25) & (np.sum(p * p, axis=1) > 1) & ~np.all(p > 0, axis=1),
+        "polynomial { 4, xyz(4,0,0): 1, xyz(0,4,0): 1, xyz(0,0,4): 1, xyz(0,0,0): -1 }": x**4 + y**4 + z**4 < 1,
+        "sphere { 0, 1 scale <2, 1, 1> translate x rotate 90*y }": ((z + 1) / 2) ** 2 + y**2 + x**2 < 1,
+        "difference { sphere { 0, 1.5 } sphere { 0, 1 } box { 0, 2 } }": (np.sum(p * p, axis=1) < 2.25)
+        & (np.sum(p * p, axis=1) > 1)
+        & ~np.all(p > 0, axis=1),
         "sphere { 0, 1.5 clipped_by { plane { x, 0 } } }": (np.sum(p * p, axis=1) < 2.25) & (x < 0),
         "intersection { sphere { 0, 1.5 } plane { y, 0 inverse } }": (np.sum(p * p, axis=1) < 2.25) & (y > 0),
     }
@@ -242,31 +280,35 @@ def test_object_kinds_and_pov_values():
 
 # -- bad input ---------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("text, where, words", [
-    ("sphere { 0, 1", (1, 14), "missing '}'"),
-    ("union { sphere { 0, 1 } ", (1, 25), "missing '}'"),
-    ("sphere { 0, 1 } }", (1, 17), "expected an object"),
-    ("quartic { <1, 2, 3> }", (1, 11), "quartic needs 35 coefficients, found 3"),
-    ("poly { 1, <1, 2, 3, 4> }", (1, 8), "order of poly must be 2 to 35"),
-    ("poly { 36, <1> }", (1, 8), "order of poly must be 2 to 35"),
-    ("poly { 2.5, <1> }", (1, 8), "must be an integer"),
-    ("polynomial { 2, xyz(3,0,0): 1 }", (1, 17), "does not fit"),
-    ("object { Nope }", (1, 10), "undeclared object identifier 'Nope'"),
-    ("sphere { Nope, 1 }", (1, 10), "undeclared identifier 'Nope'"),
-    ("plane { <0, 0, 0>, 1 }", (1, 1), "degenerate plane normal"),
-    ("#declare I = 0; #while (1) #declare I = I + 1; #end", (1, 18), "ran more than"),
-    ("#macro R(A) R(A) #end R(1)", (1, 13), "macro recursion deeper than 200"),
-    ("#if (1) sphere { 0, 1 }", (1, 2), "no matching #end"),
-    ("#end", (1, 2), "#end without"),
-    ('#error "stop here"', (1, 2), "#error: stop here"),
-    ("#frobnicate 1", (1, 2), "unknown directive"),
-    ("sphere { 0, 1 frobnicate }", (1, 15), "expected an object modifier"),
-    ('#include "does_not_exist.inc"', (1, 2), "cannot find include file"),
-    ("sphere { <1, 2, 3, 4>, 1 }", (1, 10), "3 components"),
-    ("#declare sphere = 1;", (1, 10), "reserved word"),
-    ("cylinder { 0, 0, 1 }", (1, 1), "end points coincide"),
-    ("sphere { 0, sqrt(-1) }", (1, 1), "finite"),
-])
+
+@pytest.mark.parametrize(
+    "text, where, words",
+    [
+        ("sphere { 0, 1", (1, 14), "missing '}'"),
+        ("union { sphere { 0, 1 } ", (1, 25), "missing '}'"),
+        ("sphere { 0, 1 } }", (1, 17), "expected an object"),
+        ("quartic { <1, 2, 3> }", (1, 11), "quartic needs 35 coefficients, found 3"),
+        ("poly { 1, <1, 2, 3, 4> }", (1, 8), "order of poly must be 2 to 35"),
+        ("poly { 36, <1> }", (1, 8), "order of poly must be 2 to 35"),
+        ("poly { 2.5, <1> }", (1, 8), "must be an integer"),
+        ("polynomial { 2, xyz(3,0,0): 1 }", (1, 17), "does not fit"),
+        ("object { Nope }", (1, 10), "undeclared object identifier 'Nope'"),
+        ("sphere { Nope, 1 }", (1, 10), "undeclared identifier 'Nope'"),
+        ("plane { <0, 0, 0>, 1 }", (1, 1), "degenerate plane normal"),
+        ("#declare I = 0; #while (1) #declare I = I + 1; #end", (1, 18), "ran more than"),
+        ("#macro R(A) R(A) #end R(1)", (1, 13), "macro recursion deeper than 200"),
+        ("#if (1) sphere { 0, 1 }", (1, 2), "no matching #end"),
+        ("#end", (1, 2), "#end without"),
+        ('#error "stop here"', (1, 2), "#error: stop here"),
+        ("#frobnicate 1", (1, 2), "unknown directive"),
+        ("sphere { 0, 1 frobnicate }", (1, 15), "expected an object modifier"),
+        ('#include "does_not_exist.inc"', (1, 2), "cannot find include file"),
+        ("sphere { <1, 2, 3, 4>, 1 }", (1, 10), "3 components"),
+        ("#declare sphere = 1;", (1, 10), "reserved word"),
+        ("cylinder { 0, 0, 1 }", (1, 1), "end points coincide"),
+        ("sphere { 0, sqrt(-1) }", (1, 1), "finite"),
+    ],
+)
 def test_bad_input_is_one_located_error(text, where, words, monkeypatch):
     monkeypatch.setattr(Parser, "max_loop_iterations", 1000)  # the default 1e6 behaves the same, only slower
     err = error_of(text)
@@ -305,8 +347,10 @@ def test_every_truncation_is_parsed_or_one_error():
 
 def test_file_io_directives_do_nothing(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    scene = polyprims.loads('#fopen F "out.txt" write\n#write(F, "x", 1, "\\n")\n#fclose F\n'
-                            '#read(F, V)\nsphere { 0, 1 }\n', filename="io.pov")
+    scene = polyprims.loads(
+        '#fopen F "out.txt" write\n#write(F, "x", 1, "\\n")\n#fclose F\n#read(F, V)\nsphere { 0, 1 }\n',
+        filename="io.pov",
+    )
     assert len(scene.objects) == 1 and list(tmp_path.iterdir()) == []
     assert any("io.pov:1:2: #fopen skipped" in w for w in scene.warnings)
 
@@ -357,16 +401,20 @@ def test_inverse_and_difference_follow_povray_with_clipped_operands():
     r2 = np.sum(p * p, axis=1)
     x, y, z = p.T
     cases = {
-        "difference { sphere { 0, 1.5 } sphere { 0, 1 clipped_by { plane { x, 0 } } } }":
-            (r2 < 2.25) & (r2 > 1) & (x < 0),
+        "difference { sphere { 0, 1.5 } sphere { 0, 1 clipped_by { plane { x, 0 } } } }": (r2 < 2.25)
+        & (r2 > 1)
+        & (x < 0),
         "sphere { 0, 1 clipped_by { plane { x, 0 } } inverse }": (r2 > 1) & (x < 0),
-        "union { sphere { 0, 1 clipped_by { plane { x, 0 } } } sphere { 0, 0.5 } inverse }":
-            (r2 > 1) & (x < 0) & (r2 > 0.25),
+        "union { sphere { 0, 1 clipped_by { plane { x, 0 } } } sphere { 0, 0.5 } inverse }": (r2 > 1)
+        & (x < 0)
+        & (r2 > 0.25),
         "cylinder { -y, y, 0.5 open inverse }": ~((x * x + z * z < 0.25) & (np.abs(y) < 1)),
-        "cylinder { -y, y, 0.5 open clipped_by { plane { x, 0 } } inverse }":
-            ~((x * x + z * z < 0.25) & (np.abs(y) < 1)) & (x < 0),
-        "difference { box { -1.5, 1.5 } cylinder { -2*y, 2*y, 0.5 open } }":
-            np.all(np.abs(p) < 1.5, axis=1) & ~((x * x + z * z < 0.25) & (np.abs(y) < 2)),
+        "cylinder { -y, y, 0.5 open clipped_by { plane { x, 0 } } inverse }": ~(
+            (x * x + z * z < 0.25) & (np.abs(y) < 1)
+        )
+        & (x < 0),
+        "difference { box { -1.5, 1.5 } cylinder { -2*y, 2*y, 0.5 open } }": np.all(np.abs(p) < 1.5, axis=1)
+        & ~((x * x + z * z < 0.25) & (np.abs(y) < 2)),
     }
     for text, truth in cases.items():
         np.testing.assert_array_equal(_inside(text, p), truth, err_msg=text)

@@ -35,7 +35,8 @@ def leaf(draw):
     elif kind == "polynomial":
         order = draw(st.integers(1, 6))
         exps = st.tuples(st.integers(0, order), st.integers(0, order), st.integers(0, order)).filter(
-            lambda e: sum(e) <= order)
+            lambda e: sum(e) <= order
+        )
         shape = Poly.from_terms(draw(st.dictionaries(exps, finite, max_size=6)), order=order)
     else:
         order = {"cubic": 3, "quartic": 4, "quadric": 2}.get(kind) or draw(st.integers(2, 6))
@@ -83,8 +84,9 @@ def _all_leaves(shape):
 
 
 def test_scene_with_declared_objects_round_trips():
-    scene = polyprims.loads("#declare Ring = torus { 1, 0.25 translate y }\nobject { Ring rotate 30*x }\n"
-                            "box { -1, 1 }\n")
+    scene = polyprims.loads(
+        "#declare Ring = torus { 1, 0.25 translate y }\nobject { Ring rotate 30*x }\nbox { -1, 1 }\n"
+    )
     again = polyprims.loads(polyprims.dumps(scene))
     assert list(again.declared) == ["Ring"] and len(again.objects) == 2
     assert_same_tree(scene.declared["Ring"], again.declared["Ring"])

@@ -23,7 +23,7 @@ def test_every_preset_changes_sign_in_its_bounds_and_has_its_kind():
         v = p.polynomial(grid)
         assert (v < 0).any() and (v > 0).any(), p.name
         assert p.kind == presets.kind_for_order(p.polynomial.order)
-        assert p.polynomial.order == p.polynomial.degree, p.name   # declared with its true degree
+        assert p.polynomial.order == p.polynomial.degree, p.name  # declared with its true degree
         assert len(p.polynomial.to_pov_vector()) == term_count(p.polynomial.order)
         assert np.all(hi > lo)
 
@@ -36,9 +36,12 @@ def test_points_on_the_surfaces():
     close = dict(atol=1e-12)
     assert np.allclose(f("SPHERE", np.c_[np.cos(t), np.sin(t), zero]), 0, **close)
     # torus around POV's y axis, R = 1, r = 0.35
-    assert np.allclose(f("TORUS", np.c_[(1 + 0.35 * np.cos(t)) * np.cos(u), 0.35 * np.sin(t),
-                                         (1 + 0.35 * np.cos(t)) * np.sin(u)]), 0, **close)
-    assert np.allclose(f("ROMAN", np.c_[t, zero, zero]), 0)                       # double line on the x axis
+    assert np.allclose(
+        f("TORUS", np.c_[(1 + 0.35 * np.cos(t)) * np.cos(u), 0.35 * np.sin(t), (1 + 0.35 * np.cos(t)) * np.sin(u)]),
+        0,
+        **close,
+    )
+    assert np.allclose(f("ROMAN", np.c_[t, zero, zero]), 0)  # double line on the x axis
     assert np.allclose(f("MONKEY_SADDLE", np.c_[t, t**3 - 3 * t * u**2, u]), 0, **close)
     assert np.allclose(f("FOLIUM", [[1.5, 0.3, 1.5], [0, 0.7, 0]]), 0)
     assert np.allclose(f("LEMNISCATE", [[math.sqrt(2), 0, 0], [-math.sqrt(2), 0, 0], [0, 0, 0]]), 0, **close)

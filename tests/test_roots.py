@@ -110,7 +110,7 @@ def reference(coeffs, lo, hi):
             fm = [mpmath.mpf(x.numerator) / x.denominator for x in cs[::-1]]
             zs, err = mpmath.polyroots(fm, maxsteps=80, extraprec=4 * DPS, asc=True, error=True)
             zl = zs if isinstance(zs, list) else [zs]
-            close = any(abs(u - v) < mpmath.mpf(10) ** -40 for i, u in enumerate(zl) for v in zl[i + 1:])
+            close = any(abs(u - v) < mpmath.mpf(10) ** -40 for i, u in enumerate(zl) for v in zl[i + 1 :])
             if err < mpmath.mpf(10) ** -60 and not close:  # a multiple root can converge too, as a pair
                 factors = [(None, 1)]
         except NoConvergence:
@@ -167,7 +167,7 @@ def check_rows(coeffs, lo, hi, *, method="sturm", expect_mult=False):
     assert offsets.shape == (len(coeffs) + 1,)
     for m, c in enumerate(coeffs):
         ref = reference(c, float(lo_a[m]), float(hi_a[m]))
-        got = roots[offsets[m]:offsets[m + 1]]
+        got = roots[offsets[m] : offsets[m + 1]]
         if ref is None:
             assert count[m] == -1 and got.size == 0
             continue
@@ -178,7 +178,7 @@ def check_rows(coeffs, lo, hi, *, method="sturm", expect_mult=False):
         for x, (r, k) in zip(got, ref):
             assert abs(x - float(r)) <= bound(c, r) if k == 1 else abs(x - float(r)) <= 2 * EPS * abs(float(r)), (x, r)
         if expect_mult:
-            assert list(mult[offsets[m]:offsets[m + 1]]) == [k for _, k in ref]
+            assert list(mult[offsets[m] : offsets[m + 1]]) == [k for _, k in ref]
     return roots, offsets, mult
 
 
@@ -187,6 +187,7 @@ def poly(*rs):
 
 
 # --- the hard cases of the issue -------------------------------------------------------------------
+
 
 def test_clusters_1e3_rounded_and_exact():
     check_rows([poly(0.5, 0.501, 0.502, 0.503)], 0, 1)
@@ -285,6 +286,7 @@ def test_large_and_shifted_intervals():
 
 # --- batches, methods, options ---------------------------------------------------------------------
 
+
 def random_batch(rng, n, m, *, real_fraction=0.5):
     out = rng.standard_normal((m, n + 1))
     k = int(m * real_fraction)
@@ -310,7 +312,7 @@ def test_random_batches_match_exact_counts(n, real_fraction):
     # accuracy against mpmath on a sample
     for m in range(0, m_rows, 40 if n <= 10 else 100):
         ref = reference(c[m], 0.0, 1.0)
-        got = roots[offsets[m]:offsets[m + 1]]
+        got = roots[offsets[m] : offsets[m + 1]]
         assert got.size == len(ref)
         for x, (r, k) in zip(got, ref):
             assert abs(x - float(r)) <= bound(c[m], r)
@@ -334,15 +336,23 @@ def test_closed_form_matches_sturm(n):
     assert np.all(np.abs(r0 - r1) <= 1e-9 * np.maximum(1, np.abs(r0)))
     for m in range(0, 2000, 100):
         ref = reference(c[m], 0.0, 1.0)
-        for x, (r, k) in zip(r1[o1[m]:o1[m + 1]], ref):
+        for x, (r, k) in zip(r1[o1[m] : o1[m + 1]], ref):
             assert abs(x - float(r)) <= bound(c[m], r)
 
 
 def test_closed_form_rejects_ill_conditioned_rows():
     from polyprims.closed_form import closed_form_roots
 
-    rows = np.array([poly(0.5, 0.5, 0.5, -1), poly(0.3, 0.3 + 1e-9, 0.7, 0.9), poly(0.5, 0.501, 0.502, 0.503),
-                     [0, 1, -1.5, 0.5, 0], poly(0.2, 0.6, 0.9, 3), [1, -2, 1 + 1e-14, 0, 0]])
+    rows = np.array(
+        [
+            poly(0.5, 0.5, 0.5, -1),
+            poly(0.3, 0.3 + 1e-9, 0.7, 0.9),
+            poly(0.5, 0.501, 0.502, 0.503),
+            [0, 1, -1.5, 0.5, 0],
+            poly(0.2, 0.6, 0.9, 3),
+            [1, -2, 1 + 1e-14, 0, 0],
+        ]
+    )
     c, s, deg, lo, hi, k = (lambda t: (t[0], t[1], t[5], t[2], t[3], t[4]))(R._prepare(rows, 0, 1))
     ok, _, _ = closed_form_roots(c, s, deg, lo, hi, k, np.arange(len(rows)))
     assert list(ok) == [False, False, False, False, True, False]
@@ -366,7 +376,7 @@ def test_batch_equals_rows_and_per_row_intervals():
     r, o = R.real_roots(c, lo, hi)
     for m in range(50):
         rm, om = R.real_roots(c[m], lo[m], hi[m])
-        assert np.array_equal(rm, r[o[m]:o[m + 1]])
+        assert np.array_equal(rm, r[o[m] : o[m + 1]])
     assert np.array_equal(R.count_roots(c, lo, hi), np.diff(o))
 
 
@@ -401,14 +411,18 @@ def test_bad_input_messages():
 
 # --- property tests --------------------------------------------------------------------------------
 
+
 def _separated(rs, gap):
     s = np.sort(rs)
     return np.all(np.diff(s) > gap)
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.floats(-1, 1, allow_nan=False).map(lambda x: round(x, 6)), min_size=1, max_size=8),
-       st.floats(0.5, 4.0), st.sampled_from(["sturm", "closed"]))
+@given(
+    st.lists(st.floats(-1, 1, allow_nan=False).map(lambda x: round(x, 6)), min_size=1, max_size=8),
+    st.floats(0.5, 4.0),
+    st.sampled_from(["sturm", "closed"]),
+)
 def test_property_roots_come_back(rs, scale, method):
     rs = np.array(rs)
     if not _separated(rs, 1e-3) or np.any(np.abs(np.abs(rs) - 1.5) < 1e-3):
@@ -453,6 +467,7 @@ def test_count_roots_exact_method_matches():
 
 # --- the certified Bernstein tier and regressions ------------------------------------------------
 
+
 def test_bernstein_error_bound_is_rigorous():
     from polyprims.bernstein import bernstein_coefficients
 
@@ -477,6 +492,7 @@ def test_bernstein_error_bound_is_rigorous():
                     fact *= t
                 q.append(_exact_value(dj, a[m]) / fact * h**j if dj else Fraction(0))
             from math import comb
+
             for i in range(d + 1):
                 exact = sum(Fraction(comb(i, j), comb(d, j)) * q[j] for j in range(i + 1))
                 assert abs(Fraction(float(B[m, i])) - exact) <= Fraction(float(err[m, i]))
@@ -496,8 +512,9 @@ def test_bernstein_isolation_certifies_or_gives_up():
 def test_triple_cluster_regression():
     # a float Sturm chain whose local residuals look fine (~2e-8) but whose count was wrong
     rs = [0.63805053, 0.81068677, 0.87438488, 0.87610931, 0.87610934, 0.87611049, 0.90622294]
-    check_rows([poly(*rs), poly(0.64549746, 0.6454975, 0.7316046, 0.97463842, 0.99940669, 1.01069026, 1.05099445)],
-               0, 1)
+    check_rows(
+        [poly(*rs), poly(0.64549746, 0.6454975, 0.7316046, 0.97463842, 0.99940669, 1.01069026, 1.05099445)], 0, 1
+    )
 
 
 def test_grid_lines_through_hard_surfaces_match_exact():
@@ -522,8 +539,8 @@ def test_grid_lines_through_hard_surfaces_match_exact():
         for m in range(400):
             n, xs, ms = exact_real_roots(c[m], 0.0, 1.0)
             assert count[m] == n
-            got = roots[offsets[m]:offsets[m + 1]]
-            assert got.size == len(xs) and list(mult[offsets[m]:offsets[m + 1]]) == ms
+            got = roots[offsets[m] : offsets[m + 1]]
+            assert got.size == len(xs) and list(mult[offsets[m] : offsets[m + 1]]) == ms
             assert np.all(np.abs(got - xs) <= 8 * EPS * np.maximum(1.0, np.abs(got)))
 
 
@@ -561,7 +578,7 @@ def test_small_integer_batch_against_mpmath():
                     assert count[m] == -1 and offsets[m] == offsets[m + 1]
                     continue
                 xs = np.array([float(x) for x, _ in ref])
-                got = roots[offsets[m]:offsets[m + 1]]
+                got = roots[offsets[m] : offsets[m + 1]]
                 assert count[m] == len(ref) and got.size == len(ref), (m, c[m], got, ref)
-                assert list(mult[offsets[m]:offsets[m + 1]]) == [k for _, k in ref]
+                assert list(mult[offsets[m] : offsets[m + 1]]) == [k for _, k in ref]
                 assert np.all(np.abs(got - xs) <= 8 * EPS * np.maximum(1.0, np.abs(xs)))

@@ -68,8 +68,23 @@ IMPORT_TO_DIST = {
 RUNTIME_HELPERS = {"scikit-image": ["lazy-loader", "packaging"]}
 
 #: Provided by Blender itself (its bundled Python has NumPy).
-BLENDER_PROVIDED = {"bpy", "bmesh", "mathutils", "bpy_extras", "addon_utils", "gpu", "gpu_extras", "bl_math",
-                    "bl_ui", "bl_operators", "rna_prop_ui", "idprop", "aud", "freestyle", "numpy"}
+BLENDER_PROVIDED = {
+    "bpy",
+    "bmesh",
+    "mathutils",
+    "bpy_extras",
+    "addon_utils",
+    "gpu",
+    "gpu_extras",
+    "bl_math",
+    "bl_ui",
+    "bl_operators",
+    "rna_prop_ui",
+    "idprop",
+    "aud",
+    "freestyle",
+    "numpy",
+}
 
 #: Never bundled: Blender ships NumPy (and a second copy would shadow it).
 NEVER = {"numpy"}
@@ -107,9 +122,11 @@ def bundled_distributions() -> list[str]:
     imports = third_party_imports()
     unknown = sorted(set(imports) - set(IMPORT_TO_DIST))
     if unknown:
-        raise SystemExit("build_extension: no distribution known for " + ", ".join(
-            f"{name} (imported in {', '.join(sorted(set(imports[name])))})" for name in unknown)
-            + "; add it to IMPORT_TO_DIST in tools/build_extension.py")
+        raise SystemExit(
+            "build_extension: no distribution known for "
+            + ", ".join(f"{name} (imported in {', '.join(sorted(set(imports[name])))})" for name in unknown)
+            + "; add it to IMPORT_TO_DIST in tools/build_extension.py"
+        )
     dists = {IMPORT_TO_DIST[name] for name in imports} - {None}
     for dist in list(dists):
         dists.update(RUNTIME_HELPERS.get(dist, ()))
@@ -127,8 +144,11 @@ def blender_ext_path() -> Path | None:
     spec = importlib.util.find_spec("bpy")
     if spec is None or spec.origin is None:
         return None
-    hits = sorted(glob.glob(os.path.join(os.path.dirname(spec.origin), "*", "scripts", "addons_core", "bl_pkg",
-                                         "cli", "blender_ext.py")))
+    hits = sorted(
+        glob.glob(
+            os.path.join(os.path.dirname(spec.origin), "*", "scripts", "addons_core", "bl_pkg", "cli", "blender_ext.py")
+        )
+    )
     return Path(hits[-1]) if hits else None
 
 
@@ -173,14 +193,30 @@ def download_wheels(platform: str, python: str, *, cache: Path, minimal: bool) -
     if not done.exists():
         shutil.rmtree(dest, ignore_errors=True)
         dest.mkdir(parents=True)
-        cmd = [sys.executable, "-m", "pip", "download", "--quiet", "--only-binary=:all:", "--dest", str(dest),
-               "--python-version", python, "--implementation", "cp", "--abi", f"cp{python.replace('.', '')}"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "pip",
+            "download",
+            "--quiet",
+            "--only-binary=:all:",
+            "--dest",
+            str(dest),
+            "--python-version",
+            python,
+            "--implementation",
+            "cp",
+            "--abi",
+            f"cp{python.replace('.', '')}",
+        ]
         for tag in PLATFORMS[platform]:
             cmd += ["--platform", tag]
         if minimal:
             pins = _pins(PYTHONS[python])
-            cmd += ["--no-deps"] + [f"{name}=={pins[_normalise(name)]}" if _normalise(name) in pins else name
-                                    for name in bundled_distributions()]
+            cmd += ["--no-deps"] + [
+                f"{name}=={pins[_normalise(name)]}" if _normalise(name) in pins else name
+                for name in bundled_distributions()
+            ]
         else:
             cmd += ["--constraint", str(PYTHONS[python])] + bundled_distributions()
         print(f"build_extension: pip download for {platform}, Python {python}", flush=True)
@@ -191,7 +227,8 @@ def download_wheels(platform: str, python: str, *, cache: Path, minimal: bool) -
 
 def deduplicate_pure(wheels: list[Path]) -> list[Path]:
     """One copy of each wheel file (abi3 wheels serve both Pythons), and of each pure-Python wheel
-    (``py3-none-any``) only the newest version, which Blender would pick anyway."""
+    (``py3-none-any``) only the newest version, which Blender would pick anyway.
+    """
     pure: dict[str, Path] = {}
     out = []
     by_name = {w.name: w for w in wheels}
@@ -219,6 +256,7 @@ def drop_covered_by_abi3(wheels: list[Path], *, pythons: list[str]) -> list[Path
         if len(parts) >= 5 and parts[-2] == "abi3" and re.fullmatch(r"cp3\d+", parts[-3]):
             if (3, int(parts[-3][3:])) <= oldest:
                 covered.add((_dist_name(w.name), parts[1]))
+
     def keep(w: Path) -> bool:
         abi = w.name[:-4].split("-")[-2]
         return abi in ("abi3", "none") or (_dist_name(w.name), w.name.split("-")[1]) not in covered
@@ -257,12 +295,21 @@ def stage(staging: Path, wheels: list[Path]) -> None:
         (staging / "wheels").mkdir()
         for w in wheels:
             shutil.copy2(w, staging / "wheels" / w.name)
-    write_manifest(ROOT / "blender_manifest.toml", staging / "blender_manifest.toml",
-                   [f"./wheels/{w.name}" for w in wheels])
+    write_manifest(
+        ROOT / "blender_manifest.toml", staging / "blender_manifest.toml", [f"./wheels/{w.name}" for w in wheels]
+    )
 
 
-def build(*, output_dir: Path, platforms: list[str], pythons: list[str], wheels: bool, minimal: bool,
-          cache: Path, staging: Path) -> list[Path]:
+def build(
+    *,
+    output_dir: Path,
+    platforms: list[str],
+    pythons: list[str],
+    wheels: bool,
+    minimal: bool,
+    cache: Path,
+    staging: Path,
+) -> list[Path]:
     """Build the zips and return their paths; prints what each stage cost and the zip sizes."""
     tool = find_blender_ext()
     t0 = time.perf_counter()
@@ -291,8 +338,10 @@ def build(*, output_dir: Path, platforms: list[str], pythons: list[str], wheels:
             z.unlink()
         zips = keep
     subprocess.run([sys.executable, str(tool), "validate", str(zips[0])], check=True, stdout=subprocess.DEVNULL)
-    print(f"build_extension: wheels {t1 - t0:.1f} s, staging + build {t2 - t1:.1f} s "
-          f"({len(all_wheels)} wheels, {'the set the core needs' if minimal else 'full closure'})")
+    print(
+        f"build_extension: wheels {t1 - t0:.1f} s, staging + build {t2 - t1:.1f} s "
+        f"({len(all_wheels)} wheels, {'the set the core needs' if minimal else 'full closure'})"
+    )
     for z in zips:
         with zipfile.ZipFile(z) as zf:
             bundled = [n for n in zf.namelist() if n.endswith(".whl")]
@@ -306,14 +355,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--platforms", nargs="+", choices=sorted(PLATFORMS), default=list(PLATFORMS))
     parser.add_argument("--python-versions", nargs="+", choices=sorted(PYTHONS), default=list(PYTHONS))
     parser.add_argument("--no-wheels", action="store_true", help="one zip without bundled wheels")
-    parser.add_argument("--full", action="store_true",
-                        help="bundle scikit-image's whole declared dependency closure (scipy, pillow, ...)")
+    parser.add_argument(
+        "--full",
+        action="store_true",
+        help="bundle scikit-image's whole declared dependency closure (scipy, pillow, ...)",
+    )
     parser.add_argument("--cache", type=Path, default=ROOT / "build" / "wheels", help="wheel download cache")
     parser.add_argument("--staging", type=Path, default=None, help="staging folder (default: a build/ subfolder)")
     args = parser.parse_args(argv)
     staging = args.staging or ROOT / "build" / ("stage-nowheels" if args.no_wheels else "stage")
-    build(output_dir=args.output_dir, platforms=args.platforms, pythons=args.python_versions,
-          wheels=not args.no_wheels, minimal=not args.full, cache=args.cache, staging=staging)
+    build(
+        output_dir=args.output_dir,
+        platforms=args.platforms,
+        pythons=args.python_versions,
+        wheels=not args.no_wheels,
+        minimal=not args.full,
+        cache=args.cache,
+        staging=staging,
+    )
     return 0
 
 

@@ -179,8 +179,10 @@ def main(argv=None) -> int:
     objects = import_examples(bpy, files, resolution=args.resolution)
     verts, tris = mesh_figures(objects)
     shown = sum(1 for ob in objects if not ob.hide_render)
-    stages.done("import + mesh", f"({len(files)} file(s), {len(objects)} objects of which {shown} rendered: "
-                f"{tris} triangles, {verts} vertices)")
+    stages.done(
+        "import + mesh",
+        f"({len(files)} file(s), {len(objects)} objects of which {shown} rendered: {tris} triangles, {verts} vertices)",
+    )
 
     height = round(args.width * 9 / 16)
     setup_scene(bpy, width=args.width, height=height, samples=args.samples)

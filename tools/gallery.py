@@ -30,10 +30,20 @@ ITEMS = (
     ("torus", "TORUS", (0.80, 0.32, 0.10), "Torus", {}),
     ("roman", "ROMAN", (0.12, 0.38, 0.80), "Steiner's Roman surface", {}),
     ("kummer", "KUMMER", (0.55, 0.12, 0.60), "Kummer quartic (16 nodes)", {}),
-    ("barth", "BARTH", (0.10, 0.55, 0.45), "Barth sextic (65 nodes)",
-     {"inverse": True, "note": "inverse: the bounded solid where the polynomial is positive"}),
-    ("clebsch", "CLEBSCH", (0.85, 0.62, 0.10), "Clebsch diagonal cubic",
-     {"inverse": True, "ball": 1.1, "note": "inverse, intersected with a ball of radius 1.1 (`polyprim_boolean`)"}),
+    (
+        "barth",
+        "BARTH",
+        (0.10, 0.55, 0.45),
+        "Barth sextic (65 nodes)",
+        {"inverse": True, "note": "inverse: the bounded solid where the polynomial is positive"},
+    ),
+    (
+        "clebsch",
+        "CLEBSCH",
+        (0.85, 0.62, 0.10),
+        "Clebsch diagonal cubic",
+        {"inverse": True, "ball": 1.1, "note": "inverse, intersected with a ball of radius 1.1 (`polyprim_boolean`)"},
+    ),
     ("heart", "HEART", (0.75, 0.04, 0.08), "Taubin's heart", {}),
     ("csg", None, (0.30, 0.45, 0.70), "Sphere minus torus", {}),
 )
@@ -146,8 +156,10 @@ def markdown(items, presets_module):
     for name, preset, _colour, caption, options in items:
         img = f'<img src="docs/gallery/{name}.png" width="240" alt="{caption}">'
         if preset is None:
-            eq = ("x² + y² + z² − 1 = 0 minus the torus above turned 90° about x: "
-                  "`object.polyprim_boolean(operation='DIFFERENCE')`, meshed by manifold3d")
+            eq = (
+                "x² + y² + z² − 1 = 0 minus the torus above turned 90° about x: "
+                "`object.polyprim_boolean(operation='DIFFERENCE')`, meshed by manifold3d"
+            )
             lines.append(f"| {img} | **{caption}** (presets `SPHERE`, `TORUS`) | {eq} |")
         else:
             p = presets_module.get(preset)
@@ -182,8 +194,11 @@ def main(argv=None) -> int:
     scene = bpy.context.scene
     scene.cycles.use_adaptive_sampling = False  # a fixed, small count: the denoiser does the rest
     floor = neutral_world_and_floor(bpy)
-    print(f"gallery: Blender {bpy.app.version_string}, set-up {time.perf_counter() - t_start:.2f} s, "
-          f"denoising {'on' if scene.cycles.use_denoising else 'off'}", flush=True)
+    print(
+        f"gallery: Blender {bpy.app.version_string}, set-up {time.perf_counter() - t_start:.2f} s, "
+        f"denoising {'on' if scene.cycles.use_denoising else 'off'}",
+        flush=True,
+    )
 
     made = []
     for name, preset, colour, caption, options in items:
@@ -203,11 +218,16 @@ def main(argv=None) -> int:
         bpy.ops.render.render(write_still=True)
         t_render = time.perf_counter() - t1
         verts, tris = mesh_figures([obj])
-        print(f"gallery: {name:8s} add+mesh {t_mesh:6.2f} s  render {t_render:6.2f} s  "
-              f"{tris:7d} triangles  {png.stat().st_size / 1024:6.1f} KB  {png}", flush=True)
+        print(
+            f"gallery: {name:8s} add+mesh {t_mesh:6.2f} s  render {t_render:6.2f} s  "
+            f"{tris:7d} triangles  {png.stat().st_size / 1024:6.1f} KB  {png}",
+            flush=True,
+        )
 
-    print(f"\ngallery: {len(items)} picture(s) in {time.perf_counter() - t_start:.1f} s "
-          f"({args.width}x{args.height}, {args.samples} samples)\n")
+    print(
+        f"\ngallery: {len(items)} picture(s) in {time.perf_counter() - t_start:.1f} s "
+        f"({args.width}x{args.height}, {args.samples} samples)\n"
+    )
     print(markdown(items, presets_module))
     return 0
 

@@ -17,13 +17,34 @@ from .values import MacroDef, Opaque, PovArray
 __all__ = ["DirectiveEngine", "DEFAULT_INCLUDE_DIRS"]
 
 DEFAULT_INCLUDE_DIRS = (
-    "/usr/share/povray-3.7/include", "/usr/share/povray-3.8/include", "/usr/local/share/povray-3.7/include",
+    "/usr/share/povray-3.7/include",
+    "/usr/share/povray-3.8/include",
+    "/usr/local/share/povray-3.7/include",
 )
 
 _OPENERS = {"if", "ifdef", "ifndef", "while", "for", "switch", "macro"}
 _DIRECTIVES = _OPENERS | {
-    "else", "elseif", "end", "case", "range", "break", "declare", "local", "undef", "include", "version",
-    "default", "debug", "warning", "error", "fopen", "fclose", "write", "read", "render", "statistics",
+    "else",
+    "elseif",
+    "end",
+    "case",
+    "range",
+    "break",
+    "declare",
+    "local",
+    "undef",
+    "include",
+    "version",
+    "default",
+    "debug",
+    "warning",
+    "error",
+    "fopen",
+    "fclose",
+    "write",
+    "read",
+    "render",
+    "statistics",
 }
 
 
@@ -231,8 +252,10 @@ class DirectiveEngine:
         frame = self.frames[-1]
         name_tok = frame.tokens[frame.pos]
         if name_tok.kind != ID or name_tok.value not in _DIRECTIVES:
-            self.error(f"unknown directive #{name_tok.value if name_tok.kind in (ID, SYM) else ''}".rstrip(),
-                       name_tok if name_tok.kind != EOF else hash_tok)
+            self.error(
+                f"unknown directive #{name_tok.value if name_tok.kind in (ID, SYM) else ''}".rstrip(),
+                name_tok if name_tok.kind != EOF else hash_tok,
+            )
         frame.pos += 1
         name = name_tok.value
         getattr(self, "_d_" + name)(name_tok)
@@ -431,7 +454,7 @@ class DirectiveEngine:
                 break
             levels += 1
             if cond.kind in ("case", "while", "for"):
-                del self.conds[len(self.conds) - levels:]
+                del self.conds[len(self.conds) - levels :]
                 self._skip_ends(levels, tok)
                 return
         self.error("#break outside #switch or loop", tok)
@@ -509,7 +532,8 @@ class DirectiveEngine:
 
     def _assign(self, name, value, *, local, tok):
         """``#local`` writes the innermost table; ``#declare`` overwrites the identifier where it is found
-        (the innermost table that has it) or creates it in the global table (as POV-Ray's Parse_Declare)."""
+        (the innermost table that has it) or creates it in the global table (as POV-Ray's Parse_Declare).
+        """
         scope = self.scopes[-1] if local else self.scopes[0]
         if not local:
             for table in reversed(self.scopes):
@@ -585,7 +609,8 @@ class DirectiveEngine:
 
     def skip_balanced(self, opening, closing, message, *, at=None):
         """Read tokens (running directives) up to the ``closing`` symbol that balances an ``opening`` one
-        already read; at the end of the input raise ``message`` at ``at`` (by default the end)."""
+        already read; at the end of the input raise ``message`` at ``at`` (by default the end).
+        """
         depth = 1
         while depth:
             t = self.tok()
@@ -667,8 +692,9 @@ class DirectiveEngine:
         start = frame.pos
         self._skip((), tok)
         end = frame.pos - 2  # index of the '#' of the closing #end
-        self.scopes[0][name_tok.value] = MacroDef(name_tok.value, params, optional, frame.tokens, start, end,
-                                                  tok.where())
+        self.scopes[0][name_tok.value] = MacroDef(
+            name_tok.value, params, optional, frame.tokens, start, end, tok.where()
+        )
 
     def _invoke_macro(self, macro, tok):
         if self.macro_depth >= self.max_macro_depth:
@@ -713,4 +739,3 @@ class DirectiveEngine:
         if not t.is_sym(symbol):
             self.error(f"expected '{symbol}', found {t.describe()}", t)
         return t
-

@@ -21,34 +21,124 @@ __all__ = ["ExpressionParser", "CONSTANTS", "FUNCTIONS"]
 EPSILON = 1e-10
 
 CONSTANTS = {
-    "pi": math.pi, "tau": 2 * math.pi, "true": 1.0, "yes": 1.0, "on": 1.0, "false": 0.0, "no": 0.0, "off": 0.0,
-    "clock": 0.0, "clock_delta": 0.0, "clock_on": 0.0, "frame_number": 0.0, "initial_frame": 0.0,
-    "final_frame": 0.0, "initial_clock": 0.0, "final_clock": 0.0, "image_width": 320.0, "image_height": 240.0,
+    "pi": math.pi,
+    "tau": 2 * math.pi,
+    "true": 1.0,
+    "yes": 1.0,
+    "on": 1.0,
+    "false": 0.0,
+    "no": 0.0,
+    "off": 0.0,
+    "clock": 0.0,
+    "clock_delta": 0.0,
+    "clock_on": 0.0,
+    "frame_number": 0.0,
+    "initial_frame": 0.0,
+    "final_frame": 0.0,
+    "initial_clock": 0.0,
+    "final_clock": 0.0,
+    "image_width": 320.0,
+    "image_height": 240.0,
     "now": 0.0,
-    "x": np.array([1.0, 0.0, 0.0]), "y": np.array([0.0, 1.0, 0.0]), "z": np.array([0.0, 0.0, 1.0]),
-    "t": np.array([0.0, 0.0, 0.0, 1.0]), "u": np.array([1.0, 0.0]), "v": np.array([0.0, 1.0]),
+    "x": np.array([1.0, 0.0, 0.0]),
+    "y": np.array([0.0, 1.0, 0.0]),
+    "z": np.array([0.0, 0.0, 1.0]),
+    "t": np.array([0.0, 0.0, 0.0, 1.0]),
+    "u": np.array([1.0, 0.0]),
+    "v": np.array([0.0, 1.0]),
 }
 
 _FLOAT1 = {
-    "abs": abs, "acos": math.acos, "acosh": math.acosh, "asin": math.asin, "asinh": math.asinh,
-    "atan": math.atan, "atanh": math.atanh, "ceil": lambda a: float(math.ceil(a)), "cos": math.cos,
-    "cosh": math.cosh, "degrees": math.degrees, "exp": math.exp, "floor": lambda a: float(math.floor(a)),
-    "int": lambda a: float(math.trunc(a)), "ln": math.log, "log": math.log10, "radians": math.radians,
-    "sin": math.sin, "sinh": math.sinh, "sqrt": math.sqrt, "tan": math.tan, "tanh": math.tanh,
+    "abs": abs,
+    "acos": math.acos,
+    "acosh": math.acosh,
+    "asin": math.asin,
+    "asinh": math.asinh,
+    "atan": math.atan,
+    "atanh": math.atanh,
+    "ceil": lambda a: float(math.ceil(a)),
+    "cos": math.cos,
+    "cosh": math.cosh,
+    "degrees": math.degrees,
+    "exp": math.exp,
+    "floor": lambda a: float(math.floor(a)),
+    "int": lambda a: float(math.trunc(a)),
+    "ln": math.log,
+    "log": math.log10,
+    "radians": math.radians,
+    "sin": math.sin,
+    "sinh": math.sinh,
+    "sqrt": math.sqrt,
+    "tan": math.tan,
+    "tanh": math.tanh,
 }
 _FLOAT2 = {
-    "atan2": math.atan2, "pow": math.pow, "mod": math.fmod,
+    "atan2": math.atan2,
+    "pow": math.pow,
+    "mod": math.fmod,
     "div": lambda a, b: float(math.trunc(a / b)),
 }
-_COLOR_WORDS = {"color", "colour", "rgb", "rgbf", "rgbt", "rgbft", "srgb", "srgbf", "srgbt", "srgbft",
-                "red", "green", "blue", "filter", "transmit"}
-_OTHER_FUNCS = {"max", "min", "select", "vlength", "vdot", "vcross", "vnormalize", "vrotate", "vaxis_rotate",
-                "strlen", "strcmp", "val", "asc", "concat", "str", "chr", "substr", "strupr", "strlwr", "vstr",
-                "seed", "rand", "defined", "dimensions", "dimension_size", "file_exists", "inside"}
+_COLOR_WORDS = {
+    "color",
+    "colour",
+    "rgb",
+    "rgbf",
+    "rgbt",
+    "rgbft",
+    "srgb",
+    "srgbf",
+    "srgbt",
+    "srgbft",
+    "red",
+    "green",
+    "blue",
+    "filter",
+    "transmit",
+}
+_OTHER_FUNCS = {
+    "max",
+    "min",
+    "select",
+    "vlength",
+    "vdot",
+    "vcross",
+    "vnormalize",
+    "vrotate",
+    "vaxis_rotate",
+    "strlen",
+    "strcmp",
+    "val",
+    "asc",
+    "concat",
+    "str",
+    "chr",
+    "substr",
+    "strupr",
+    "strlwr",
+    "vstr",
+    "seed",
+    "rand",
+    "defined",
+    "dimensions",
+    "dimension_size",
+    "file_exists",
+    "inside",
+}
 FUNCTIONS = set(_FLOAT1) | set(_FLOAT2) | _OTHER_FUNCS
 _STRING_FUNCS = {"concat", "str", "chr", "substr", "strupr", "strlwr", "vstr"}
-_COMPONENTS = {"x": 0, "y": 1, "z": 2, "t": 3, "u": 0, "v": 1, "red": 0, "green": 1, "blue": 2, "filter": 3,
-               "transmit": 4}
+_COMPONENTS = {
+    "x": 0,
+    "y": 1,
+    "z": 2,
+    "t": 3,
+    "u": 0,
+    "v": 1,
+    "red": 0,
+    "green": 1,
+    "blue": 2,
+    "filter": 3,
+    "transmit": 4,
+}
 
 
 def _promote(a, b):
@@ -169,8 +259,11 @@ class ExpressionParser:
             right = self._relation()
             left, right = self._numeric_pair(left, right, t)
             a, b = np.abs(left) > EPSILON, np.abs(right) > EPSILON
-            left = _as_result((a & b) if t.value == "&" else (a | b)).astype(np.float64) \
-                if isinstance(left, np.ndarray) else float((a & b) if t.value == "&" else (a | b))
+            left = (
+                _as_result((a & b) if t.value == "&" else (a | b)).astype(np.float64)
+                if isinstance(left, np.ndarray)
+                else float((a & b) if t.value == "&" else (a | b))
+            )
 
     def _relation(self, first=None):
         left = self._additive(first)
@@ -186,8 +279,14 @@ class ExpressionParser:
                 continue
             a, b = self._numeric_pair(left, right, t)
             with np.errstate(invalid="ignore"):
-                r = {"<": lambda: a < b, "<=": lambda: a <= b, "=": lambda: np.abs(a - b) < EPSILON,
-                     "!=": lambda: np.abs(a - b) >= EPSILON, ">=": lambda: a >= b, ">": lambda: a > b}[t.value]()
+                r = {
+                    "<": lambda: a < b,
+                    "<=": lambda: a <= b,
+                    "=": lambda: np.abs(a - b) < EPSILON,
+                    "!=": lambda: np.abs(a - b) >= EPSILON,
+                    ">=": lambda: a >= b,
+                    ">": lambda: a > b,
+                }[t.value]()
             left = np.asarray(r, dtype=np.float64) if isinstance(a, np.ndarray) else float(r)
 
     def _numeric_pair(self, a, b, tok):
@@ -235,8 +334,11 @@ class ExpressionParser:
             if t.value == "-":
                 return _as_result(-np.asarray(value)) if isinstance(value, np.ndarray) else -value
             if t.value == "!":
-                return _as_result((np.abs(value) <= EPSILON).astype(np.float64)) if isinstance(value, np.ndarray) \
+                return (
+                    _as_result((np.abs(value) <= EPSILON).astype(np.float64))
+                    if isinstance(value, np.ndarray)
                     else float(abs(value) <= EPSILON)
+                )
             return value
         self.unget(t)
         return self._postfix(self._primary())
@@ -392,7 +494,8 @@ class ExpressionParser:
 
     def _args(self, name_tok, kinds):
         """Parse ``(a, b, ...)``; ``kinds`` has one letter per argument: 'f' float, 'v' vector, 's' string,
-        'e' any expression; a trailing '*' lets the letter before it repeat (any number of times)."""
+        'e' any expression; a trailing '*' lets the letter before it repeat (any number of times).
+        """
         variadic = kinds.endswith("*")
         fixed = kinds.rstrip("*")
         self.expect_sym("(")
@@ -519,7 +622,7 @@ class ExpressionParser:
             p, n = int(p), int(n)
             if p < 1 or n < 0 or p - 1 + n > len(s):
                 self.error(f"substr(): position {p} and length {n} do not fit a string of {len(s)}", t)
-            return s[p - 1:p - 1 + n]
+            return s[p - 1 : p - 1 + n]
         if name in ("strupr", "strlwr"):
             (s,) = self._args(t, "s")
             return s.upper() if name == "strupr" else s.lower()
@@ -585,6 +688,12 @@ def _format_float(value, width, prec):
 
 def _describe(value):
     kind = type(value).__name__
-    return {"PovArray": "an array", "TransformValue": "a transform", "Pigment": "a pigment",
-            "Texture": "a texture", "Opaque": f"a {getattr(value, 'kind', 'declared item')}",
-            "SkippedObject": "an object", "MacroDef": "a macro"}.get(kind, "an object")
+    return {
+        "PovArray": "an array",
+        "TransformValue": "a transform",
+        "Pigment": "a pigment",
+        "Texture": "a texture",
+        "Opaque": f"a {getattr(value, 'kind', 'declared item')}",
+        "SkippedObject": "an object",
+        "MacroDef": "a macro",
+    }.get(kind, "an object")

@@ -22,13 +22,59 @@ from .values import Pigment, PovArray, SkippedObject, Texture, TransformValue
 
 __all__ = ["ObjectParser", "MODELLED_OBJECTS", "SKIPPED_OBJECTS"]
 
-MODELLED_OBJECTS = {"poly", "cubic", "quartic", "quadric", "polynomial", "plane", "sphere", "box", "cylinder",
-                    "cone", "torus", "union", "intersection", "difference", "merge", "object"}
-SKIPPED_OBJECTS = {"bicubic_patch", "blob", "disc", "height_field", "isosurface", "julia_fractal", "lathe", "mesh",
-                   "mesh2", "parametric", "polygon", "prism", "smooth_triangle", "sor", "sphere_sweep",
-                   "superellipsoid", "text", "triangle", "light_group", "lemon", "ovus", "light_source"}
-_FLAG_MODS = {"hollow", "no_shadow", "no_image", "no_reflection", "double_illuminate", "no_radiosity",
-              "cutaway_textures", "uv_mapping", "split_union"}
+MODELLED_OBJECTS = {
+    "poly",
+    "cubic",
+    "quartic",
+    "quadric",
+    "polynomial",
+    "plane",
+    "sphere",
+    "box",
+    "cylinder",
+    "cone",
+    "torus",
+    "union",
+    "intersection",
+    "difference",
+    "merge",
+    "object",
+}
+SKIPPED_OBJECTS = {
+    "bicubic_patch",
+    "blob",
+    "disc",
+    "height_field",
+    "isosurface",
+    "julia_fractal",
+    "lathe",
+    "mesh",
+    "mesh2",
+    "parametric",
+    "polygon",
+    "prism",
+    "smooth_triangle",
+    "sor",
+    "sphere_sweep",
+    "superellipsoid",
+    "text",
+    "triangle",
+    "light_group",
+    "lemon",
+    "ovus",
+    "light_source",
+}
+_FLAG_MODS = {
+    "hollow",
+    "no_shadow",
+    "no_image",
+    "no_reflection",
+    "double_illuminate",
+    "no_radiosity",
+    "cutaway_textures",
+    "uv_mapping",
+    "split_union",
+}
 _BLOCK_MODS = {"finish", "normal", "interior", "photons", "radiosity"}
 
 
@@ -186,8 +232,9 @@ class ObjectParser:
         self._finite([*centre, r], tok)
         if r == 0.0:
             self.error("sphere radius must be nonzero", tok)
-        unit = Poly.from_pov("quadric", [1, 1, 1, 0, 0, 0, 0, 0, 0, -1], source="sphere",
-                             local_bounds=((-1, -1, -1), (1, 1, 1)))
+        unit = Poly.from_pov(
+            "quadric", [1, 1, 1, 0, 0, 0, 0, 0, 0, -1], source="sphere", local_bounds=((-1, -1, -1), (1, 1, 1))
+        )
         return unit.transformed(transforms.translation(centre) @ transforms.scaling(abs(r)))
 
     def _p_torus(self, tok):

@@ -24,29 +24,152 @@ from .values import Opaque, Pigment, PovArray, SkippedObject, Texture, Transform
 
 __all__ = ["Parser", "loads", "load"]
 
-_SKIPPED_STATEMENTS = {"camera", "background", "fog", "sky_sphere", "rainbow", "global_settings", "media",
-                       "photons", "radiosity"}
-_OPAQUE_BLOCKS = {"finish", "normal", "interior", "media", "density", "color_map", "colour_map", "pigment_map",
-                  "normal_map", "slope_map", "texture_map", "density_map", "material_map", "camera", "fog",
-                  "rainbow", "sky_sphere", "spline", "photons", "radiosity", "interior_texture", "background"}
-_PATTERNS = {"agate", "aoi", "average", "boxed", "bozo", "brick", "bumps", "cells", "checker", "crackle",
-             "cylindrical", "density_file", "dents", "facets", "function", "gradient", "granite", "hexagon",
-             "image_map", "image_pattern", "julia", "leopard", "magnet", "mandel", "marble", "onion", "pavement",
-             "pigment_pattern", "planar", "quilted", "radial", "ripples", "slope", "spherical", "spiral1",
-             "spiral2", "spotted", "square", "tiling", "triangular", "waves", "wood", "wrinkles", "object",
-             "color_map", "colour_map", "pigment_map", "uv_mapping", "brick_size", "mortar"}
-_KEYWORDS = {"translate", "rotate", "scale", "matrix", "transform", "inverse", "sturm", "clipped_by", "bounded_by",
-             "pigment", "texture", "material", "finish", "normal", "interior", "open", "hollow", "no_shadow",
-             "no_image", "no_reflection", "double_illuminate", "array", "function", "xyz", "light_source",
-             "color", "colour", "rgb", "rgbf", "rgbt", "rgbft", "srgb", "srgbf", "srgbt", "srgbft", "red", "green",
-             "blue", "filter", "transmit", "version", "input_file_name", "optional"}
+_SKIPPED_STATEMENTS = {
+    "camera",
+    "background",
+    "fog",
+    "sky_sphere",
+    "rainbow",
+    "global_settings",
+    "media",
+    "photons",
+    "radiosity",
+}
+_OPAQUE_BLOCKS = {
+    "finish",
+    "normal",
+    "interior",
+    "media",
+    "density",
+    "color_map",
+    "colour_map",
+    "pigment_map",
+    "normal_map",
+    "slope_map",
+    "texture_map",
+    "density_map",
+    "material_map",
+    "camera",
+    "fog",
+    "rainbow",
+    "sky_sphere",
+    "spline",
+    "photons",
+    "radiosity",
+    "interior_texture",
+    "background",
+}
+_PATTERNS = {
+    "agate",
+    "aoi",
+    "average",
+    "boxed",
+    "bozo",
+    "brick",
+    "bumps",
+    "cells",
+    "checker",
+    "crackle",
+    "cylindrical",
+    "density_file",
+    "dents",
+    "facets",
+    "function",
+    "gradient",
+    "granite",
+    "hexagon",
+    "image_map",
+    "image_pattern",
+    "julia",
+    "leopard",
+    "magnet",
+    "mandel",
+    "marble",
+    "onion",
+    "pavement",
+    "pigment_pattern",
+    "planar",
+    "quilted",
+    "radial",
+    "ripples",
+    "slope",
+    "spherical",
+    "spiral1",
+    "spiral2",
+    "spotted",
+    "square",
+    "tiling",
+    "triangular",
+    "waves",
+    "wood",
+    "wrinkles",
+    "object",
+    "color_map",
+    "colour_map",
+    "pigment_map",
+    "uv_mapping",
+    "brick_size",
+    "mortar",
+}
+_KEYWORDS = {
+    "translate",
+    "rotate",
+    "scale",
+    "matrix",
+    "transform",
+    "inverse",
+    "sturm",
+    "clipped_by",
+    "bounded_by",
+    "pigment",
+    "texture",
+    "material",
+    "finish",
+    "normal",
+    "interior",
+    "open",
+    "hollow",
+    "no_shadow",
+    "no_image",
+    "no_reflection",
+    "double_illuminate",
+    "array",
+    "function",
+    "xyz",
+    "light_source",
+    "color",
+    "colour",
+    "rgb",
+    "rgbf",
+    "rgbt",
+    "rgbft",
+    "srgb",
+    "srgbf",
+    "srgbt",
+    "srgbft",
+    "red",
+    "green",
+    "blue",
+    "filter",
+    "transmit",
+    "version",
+    "input_file_name",
+    "optional",
+}
 
 
 class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
     """Parses one SDL text (and what it includes) into a :class:`Scene`. Use :func:`loads`."""
 
-    reserved_words = (_KEYWORDS | MODELLED_OBJECTS | SKIPPED_OBJECTS | _SKIPPED_STATEMENTS | _OPAQUE_BLOCKS
-                      | set(CONSTANTS) | FUNCTIONS) - {"clock", "now"}
+    reserved_words = (
+        _KEYWORDS
+        | MODELLED_OBJECTS
+        | SKIPPED_OBJECTS
+        | _SKIPPED_STATEMENTS
+        | _OPAQUE_BLOCKS
+        | set(CONSTANTS)
+        | FUNCTIONS
+    ) - {"clock", "now"}
     pattern_words = _PATTERNS
 
     def __init__(self, text, filename=None, include_path=(), constants=None):

@@ -57,7 +57,8 @@ def povray_invert(shape):
 
 def povray_difference(children):
     """``difference { A B C ... }`` as POV-Ray evaluates it: a CSG difference, or, when a subtracted
-    operand is clipped, ``intersection { A B-inverted C-inverted ... }``."""
+    operand is clipped, ``intersection { A B-inverted C-inverted ... }``.
+    """
     if any(has_clips(c) for c in children[1:]):
         return CSG("intersection", [children[0]] + [povray_invert(c) for c in children[1:]])
     return CSG("difference", children)

@@ -36,7 +36,6 @@ def sdl_vector(values):
     return "<" + ", ".join(_f(v) for v in values) + ">"
 
 
-
 def _matrix(m):
     # -0.0 becomes 0.0: composing with the identity on reading may flip the sign of a zero
     return "matrix " + sdl_vector([v + 0.0 for v in transforms.to_pov_matrix(m)])
@@ -50,7 +49,7 @@ def _poly_head(shape):
     if kind in ("cubic", "quartic"):
         return f"{kind} {{ {sdl_vector(values)}"
     if kind == "quadric":
-        abc, def_, ghi = (sdl_vector(values[i:i + 3]) for i in (0, 3, 6))
+        abc, def_, ghi = (sdl_vector(values[i : i + 3]) for i in (0, 3, 6))
         return f"quadric {{ {abc}, {def_}, {ghi}, {_f(values[9])}"
     if kind == "plane":
         return f"plane {{ {sdl_vector(values[:3])}, {_f(values[3])}"
@@ -65,8 +64,14 @@ def _box_of(shape):
         return None
     lo, hi = np.full(3, np.nan), np.full(3, np.nan)
     for c in shape.children:
-        if not (isinstance(c, Poly) and c.kind == "plane" and not c.inverse and not c.clipped_by
-                and c.bounded_by is None and np.array_equal(c.transform, np.eye(4))):
+        if not (
+            isinstance(c, Poly)
+            and c.kind == "plane"
+            and not c.inverse
+            and not c.clipped_by
+            and c.bounded_by is None
+            and np.array_equal(c.transform, np.eye(4))
+        ):
             return None
         normal, d = c.polynomial.to_plane()
         axis = int(np.argmax(np.abs(normal)))
@@ -119,8 +124,12 @@ def _shape(shape, indent):
         if isinstance(shape, Poly):
             lo, hi = transforms.transform_bounds((lo, hi), shape.transform)
         if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo):
-            lines += [pad + "  bounded_by {", pad + f"    box {{ {sdl_vector(lo)}, {sdl_vector(hi)}", pad + "    }",
-                      pad + "  }"]
+            lines += [
+                pad + "  bounded_by {",
+                pad + f"    box {{ {sdl_vector(lo)}, {sdl_vector(hi)}",
+                pad + "    }",
+                pad + "  }",
+            ]
     if shape.pigment is not None:
         lines.append(pad + f"  pigment {{ color rgbft {sdl_vector(shape.pigment)} }}")
     lines.append(pad + "}")

@@ -1,0 +1,69 @@
+"""The limits every caller shares: one place that states and checks resolution, bounds and budgets.
+
+The core (:func:`polyprims.mesh`, the mesher, the CSG layer), the command line and the Blender
+properties all take their ranges from here, so that a value one of them accepts is accepted by all.
+"""
+
+import numpy as np
+
+from .errors import PolyprimsError
+
+MAX_ORDER = 35
+"""Highest polynomial order (POV-Ray's own limit for ``poly``)."""
+
+RESOLUTION_MIN = 3
+"""Fewest grid nodes along the longest side of the bounds."""
+
+RESOLUTION_MAX = 4096
+"""Most grid nodes along the longest side of the bounds (the memory budget usually binds first)."""
+
+RESOLUTION_DEFAULT = 128
+"""Grid nodes along the longest side when the caller gives none."""
+
+MAX_NESTING = 32
+"""Deepest nesting of boolean results (in Blender) and CSG trees walked recursively."""
+
+DEFAULT_MAX_BYTES = 3 << 30
+"""Memory the mesher may plan to use for one grid (bytes)."""
+
+DEFAULT_MAX_NODES = 1 << 24
+"""Node budget that automatic refinement does not exceed (about 256³)."""
+
+
+def check_resolution(resolution):
+    """Validate ``resolution`` (grid nodes along the longest side) and return it as an int.
+
+    Raises
+    ------
+    PolyprimsError
+        When it is not an integer from :data:`RESOLUTION_MIN` to :data:`RESOLUTION_MAX`.
+    """
+    if (
+        isinstance(resolution, bool)
+        or not isinstance(resolution, (int, np.integer))
+        or not RESOLUTION_MIN <= resolution <= RESOLUTION_MAX
+    ):
+        raise PolyprimsError(
+            f"resolution must be an integer from {RESOLUTION_MIN} to {RESOLUTION_MAX} (grid nodes along the longest "
+            f"side of the bounds), got {resolution!r}"
+        )
+    return int(resolution)
+
+
+def check_bounds(bounds, what="bounds"):
+    """Validate bounds and return them as a (2, 3) float64 array ``[lo, hi]``.
+
+    Raises
+    ------
+    PolyprimsError
+        When ``bounds`` is not two finite 3-vectors with ``lo < hi`` on every axis.
+    """
+    try:
+        b = np.array(bounds, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise PolyprimsError(f"{what} must be ((x0, y0, z0), (x1, y1, z1)), got {bounds!r}") from None
+    if b.shape != (2, 3) or not np.all(np.isfinite(b)):
+        raise PolyprimsError(f"{what} must be ((x0, y0, z0), (x1, y1, z1)) with finite numbers, got {bounds!r}")
+    if np.any(b[1] <= b[0]):
+        raise PolyprimsError(f"{what} must have x0 < x1, y0 < y1 and z0 < z1, got {b.tolist()}")
+    return b
