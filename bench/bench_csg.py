@@ -7,7 +7,7 @@ interleaved, for union, intersection and difference:
 - *bare from arrays*: ``Manifold(Mesh64(...))`` for both meshes, the boolean, ``to_mesh64`` and the NumPy
   arrays out (what any caller of manifold3d pays for two meshes);
 - *bare boolean*: the boolean and ``to_mesh64`` on Manifolds built beforehand;
-- *polyprims*: :func:`polyprims.csg.mesh_tree` with the two leaves in its cache (so no leaf is meshed):
+- *polyprims*: :func:`polyprims.meshing.csg.mesh_tree` with the two leaves in its cache (so no leaf is meshed):
   tree walk, the boolean, per-face sources, dropping nothing, exact gradient normals, the Mesh.
 
 Then a tree of five leaves (the two tori and three spheres) is meshed from scratch and again after one
@@ -24,8 +24,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from polyprims import csg  # noqa: E402
-from polyprims.leafcache import LeafCache  # noqa: E402
+from polyprims.meshing import csg  # noqa: E402
+from polyprims.meshing.leafcache import LeafCache  # noqa: E402
 from polyprims.polynomial import Polynomial  # noqa: E402
 from polyprims.shapes import CSG, Poly  # noqa: E402
 

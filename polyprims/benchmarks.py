@@ -28,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .mesher import grid_axes, mesh_leaf
+from .meshing.grid import grid_axes
+from .meshing.leaf import mesh_leaf
 from .polynomial import Polynomial
 
 __all__ = ["main", "surfaces", "run"]
@@ -216,7 +217,7 @@ def peak_memory_512(resolution=512):
         "import json, resource, sys, time\n"
         f"sys.path.insert(0, {str(Path(__file__).resolve().parent.parent)!r})\n"
         "from polyprims.benchmarks import surfaces\n"
-        "from polyprims.mesher import mesh_leaf\n"
+        "from polyprims.meshing.leaf import mesh_leaf\n"
         "p, b = surfaces()['torus']\n"
         "t = time.perf_counter()\n"
         f"m = mesh_leaf(p, b, {resolution}, refine='off')\n"

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import polyprims
-from polyprims import csg, mesher
+from polyprims.meshing import csg, leaf
 from polyprims.errors import PolyprimsError
-from polyprims.leafcache import LeafCache
+from polyprims.meshing.leafcache import LeafCache
 from polyprims.polynomial import Polynomial
 from polyprims.shapes import CSG, Poly
 
@@ -362,13 +362,13 @@ def test_clipped_csg_drops_only_the_clip_faces():
 
 def test_changing_one_leaf_remeshes_only_that_leaf(monkeypatch):
     calls = []
-    real = mesher.mesh_leaf
+    real = leaf.mesh_leaf
 
     def counting(poly, bounds, resolution, **kw):
         calls.append(poly)
         return real(poly, bounds, resolution, **kw)
 
-    monkeypatch.setattr(mesher, "mesh_leaf", counting)
+    monkeypatch.setattr(leaf, "mesh_leaf", counting)
     cache = LeafCache()
     leaves = [sphere(0.5, centre=(x, 0, 0)) for x in (-1, 0, 1)]
     tree = CSG("union", [CSG("difference", [leaves[0], leaves[1]]), leaves[2]])
@@ -402,8 +402,8 @@ def test_leaf_cache_respects_its_byte_budget():
 
 def test_mesh_sends_a_bare_primitive_to_the_mesher_and_trees_to_csg(monkeypatch):
     seen = []
-    real_leaf, real_tree = mesher.mesh_leaf, csg.mesh_tree
-    monkeypatch.setattr(mesher, "mesh_leaf", lambda *a, **k: seen.append("leaf") or real_leaf(*a, **k))
+    real_leaf, real_tree = leaf.mesh_leaf, csg.mesh_tree
+    monkeypatch.setattr(leaf, "mesh_leaf", lambda *a, **k: seen.append("leaf") or real_leaf(*a, **k))
     monkeypatch.setattr(csg, "mesh_tree", lambda *a, **k: seen.append("tree") or real_tree(*a, **k))
     m = polyprims.mesh(sphere(), resolution=40)  # finite: its own bounds
     assert seen == ["leaf"] and m.is_closed()
@@ -425,7 +425,7 @@ def test_mesh_of_a_primitive_uses_the_step_of_the_user_bounds():
 
 
 def test_a_leaf_manifold3d_rejects_is_reported_and_skipped(monkeypatch):
-    real = mesher.mesh_leaf
+    real = leaf.mesh_leaf
 
     def open_mesh(poly, bounds, resolution, **kw):
         m = real(poly, bounds, resolution, **kw)
@@ -433,7 +433,7 @@ def test_a_leaf_manifold3d_rejects_is_reported_and_skipped(monkeypatch):
             m.faces, m.face_source = m.faces[1:], m.face_source[1:]
         return m
 
-    monkeypatch.setattr(mesher, "mesh_leaf", open_mesh)
+    monkeypatch.setattr(leaf, "mesh_leaf", open_mesh)
     m = run(CSG("union", [sphere(), plane((1, 0, 0), -1.5)]), resolution=24)
     check_solid(m, genus=0, volume=SPHERE, rtol=3e-2)
     assert any("rejected" in msg and "NotManifold" in msg for msg in m.stats["messages"])

@@ -7,7 +7,8 @@ import pytest
 
 from polyprims.errors import PolyprimsError
 from polyprims.meshdata import Mesh
-from polyprims.mesher import estimate_bytes, grid_axes, mesh_leaf
+from polyprims.meshing.grid import estimate_bytes, grid_axes
+from polyprims.meshing.leaf import mesh_leaf
 from polyprims.polynomial import Polynomial
 from polyprims.shapes import Poly
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from polyprims import presets
-from polyprims.mesher import mesh_leaf
+from polyprims.meshing.leaf import mesh_leaf
 
 from mesher_helpers import ONE, X, Y, Z, tight, torus
 from mesher_helpers import check_valid as check_mesh
@@ -62,7 +62,7 @@ def test_singular_points_on_nodes_do_not_pinch():
 
 
 def test_weld_nudges_apart_what_would_pinch():
-    from polyprims.mesher import _weld
+    from polyprims.meshing.weld import _weld
 
     # Two closed tetrahedra whose apexes (vertices 0 and 4) sit on the same grid node (key 0).
     tet = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])

@@ -1,12 +1,12 @@
 """The public meshing entry point: one call for every shape, primitive or CSG tree.
 
 :func:`mesh` resolves the bounds (the user's, cut down to the shape's finite bounds, or the finite
-bounds alone), then sends a bare primitive to :func:`polyprims.mesher.mesh_leaf` and anything else
-(CSG trees, primitives with ``clipped_by``) to :func:`polyprims.csg.mesh_tree`.
+bounds alone), then sends a bare primitive to :func:`polyprims.meshing.leaf.mesh_leaf` and anything else
+(CSG trees, primitives with ``clipped_by``) to :func:`polyprims.meshing.csg.mesh_tree`.
 """
 
-from . import csg
-from .shapes import Poly
+from ..shapes import Poly
+from . import boxes, csg, leaf
 
 
 def mesh(shape, bounds=None, resolution=128, **options):
@@ -23,8 +23,8 @@ def mesh(shape, bounds=None, resolution=128, **options):
         Grid nodes along the longest side of ``bounds`` (3 to 4096); the grid step is the same for every
         primitive of a tree.
     **options
-        Passed to the mesher (:func:`polyprims.mesher.mesh_leaf`); ``cache`` (a
-        :class:`~polyprims.leafcache.LeafCache`, or False) selects the CSG leaf cache.
+        Passed to the mesher (:func:`polyprims.meshing.leaf.mesh_leaf`); ``cache`` (a
+        :class:`~polyprims.meshing.leafcache.LeafCache`, or False) selects the CSG leaf cache.
 
     Returns
     -------
@@ -46,10 +46,8 @@ def mesh(shape, bounds=None, resolution=128, **options):
     True
     """
     if isinstance(shape, Poly) and not shape.clipped_by:
-        from . import mesher
-
         options.pop("cache", None)
-        box, step = csg.root_bounds(shape, bounds, resolution)
-        if not csg.is_empty_box(box):
-            return mesher.mesh_leaf(shape, (tuple(box[0]), tuple(box[1])), csg.grid_resolution(box, step), **options)
+        box, step = boxes.root_bounds(shape, bounds, resolution)
+        if not boxes.is_empty_box(box):
+            return leaf.mesh_leaf(shape, (tuple(box[0]), tuple(box[1])), boxes.grid_resolution(box, step), **options)
     return csg.mesh_tree(shape, bounds, resolution, **options)

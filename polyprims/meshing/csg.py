@@ -1,7 +1,7 @@
 """CSG of polyprims shapes: leaf solids from the mesher, combined by manifold3d booleans.
 
 :func:`mesh_tree` walks a shape tree once. Every :class:`~polyprims.shapes.Poly` leaf is meshed, by
-:func:`polyprims.mesher.mesh_leaf`, as the closed solid ``{f < 0}`` within a box, with the transforms of
+:func:`polyprims.meshing.leaf.mesh_leaf`, as the closed solid ``{f < 0}`` within a box, with the transforms of
 all its ancestors composed into it; the tree is then applied with manifold3d: ``union`` and ``merge`` add,
 ``intersection`` intersects, ``difference`` subtracts all later children from the first, ``inverse`` is
 the complement within the node's box, ``clipped_by`` intersects with the clipping solids and afterwards
@@ -33,7 +33,7 @@ another operand's surface inside ``A ∩ S`` is not shown through the opening (P
 A squared factor (``(x²+y²+z²−1)²``) is meshed by its square-free part unless ``square_free=False``
 is passed (see the mesher); the message says so, since ``{f < 0}`` is then empty.
 
-Caching. Leaf solids are cached (:mod:`polyprims.leafcache`) by polynomial coefficients, transform,
+Caching. Leaf solids are cached (:mod:`polyprims.meshing.leafcache`) by polynomial coefficients, transform,
 inverse, box, resolution and mesher options, so remeshing a tree after one leaf changed meshes only that
 leaf again; the booleans are always redone (they are the cheap part).
 
@@ -49,13 +49,26 @@ from time import perf_counter
 import manifold3d
 import numpy as np
 
-from .errors import PolyprimsError
+from ..errors import PolyprimsError
+from ..meshdata import Mesh, vertex_owners, vertex_sources
+from ..shapes import CSG, Poly
+from .boxes import (
+    _PAD_STEPS,
+    _box,
+    _grow,
+    _intersect,
+    _label,
+    check_resolution,
+    grid_resolution,
+    is_empty_box,
+    root_bounds,
+)
+from .creases import _crease_half_edges, _snap_creases
+from . import leaf
 from .leafcache import default_cache
-from .meshdata import Mesh, _cross, _unit_or, area_weighted_normals, vertex_owners, vertex_sources
-from .shapes import CSG, Poly
+from .normals import _crease_corner_normals, _output_normals
 
 _OK = manifold3d.Error.NoError
-_PAD_STEPS = 2.0  # finite bounds are padded by this many grid steps
 
 
 @dataclass
@@ -77,111 +90,6 @@ class _LeafEntry:
     manifold: object
     original_id: int
     status: str
-
-
-def _box(lo, hi):
-    return np.array([lo, hi], dtype=np.float64)
-
-
-def _intersect(a, b):
-    return _box(np.maximum(a[0], b[0]), np.minimum(a[1], b[1]))
-
-
-def _grow(box, d):
-    return _box(box[0] - d, box[1] + d)
-
-
-def is_empty_box(box):
-    """True when the box (2, 3) has no volume."""
-    return bool(np.any(box[1] <= box[0]))
-
-
-def check_bounds(bounds, what="bounds"):
-    """Validate user bounds and return them as a (2, 3) float64 array ``[lo, hi]``.
-
-    Raises
-    ------
-    PolyprimsError
-        When ``bounds`` is not two finite 3-vectors with ``lo < hi`` on every axis.
-    """
-    try:
-        b = np.array(bounds, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise PolyprimsError(f"{what} must be ((x0, y0, z0), (x1, y1, z1)), got {bounds!r}") from None
-    if b.shape != (2, 3) or not np.all(np.isfinite(b)):
-        raise PolyprimsError(f"{what} must be ((x0, y0, z0), (x1, y1, z1)) with finite numbers, got {bounds!r}")
-    if np.any(b[1] <= b[0]):
-        raise PolyprimsError(f"{what} must have x0 < x1, y0 < y1 and z0 < z1, got {b.tolist()}")
-    return b
-
-
-def check_resolution(resolution):
-    """Validate ``resolution`` (grid nodes along the longest side) and return it as an int."""
-    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or not 3 <= resolution <= 4096:
-        raise PolyprimsError(
-            f"resolution must be an integer from 3 to 4096 (grid nodes along the longest side of "
-            f"the bounds), got {resolution!r}"
-        )
-    return int(resolution)
-
-
-def root_bounds(shape, bounds, resolution):
-    """The box a shape is meshed in, and the grid step.
-
-    Parameters
-    ----------
-    shape : Shape
-    bounds : array_like, shape (2, 3), or None
-        User bounds; None takes the shape's own finite bounds, padded by two grid steps so that the
-        surface never touches the box.
-    resolution : int
-        Grid nodes along the longest side of ``bounds`` (of the padded finite bounds when None).
-
-    Returns
-    -------
-    box : ndarray, shape (2, 3)
-        ``[lo, hi]``: the user's bounds cut down to the shape's finite bounds (padded by two steps and
-        snapped outwards to the grid of the user's bounds). Empty (``lo >= hi`` on some axis) when the
-        bounds miss the shape.
-    step : float
-        ``longest side of bounds / (resolution - 1)``, the grid step of every leaf.
-
-    Raises
-    ------
-    PolyprimsError
-        When ``bounds`` is None and the shape is infinite, or the bounds or resolution are malformed.
-    """
-    resolution = check_resolution(resolution)
-    fb = shape.finite_bounds()
-    if bounds is None:
-        if fb is None:
-            raise PolyprimsError(
-                f"shape {_label(shape)} is infinite (no clipped_by, bounded_by or finite CSG): "
-                f"pass bounds=((x0, y0, z0), (x1, y1, z1))"
-            )
-        fb = np.array(fb, dtype=np.float64)
-        size = max(float(np.max(fb[1] - fb[0])), 1e-9)
-        box = _grow(fb, _PAD_STEPS * size / max(resolution - 1 - 2 * _PAD_STEPS, 1))
-        return box, float(np.max(box[1] - box[0])) / (resolution - 1)
-    box = check_bounds(bounds)
-    step = float(np.max(box[1] - box[0])) / (resolution - 1)
-    if fb is not None:
-        fb = _grow(np.array(fb, dtype=np.float64), _PAD_STEPS * step)
-        lo = box[0] + np.floor((fb[0] - box[0]) / step + 1e-9) * step
-        hi = box[0] + np.ceil((fb[1] - box[0]) / step - 1e-9) * step
-        box = _box(np.maximum(box[0], lo), np.minimum(box[1], hi))
-    return box, step
-
-
-def grid_resolution(box, step):
-    """Grid nodes along the longest side of ``box`` for grid step ``step`` (at least 3)."""
-    return max(3, int(np.rint(float(np.max(box[1] - box[0])) / step)) + 1)
-
-
-def _label(shape):
-    name = getattr(shape, "name", None)
-    kind = getattr(shape, "op", None) or getattr(shape, "source", None) or getattr(shape, "kind", None)
-    return f"{kind} {name!r}" if name else str(kind or type(shape).__name__)
 
 
 def _float_key(a):
@@ -217,9 +125,6 @@ class _Walk:
     """State of one :func:`mesh_tree` call: boxes, leaf uses, messages and timings."""
 
     def __init__(self, root, step, cache, options):
-        from . import mesher  # imported here: the mesher may be patched by tests that count its calls
-
-        self.mesher = mesher
         self.root = root
         self.step = step
         self.origin = root[0]
@@ -304,7 +209,7 @@ class _Walk:
             return _LeafEntry(
                 self._empty(warnings=[f"{degenerate}; treated as empty"]), manifold3d.Manifold(), -1, "NoError"
             )
-        mesh = self.mesher.mesh_leaf(poly, (tuple(box[0]), tuple(box[1])), res, **self.options)
+        mesh = leaf.mesh_leaf(poly, (tuple(box[0]), tuple(box[1])), res, **self.options)
         man, oid, status = _to_manifold(mesh.vertices, mesh.faces)
         self.time_leaves += perf_counter() - t0
         return _LeafEntry(mesh, man, oid, status)
@@ -324,12 +229,12 @@ class _Walk:
             return manifold3d.Manifold()
         pigment = shape.pigment if getattr(shape, "pigment", None) is not None else pigment
         if isinstance(shape, Poly):
-            leaf = world.copy()
-            leaf.clipped_by = []
-            leaf.bounded_by = None
-            if leaf.pigment is None:
-                leaf.pigment = pigment
-            result = self.leaf(leaf, self.leaf_box(limit), clip=clip, label=label)
+            bare = world.copy()
+            bare.clipped_by = []
+            bare.bounded_by = None
+            if bare.pigment is None:
+                bare.pigment = pigment
+            result = self.leaf(bare, self.leaf_box(limit), clip=clip, label=label)
         elif isinstance(shape, CSG):
             inner = matrix @ np.asarray(shape.transform, dtype=np.float64)
             parts = [
@@ -393,121 +298,6 @@ def _within(points, box):
     )
 
 
-def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=(), owner=None, at=None):
-    """Unit vertex normals from the exact gradient of each vertex's source primitive.
-
-    Parameters
-    ----------
-    vertices : ndarray, shape (V, 3)
-    faces : ndarray, shape (F, 3)
-    face_source : ndarray, shape (F,)
-        Index into ``sources`` per face, -1 for box faces (whose vertices get no gradient normal).
-    face_sign : ndarray, shape (F,)
-        +1 where the face is outward for the source's ``+grad f`` (object-space ``f``), -1 where the
-        face was reversed (a subtracted operand) or the leaf is ``inverse``.
-    sources : list of Poly
-        World-space leaves (``transform`` maps object to world).
-    by_faces : collection of int, keyword-only
-        Sources whose gradient's sign is meaningless on the mesh (meshed by their square-free part): their
-        normals take the gradient's direction and the face's orientation.
-    owner : ndarray, shape (V,), optional, keyword-only
-        :func:`polyprims.meshdata.vertex_owners` of the faces, when the caller has it already.
-    at : (ndarray, ndarray), optional, keyword-only
-        Vertex and face indices (N,) each: normals at those vertices from those faces' sources and
-        orientation (crease corners), instead of every vertex's from its owner face.
-
-    Returns
-    -------
-    normals : ndarray, shape (V, 3), or (N, 3) with ``at``
-        Each vertex takes the source of one of its faces (at a crease, either surface's normal). Where the
-        gradient is tiny (a squared factor, a singular point) its direction still counts, oriented by the
-        face; zero rows where no gradient normal exists: no face, a box face, a zero gradient.
-    """
-    if at is None:
-        verts, owner = None, vertex_owners(len(vertices), faces) if owner is None else owner
-    else:
-        verts, owner = at
-    normals = np.zeros((len(owner), 3))
-    vsrc = np.where(owner >= 0, face_source[np.maximum(owner, 0)], -1)
-    present = np.flatnonzero(np.bincount(vsrc + 1, minlength=len(sources) + 1)[1:])
-    for s in present:
-        sel = np.flatnonzero(vsrc == s)
-        _, g = sources[s].world_value_gradient(
-            np.take(vertices, sel if verts is None else verts[sel], axis=0), value=False
-        )
-        gn = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
-        good = np.isfinite(gn) & (gn > 0)
-        all_good = bool(good.all())
-        sign = face_sign[owner[sel]]
-        # On a squared factor (meshed square-free) the gradient's size vanishes and its sign is noise, as
-        # near singular points: there, and only there, the owner face's orientation decides.
-        if s in by_faces:
-            tiny = good
-        else:
-            scale = gn.mean() if all_good else (gn[good].mean() if good.any() else 0.0)
-            tiny = good & (gn < 1e-6 * scale)
-        if tiny.any():
-            tri = np.take(vertices, faces[owner[sel[tiny]]], axis=0)
-            fn = _cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-            sign[tiny] = np.where(np.einsum("ji,ij->i", g[:, tiny], fn) < 0, -1.0, 1.0)
-        if all_good:
-            normals[sel] = (g * (sign / gn)).T
-        else:
-            normals[sel[good]] = (g[:, good] * (sign[good] / gn[good])).T
-    return normals
-
-
-def _output_normals(vertices, faces, face_source, face_sign, sources, by_faces=(), owner=None):
-    """Unit vertex normals of the boolean result: exact gradients (:func:`gradient_normals`), and
-    area-weighted face normals on box faces and where the gradient vanishes.
-    """
-    normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces, owner=owner)
-    bad = ~(np.einsum("ij,ij->i", normals, normals) > 0.25)  # rows are unit or zero
-    if bad.any():
-        near = faces[_touches(bad, faces)]
-        normals[bad] = _unit_or(area_weighted_normals(vertices, near)[bad], np.array([0.0, 0.0, 1.0]))
-    return normals
-
-
-def _crease_corner_normals(vertices, faces, face_source, face_sign, sources, corners, by_faces=()):
-    """Unit normals (C, 3) of the corners (flat indices 3 * face + k) whose face's source is not their vertex
-    normal's: the exact gradient of the face's source (:func:`gradient_normals`), the face's own normal
-    on box faces and where the gradient vanishes.
-    """
-    at = faces.ravel()[corners], corners // 3
-    normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces, at=at)
-    bad = np.flatnonzero(~(np.einsum("ij,ij->i", normals, normals) > 0.25))
-    if len(bad):
-        tri = np.take(vertices, faces[at[1][bad]], axis=0)
-        normals[bad] = _unit_or(_cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), np.array([0.0, 0.0, 1.0]))
-    return normals
-
-
-def _crease_half_edges(faces, face_source, owner, crease, seam):
-    """The edges between faces of different sources, as half-edge ids ``3 * face + k`` (the edge from corner
-    ``k`` to corner ``k + 1``), one or both halves of each; from the faces with seam corners only.
-
-    Every such edge has a face with a seam corner (a corner whose face's source differs from the vertex
-    owner's): at either end, one of its two faces disagrees with the owner. So the candidates are the
-    half-edges of those faces between two crease vertices; a candidate's twin is either among them, or in
-    a face without seam corners, whose source is then the owner's of the shared vertex.
-    """
-    if not len(seam):
-        return np.zeros(0, np.int64)
-    cand = np.unique(seam // 3)
-    tail, head = faces[cand], faces[cand][:, [1, 2, 0]]
-    rows, k = np.nonzero(crease[tail] & crease[head])
-    f, a, b = cand[rows], tail[rows, k], head[rows, k]
-    n = np.int64(len(crease))
-    key = a * n + b
-    order = np.argsort(key)
-    pos = np.minimum(np.searchsorted(key[order], b * n + a), len(key) - 1)
-    found = key[order][pos] == b * n + a
-    other = np.where(found, face_source[f[order[pos]]], face_source[owner[a]])
-    keep = other != face_source[f]
-    return 3 * f[keep] + k[keep]
-
-
 def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     """Mesh a shape tree (CSG, or a Poly with clipped_by) with manifold3d booleans.
 
@@ -522,9 +312,9 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     resolution : int
         Grid nodes along the longest side of the root box; every leaf is meshed with that grid step.
     cache : LeafCache, False or None, keyword-only
-        Leaf cache; None uses the module-wide :data:`polyprims.leafcache.default_cache`, False none.
+        Leaf cache; None uses the module-wide :data:`polyprims.meshing.leafcache.default_cache`, False none.
     **options
-        Passed on to :func:`polyprims.mesher.mesh_leaf` (and part of the cache key).
+        Passed on to :func:`polyprims.meshing.leaf.mesh_leaf` (and part of the cache key).
 
     Returns
     -------
@@ -623,79 +413,6 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         crease_corner_normals=corners[1],
         crease_edge_index=corners[2],
     )
-
-
-def _snap_creases(vertices, faces, sources, lo, hi, third, *, max_move, iterations=4):
-    """Move the vertices where two primitives' surfaces meet onto both surfaces, in place.
-
-    manifold3d cuts one faceted surface with the other, so a crease vertex lies on both meshes but on
-    neither exact surface (off by up to the chordal error), and the crease zigzags at the facet scale.
-    Minimum-norm Gauss-Newton steps on ``(f1, f2) = 0`` move it onto the true intersection curve.
-    A move is kept only where it converged (both ``|f|/|grad f|`` below 1e-9 of ``max_move``) and stayed
-    shorter than ``max_move`` (a grid step) and turned no triangle over; vertices touching a box face
-    or three sources are left. ``lo``, ``hi`` and ``third`` are :func:`polyprims.meshdata.vertex_sources`.
-
-    Returns
-    -------
-    ndarray of int64
-        The vertices that moved.
-    """
-    crease = np.flatnonzero((lo != hi) & (lo >= 0) & ~third)
-    if not crease.size:
-        return crease
-    original = vertices.copy()
-    moved = []
-    for s1, s2 in np.unique(np.stack([lo[crease], hi[crease]], axis=1), axis=0).tolist():
-        idx = crease[(lo[crease] == s1) & (hi[crease] == s2)]
-        start = vertices[idx].T
-        p = start.copy()  # (3, n), the layout world_value_gradient works in
-        for step in range(iterations + 1):
-            f1, g1 = sources[s1].world_value_gradient(p.T)
-            f2, g2 = sources[s2].world_value_gradient(p.T)
-            a, b, c = (np.einsum("ij,ij->j", u, v) for u, v in ((g1, g1), (g1, g2), (g2, g2)))
-            tol = (1e-9 * max_move) ** 2
-            converged = (f1 * f1 <= tol * a) & (f2 * f2 <= tol * c)
-            if step == iterations or converged.all():
-                break
-            det = a * c - b * b
-            ok = det > 1e-12 * a * c  # surfaces not tangent there
-            inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-            p = p - ((c * f1 - b * f2) * inv) * g1 - ((a * f2 - b * f1) * inv) * g2
-        good = converged & (np.linalg.norm(p - start, axis=0) < max_move) & np.isfinite(p).all(axis=0)
-        vertices[idx[good]] = p[:, good].T
-        moved.append(idx[good])
-    moved = np.concatenate(moved)
-    return moved[~_undo_flips(vertices, faces, original, moved)] if len(moved) else moved
-
-
-def _undo_flips(vertices, faces, original, index):
-    """Put back moved vertices (``index``) of triangles that a move turned over (slivers at a crease);
-    returns which of ``index`` went back.
-    """
-    moved = np.zeros(len(vertices), bool)
-    moved[index] = True
-    near = faces[_touches(moved, faces)]  # only triangles with a moved corner can have turned over
-
-    def normals(v):
-        t = np.take(v, near, axis=0)
-        return np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
-
-    before = normals(original)
-    undone = np.zeros(len(vertices), bool)
-    for _ in range(4):
-        flipped = np.einsum("ij,ij->i", normals(vertices), before) <= 0
-        back = np.unique(near[flipped])
-        back = back[(vertices[back] != original[back]).any(axis=1)]
-        if not len(back):
-            break
-        vertices[back] = original[back]
-        undone[back] = True
-    return undone[index]
-
-
-def _touches(mask, faces):
-    """(F,) bool: faces with a corner where the vertex mask (V,) is True."""
-    return mask[faces[:, 0]] | mask[faces[:, 1]] | mask[faces[:, 2]]
 
 
 def _face_sources(out, uses, n_faces):

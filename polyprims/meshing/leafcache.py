@@ -1,6 +1,6 @@
 """A small least-recently-used cache of meshed CSG leaves, limited by the bytes it holds.
 
-:func:`polyprims.csg.mesh_tree` keys each leaf solid by everything its mesh depends on (polynomial
+:func:`polyprims.meshing.csg.mesh_tree` keys each leaf solid by everything its mesh depends on (polynomial
 coefficients, transform, inverse, bounds, resolution and mesher options), so that remeshing a tree
 after one leaf changed meshes only that leaf again.
 """

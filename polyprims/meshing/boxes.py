@@ -1,0 +1,112 @@
+"""Boxes of the CSG layer: the root box a shape is meshed in, its grid step and the lattice leaves share."""
+
+import numpy as np
+
+from ..errors import PolyprimsError
+
+_PAD_STEPS = 2.0  # finite bounds are padded by this many grid steps
+
+
+def _box(lo, hi):
+    return np.array([lo, hi], dtype=np.float64)
+
+
+def _intersect(a, b):
+    return _box(np.maximum(a[0], b[0]), np.minimum(a[1], b[1]))
+
+
+def _grow(box, d):
+    return _box(box[0] - d, box[1] + d)
+
+
+def is_empty_box(box):
+    """True when the box (2, 3) has no volume."""
+    return bool(np.any(box[1] <= box[0]))
+
+
+def check_bounds(bounds, what="bounds"):
+    """Validate user bounds and return them as a (2, 3) float64 array ``[lo, hi]``.
+
+    Raises
+    ------
+    PolyprimsError
+        When ``bounds`` is not two finite 3-vectors with ``lo < hi`` on every axis.
+    """
+    try:
+        b = np.array(bounds, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise PolyprimsError(f"{what} must be ((x0, y0, z0), (x1, y1, z1)), got {bounds!r}") from None
+    if b.shape != (2, 3) or not np.all(np.isfinite(b)):
+        raise PolyprimsError(f"{what} must be ((x0, y0, z0), (x1, y1, z1)) with finite numbers, got {bounds!r}")
+    if np.any(b[1] <= b[0]):
+        raise PolyprimsError(f"{what} must have x0 < x1, y0 < y1 and z0 < z1, got {b.tolist()}")
+    return b
+
+
+def check_resolution(resolution):
+    """Validate ``resolution`` (grid nodes along the longest side) and return it as an int."""
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or not 3 <= resolution <= 4096:
+        raise PolyprimsError(
+            f"resolution must be an integer from 3 to 4096 (grid nodes along the longest side of "
+            f"the bounds), got {resolution!r}"
+        )
+    return int(resolution)
+
+
+def root_bounds(shape, bounds, resolution):
+    """The box a shape is meshed in, and the grid step.
+
+    Parameters
+    ----------
+    shape : Shape
+    bounds : array_like, shape (2, 3), or None
+        User bounds; None takes the shape's own finite bounds, padded by two grid steps so that the
+        surface never touches the box.
+    resolution : int
+        Grid nodes along the longest side of ``bounds`` (of the padded finite bounds when None).
+
+    Returns
+    -------
+    box : ndarray, shape (2, 3)
+        ``[lo, hi]``: the user's bounds cut down to the shape's finite bounds (padded by two steps and
+        snapped outwards to the grid of the user's bounds). Empty (``lo >= hi`` on some axis) when the
+        bounds miss the shape.
+    step : float
+        ``longest side of bounds / (resolution - 1)``, the grid step of every leaf.
+
+    Raises
+    ------
+    PolyprimsError
+        When ``bounds`` is None and the shape is infinite, or the bounds or resolution are malformed.
+    """
+    resolution = check_resolution(resolution)
+    fb = shape.finite_bounds()
+    if bounds is None:
+        if fb is None:
+            raise PolyprimsError(
+                f"shape {_label(shape)} is infinite (no clipped_by, bounded_by or finite CSG): "
+                f"pass bounds=((x0, y0, z0), (x1, y1, z1))"
+            )
+        fb = np.array(fb, dtype=np.float64)
+        size = max(float(np.max(fb[1] - fb[0])), 1e-9)
+        box = _grow(fb, _PAD_STEPS * size / max(resolution - 1 - 2 * _PAD_STEPS, 1))
+        return box, float(np.max(box[1] - box[0])) / (resolution - 1)
+    box = check_bounds(bounds)
+    step = float(np.max(box[1] - box[0])) / (resolution - 1)
+    if fb is not None:
+        fb = _grow(np.array(fb, dtype=np.float64), _PAD_STEPS * step)
+        lo = box[0] + np.floor((fb[0] - box[0]) / step + 1e-9) * step
+        hi = box[0] + np.ceil((fb[1] - box[0]) / step - 1e-9) * step
+        box = _box(np.maximum(box[0], lo), np.minimum(box[1], hi))
+    return box, step
+
+
+def grid_resolution(box, step):
+    """Grid nodes along the longest side of ``box`` for grid step ``step`` (at least 3)."""
+    return max(3, int(np.rint(float(np.max(box[1] - box[0])) / step)) + 1)
+
+
+def _label(shape):
+    name = getattr(shape, "name", None)
+    kind = getattr(shape, "op", None) or getattr(shape, "source", None) or getattr(shape, "kind", None)
+    return f"{kind} {name!r}" if name else str(kind or type(shape).__name__)
