@@ -62,7 +62,7 @@ def test_singular_points_on_nodes_do_not_pinch():
 
 
 def test_weld_nudges_apart_what_would_pinch():
-    from polyprims.meshing.weld import _weld
+    from polyprims.meshing.weld import weld
 
     # Two closed tetrahedra whose apexes (vertices 0 and 4) sit on the same grid node (key 0).
     tet = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
@@ -73,11 +73,11 @@ def test_weld_nudges_apart_what_would_pinch():
     keys = np.array([0, 11, 12, 13, 0, 15, 16, 17])
     nudge = np.zeros((8, 3))
     nudge[0], nudge[4] = [0.1, 0.1, 0.1], [-0.1, -0.1, -0.1]
-    v, f, _, nudged = _weld(verts, faces, keys, np.zeros(8, np.int8), nudge, 1)
+    v, f, _, nudged = weld(verts, faces, keys, np.zeros(8, np.int8), nudge, 1)
     assert nudged == 2 and len(v) == 8 and len(f) == 8
     assert not np.array_equal(v[f[0, 0]], v[f[4, 0]])
     # Without a pinch the shared node is merged: one tetrahedron's apex twice is one vertex.
-    v1, f1, _, nudged1 = _weld(verts[:4], tet, keys[:4], np.zeros(4, np.int8), nudge[:4], 1)
+    v1, f1, _, nudged1 = weld(verts[:4], tet, keys[:4], np.zeros(4, np.int8), nudge[:4], 1)
     assert nudged1 == 0 and len(v1) == 4
 
 

@@ -4,19 +4,19 @@ import numpy as np
 
 from ..errors import PolyprimsError
 
-_PAD_STEPS = 2.0  # finite bounds are padded by this many grid steps
+PAD_STEPS = 2.0  # finite bounds are padded by this many grid steps
 
 
-def _box(lo, hi):
+def make_box(lo, hi):
     return np.array([lo, hi], dtype=np.float64)
 
 
-def _intersect(a, b):
-    return _box(np.maximum(a[0], b[0]), np.minimum(a[1], b[1]))
+def intersect(a, b):
+    return make_box(np.maximum(a[0], b[0]), np.minimum(a[1], b[1]))
 
 
-def _grow(box, d):
-    return _box(box[0] - d, box[1] + d)
+def grow(box, d):
+    return make_box(box[0] - d, box[1] + d)
 
 
 def is_empty_box(box):
@@ -84,20 +84,20 @@ def root_bounds(shape, bounds, resolution):
     if bounds is None:
         if fb is None:
             raise PolyprimsError(
-                f"shape {_label(shape)} is infinite (no clipped_by, bounded_by or finite CSG): "
+                f"shape {shape_label(shape)} is infinite (no clipped_by, bounded_by or finite CSG): "
                 f"pass bounds=((x0, y0, z0), (x1, y1, z1))"
             )
         fb = np.array(fb, dtype=np.float64)
         size = max(float(np.max(fb[1] - fb[0])), 1e-9)
-        box = _grow(fb, _PAD_STEPS * size / max(resolution - 1 - 2 * _PAD_STEPS, 1))
+        box = grow(fb, PAD_STEPS * size / max(resolution - 1 - 2 * PAD_STEPS, 1))
         return box, float(np.max(box[1] - box[0])) / (resolution - 1)
     box = check_bounds(bounds)
     step = float(np.max(box[1] - box[0])) / (resolution - 1)
     if fb is not None:
-        fb = _grow(np.array(fb, dtype=np.float64), _PAD_STEPS * step)
+        fb = grow(np.array(fb, dtype=np.float64), PAD_STEPS * step)
         lo = box[0] + np.floor((fb[0] - box[0]) / step + 1e-9) * step
         hi = box[0] + np.ceil((fb[1] - box[0]) / step - 1e-9) * step
-        box = _box(np.maximum(box[0], lo), np.minimum(box[1], hi))
+        box = make_box(np.maximum(box[0], lo), np.minimum(box[1], hi))
     return box, step
 
 
@@ -106,7 +106,7 @@ def grid_resolution(box, step):
     return max(3, int(np.rint(float(np.max(box[1] - box[0])) / step)) + 1)
 
 
-def _label(shape):
+def shape_label(shape):
     name = getattr(shape, "name", None)
     kind = getattr(shape, "op", None) or getattr(shape, "source", None) or getattr(shape, "kind", None)
     return f"{kind} {name!r}" if name else str(kind or type(shape).__name__)

@@ -2,10 +2,10 @@
 
 import numpy as np
 
-from .normals import _touches
+from .normals import touches
 
 
-def _crease_half_edges(faces, face_source, owner, crease, seam):
+def crease_half_edges(faces, face_source, owner, crease, seam):
     """The edges between faces of different sources, as half-edge ids ``3 * face + k`` (the edge from corner
     ``k`` to corner ``k + 1``), one or both halves of each; from the faces with seam corners only.
 
@@ -30,7 +30,7 @@ def _crease_half_edges(faces, face_source, owner, crease, seam):
     return 3 * f[keep] + k[keep]
 
 
-def _snap_creases(vertices, faces, sources, lo, hi, third, *, max_move, iterations=4):
+def snap_creases(vertices, faces, sources, lo, hi, third, *, max_move, iterations=4):
     """Move the vertices where two primitives' surfaces meet onto both surfaces, in place.
 
     manifold3d cuts one faceted surface with the other, so a crease vertex lies on both meshes but on
@@ -79,7 +79,7 @@ def _undo_flips(vertices, faces, original, index):
     """
     moved = np.zeros(len(vertices), bool)
     moved[index] = True
-    near = faces[_touches(moved, faces)]  # only triangles with a moved corner can have turned over
+    near = faces[touches(moved, faces)]  # only triangles with a moved corner can have turned over
 
     def normals(v):
         t = np.take(v, near, axis=0)

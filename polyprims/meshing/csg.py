@@ -53,20 +53,20 @@ from ..errors import PolyprimsError
 from ..meshdata import Mesh, vertex_owners, vertex_sources
 from ..shapes import CSG, Poly
 from .boxes import (
-    _PAD_STEPS,
-    _box,
-    _grow,
-    _intersect,
-    _label,
+    PAD_STEPS,
+    make_box,
+    grow,
+    intersect,
+    shape_label,
     check_resolution,
     grid_resolution,
     is_empty_box,
     root_bounds,
 )
-from .creases import _crease_half_edges, _snap_creases
+from .creases import crease_half_edges, snap_creases
 from . import leaf
 from .leafcache import default_cache
-from .normals import _crease_corner_normals, _output_normals
+from .normals import crease_corner_normals, output_normals
 
 _OK = manifold3d.Error.NoError
 
@@ -128,7 +128,7 @@ class _Walk:
         self.root = root
         self.step = step
         self.origin = root[0]
-        self.pad = _PAD_STEPS * self.step
+        self.pad = PAD_STEPS * self.step
         self.cache = cache
         self.options = options
         self.options_key = repr(sorted(options.items()))
@@ -146,11 +146,11 @@ class _Walk:
         """
         lo = self.origin + (np.floor((limit[0] - self.origin) / self.step + 1e-9) - 1) * self.step
         hi = self.origin + (np.ceil((limit[1] - self.origin) / self.step - 1e-9) + 1) * self.step
-        return _box(lo, hi)
+        return make_box(lo, hi)
 
     def inverse_box(self, limit):
         """The box an inverse is the complement within: half a step inside the leaves' boxes."""
-        return _grow(self.leaf_box(limit), -0.5 * self.step)
+        return grow(self.leaf_box(limit), -0.5 * self.step)
 
     @staticmethod
     def _empty(**stats):
@@ -220,11 +220,11 @@ class _Walk:
 
         ``limit`` is the root box cut down by the (padded) finite bounds on the path from the root.
         """
-        label = f"{path} ({_label(shape)})"
+        label = f"{path} ({shape_label(shape)})"
         world = shape if np.array_equal(matrix, np.eye(4)) else shape.transformed(matrix)
         fb = world.finite_bounds()
         if fb is not None:
-            limit = _intersect(limit, _grow(np.array(fb, dtype=np.float64), self.pad))
+            limit = intersect(limit, grow(np.array(fb, dtype=np.float64), self.pad))
         if is_empty_box(limit):
             return manifold3d.Manifold()
         pigment = shape.pigment if getattr(shape, "pigment", None) is not None else pigment
@@ -370,13 +370,13 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     # other faces (crease corners) get their own normals.
     owner = vertex_owners(len(vertices), faces, prefer=face_source >= 0)
     lo, hi, third, seam = vertex_sources(len(vertices), faces, face_source, owner=owner, seams=True)
-    snapped = _snap_creases(vertices, faces, walk.sources, lo, hi, third, max_move=walk.step)
-    normals = _output_normals(vertices, faces, face_source, face_sign, walk.sources, by_faces, owner=owner)
+    snapped = snap_creases(vertices, faces, walk.sources, lo, hi, third, max_move=walk.step)
+    normals = output_normals(vertices, faces, face_source, face_sign, walk.sources, by_faces, owner=owner)
     if keep.all():
         corners = (
             seam,
-            _crease_corner_normals(vertices, faces, face_source, face_sign, walk.sources, seam, by_faces),
-            _crease_half_edges(faces, face_source, owner, lo != hi, seam),
+            crease_corner_normals(vertices, faces, face_source, face_sign, walk.sources, seam, by_faces),
+            crease_half_edges(faces, face_source, owner, lo != hi, seam),
         )
     else:  # dropping the faces of clipping solids changes where the creases are: Mesh finds them itself
         faces = faces[keep]

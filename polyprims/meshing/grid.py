@@ -68,7 +68,7 @@ def _check_resolution(resolution):
     return int(resolution)
 
 
-def _face_source(vertices, faces, box):
+def box_face_source(vertices, faces, box):
     """0 for surface triangles, -1 for triangles lying in one face of the box."""
     bits = np.zeros(len(vertices), np.uint8)
     for a in range(3):

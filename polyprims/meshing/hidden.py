@@ -49,7 +49,7 @@ def _halve(b):
     return left, right
 
 
-def _hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
+def hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
     """(hidden, significant, tangencies, where): roots on grid edges beyond what the node classes show.
 
     *hidden*: extra roots on edges where the polynomial reaches the other class at one of 33 samples

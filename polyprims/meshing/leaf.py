@@ -57,13 +57,13 @@ from ..errors import PolyprimsError
 from ..gridpoly import GridPolynomial
 from ..meshdata import Mesh
 from ..polynomial import Polynomial
-from .grid import _check_bounds, _check_resolution, _face_source, estimate_bytes, grid_axes
-from .hidden import _hidden_crossings
-from .normals import _normals_and_errors
-from .refine import _MAX_LOCAL_DEPTH, _refine_locally
-from .squarefree import _square_free
-from .vertices import _place_vertices
-from .weld import _flip_slivers, _weld
+from .grid import _check_bounds, _check_resolution, box_face_source, estimate_bytes, grid_axes
+from .hidden import hidden_crossings
+from .normals import normals_and_errors
+from .refine import MAX_LOCAL_DEPTH, refine_locally
+from .squarefree import square_free_part
+from .vertices import place_vertices
+from .weld import flip_slivers, weld
 
 __all__ = ["mesh_leaf", "DEFAULT_MAX_BYTES", "DEFAULT_MAX_NODES", "SOLVERS"]
 
@@ -151,7 +151,7 @@ def mesh_leaf(
     warnings = []
     sq_info = None
     if square_free:
-        polynomial, sq_info = _square_free(polynomial)
+        polynomial, sq_info = square_free_part(polynomial)
         if sq_info is not None:
             warnings.append(sq_info)
     method = "sturm" if (solver == "auto" and wants_sturm) else solver
@@ -173,8 +173,8 @@ def mesh_leaf(
         nxt_shape = [len(a) for a in grid_axes(bounds, nxt)]
         if np.prod(nxt_shape) > max_nodes or estimate_bytes(nxt_shape) > max_bytes:
             local = None
-            if _depth < _MAX_LOCAL_DEPTH and len(result["where"]):
-                local = _refine_locally(
+            if _depth < MAX_LOCAL_DEPTH and len(result["where"]):
+                local = refine_locally(
                     poly,
                     axes,
                     result,
@@ -261,7 +261,7 @@ def _mesh_grid(polynomial, affine, sign, axes, method, times, scan_hidden=True):
     times["grid"] = times.get("grid", 0.0) + t1 - t0
     if not inside.any():
         mesh = Mesh.empty()
-        hidden, detached, tangencies, where = _hidden_crossings(gp, inside, times) if scan_hidden else (None,) * 4
+        hidden, detached, tangencies, where = hidden_crossings(gp, inside, times) if scan_hidden else (None,) * 4
         mesh.stats.update(
             max_vertex_error=0.0, ill_conditioned_vertices=0, singular_vertices=0, nudged_vertices=0, flipped_slivers=0
         )
@@ -284,22 +284,22 @@ def _mesh_grid(polynomial, affine, sign, axes, method, times, scan_hidden=True):
     t2 = perf_counter()
     times["marching_cubes"] = times.get("marching_cubes", 0.0) + t2 - t1
     lines = [gp.line_coeffs(a) for a in range(3)]
-    vertices, keys, on_surface, nudge = _place_vertices(verts, axes, gp, lines, method)
+    vertices, keys, on_surface, nudge = place_vertices(verts, axes, gp, lines, method)
     t3 = perf_counter()
     times["vertices"] = times.get("vertices", 0.0) + t3 - t2
     n_nodes = int(np.prod([len(a) for a in axes]))
     flags = on_surface.astype(np.int8) | (keys < n_nodes).astype(np.int8) << 1
-    vertices, faces, flags, nudged = _weld(vertices, faces.astype(np.int64), keys, flags, nudge, n_nodes)
+    vertices, faces, flags, nudged = weld(vertices, faces.astype(np.int64), keys, flags, nudge, n_nodes)
     on_surface, at_node = (flags & 1).astype(bool), (flags & 2).astype(bool)
-    faces, flipped = _flip_slivers(vertices, faces, at_node)
+    faces, flipped = flip_slivers(vertices, faces, at_node)
     box = np.array([[a[0] for a in axes], [a[-1] for a in axes]])
-    face_source = _face_source(vertices, faces, box)
+    face_source = box_face_source(vertices, faces, box)
     mesh = Mesh(vertices, faces, np.zeros_like(vertices), face_source)
-    errors = _normals_and_errors(mesh, polynomial, affine, sign, on_surface, float(np.max(box[1] - box[0])))
+    errors = normals_and_errors(mesh, polynomial, affine, sign, on_surface, float(np.max(box[1] - box[0])))
     errors["nudged_vertices"] = nudged
     errors["flipped_slivers"] = flipped
     t4 = perf_counter()
     times["weld_normals"] = times.get("weld_normals", 0.0) + t4 - t3
-    hidden, detached, tangencies, where = _hidden_crossings(gp, inside, times) if scan_hidden else (None,) * 4
+    hidden, detached, tangencies, where = hidden_crossings(gp, inside, times) if scan_hidden else (None,) * 4
     mesh.stats.update(errors)
     return {"mesh": mesh, "hidden": hidden, "detached": detached, "tangencies": tangencies, "where": where}

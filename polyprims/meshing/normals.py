@@ -5,7 +5,7 @@ import numpy as np
 from ..meshdata import _cross, _unit_or, area_weighted_normals, vertex_owners
 
 
-def _normals_and_errors(mesh, polynomial, affine, sign, on_surface, size):
+def normals_and_errors(mesh, polynomial, affine, sign, on_surface, size):
     """Set ``mesh.normals``; return the vertex error statistics.
 
     Surface vertices get the exact gradient direction; cap vertices and vertices where the gradient
@@ -123,19 +123,19 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
     return normals
 
 
-def _output_normals(vertices, faces, face_source, face_sign, sources, by_faces=(), owner=None):
+def output_normals(vertices, faces, face_source, face_sign, sources, by_faces=(), owner=None):
     """Unit vertex normals of the boolean result: exact gradients (:func:`gradient_normals`), and
     area-weighted face normals on box faces and where the gradient vanishes.
     """
     normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces, owner=owner)
     bad = ~(np.einsum("ij,ij->i", normals, normals) > 0.25)  # rows are unit or zero
     if bad.any():
-        near = faces[_touches(bad, faces)]
+        near = faces[touches(bad, faces)]
         normals[bad] = _unit_or(area_weighted_normals(vertices, near)[bad], np.array([0.0, 0.0, 1.0]))
     return normals
 
 
-def _crease_corner_normals(vertices, faces, face_source, face_sign, sources, corners, by_faces=()):
+def crease_corner_normals(vertices, faces, face_source, face_sign, sources, corners, by_faces=()):
     """Unit normals (C, 3) of the corners (flat indices 3 * face + k) whose face's source is not their vertex
     normal's: the exact gradient of the face's source (:func:`gradient_normals`), the face's own normal
     on box faces and where the gradient vanishes.
@@ -149,6 +149,6 @@ def _crease_corner_normals(vertices, faces, face_source, face_sign, sources, cor
     return normals
 
 
-def _touches(mask, faces):
+def touches(mask, faces):
     """(F,) bool: faces with a corner where the vertex mask (V,) is True."""
     return mask[faces[:, 0]] | mask[faces[:, 1]] | mask[faces[:, 2]]

@@ -5,12 +5,12 @@ import numpy as np
 from ..errors import PolyprimsError
 from ..meshdata import Mesh
 from .grid import grid_axes
-from .normals import _normals_and_errors
+from .normals import normals_and_errors
 
-_MAX_LOCAL_DEPTH = 3
+MAX_LOCAL_DEPTH = 3
 
 
-def _refine_locally(poly, axes, result, parts, *, solver, max_nodes, max_bytes, square_free, depth):
+def refine_locally(poly, axes, result, parts, *, solver, max_nodes, max_bytes, square_free, depth):
     """Remesh the box around the significant hidden crossings finer and splice it into the coarse mesh.
 
     Used by ``refine='auto'`` when doubling the whole grid would exceed the budget. The box around the
@@ -67,7 +67,7 @@ def _refine_locally(poly, axes, result, parts, *, solver, max_nodes, max_bytes, 
     on_surface[mesh.faces[mesh.face_source < 0].ravel()] = False
     _snap_to_planes(mesh.vertices, on_surface, polynomial, affine, (lo, hi), (first, first + steps * last), steps)
     size = float(np.max(steps * last))
-    errors = _normals_and_errors(mesh, polynomial, affine, sign, on_surface, size)
+    errors = normals_and_errors(mesh, polynomial, affine, sign, on_surface, size)
     mesh.stats.update(errors)
     mesh.stats.update(
         nudged_vertices=coarse.stats.get("nudged_vertices", 0) + fine.stats.get("nudged_vertices", 0),

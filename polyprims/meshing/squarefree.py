@@ -7,7 +7,7 @@ import numpy as np
 from ..polynomial import Polynomial
 
 
-def _square_free(polynomial):
+def square_free_part(polynomial):
     """(polynomial to mesh, description or None): the square-free part when ``f`` has repeated factors."""
     try:
         import flint

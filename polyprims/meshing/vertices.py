@@ -5,7 +5,7 @@ import numpy as np
 from .. import roots as _roots
 
 
-def _place_vertices(verts, axes, gp, lines, method):
+def place_vertices(verts, axes, gp, lines, method):
     """Exact float64 vertex positions from marching-cubes midpoints (``verts`` in padded index units).
 
     Returns (vertices (V, 3), weld keys (V,) int64 (node index for vertices on a node, else unique),

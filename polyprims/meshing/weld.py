@@ -9,7 +9,7 @@ _NUDGE = 2.0**-40
 at the node would pinch."""
 
 
-def _weld(vertices, faces, keys, flags, nudge, n_nodes):
+def weld(vertices, faces, keys, flags, nudge, n_nodes):
     """Merge vertices with equal keys and drop the triangles that collapse.
 
     Merging at a node is exact and usually harmless (caps at box edges, a plane through nodes). Where
@@ -97,7 +97,7 @@ def _non_manifold_vertices(faces, candidate, nv):
     return np.flatnonzero(bad & candidate)
 
 
-def _flip_slivers(vertices, faces, at_node, *, rounds=4):
+def flip_slivers(vertices, faces, at_node, *, rounds=4):
     """Remove zero-area triangles (three vertices on one grid line, after a nudge) by edge flips.
 
     A sliver (u, w, m) whose middle vertex m lies on its longest edge u-w is flipped with the triangle
