@@ -37,10 +37,6 @@ __all__ = ["main", "surfaces", "run"]
 _RESULTS = Path(__file__).resolve().parent.parent / "bench" / "results"
 
 
-def _tight(p):
-    return Polynomial(p.coeffs, max(p.degree, 1))
-
-
 def surfaces():
     """The benchmark surfaces: name -> (Polynomial, bounds)."""
     from . import presets
@@ -53,13 +49,13 @@ def surfaces():
 
     big, small = 1.0, 0.3
     return {
-        "sphere": (_tight(x**2 + y**2 + z**2 - one), ((-1.2,) * 3, (1.2,) * 3)),
+        "sphere": ((x**2 + y**2 + z**2 - one).tight(), ((-1.2,) * 3, (1.2,) * 3)),
         "torus": (
-            _tight((x**2 + y**2 + z**2 + one * (big**2 - small**2)) ** 2 - (x**2 + z**2) * (4 * big**2)),
+            ((x**2 + y**2 + z**2 + one * (big**2 - small**2)) ** 2 - (x**2 + z**2) * (4 * big**2)).tight(),
             ((-1.5,) * 3, (1.5,) * 3),
         ),
         "kummer (singular)": (presets.get("KUMMER").polynomial, presets.get("KUMMER").bounds),
-        "chmutov 7": (_tight(t7(x) + t7(y) + t7(z) + one), ((-1.1,) * 3, (1.1,) * 3)),
+        "chmutov 7": ((t7(x) + t7(y) + t7(z) + one).tight(), ((-1.1,) * 3, (1.1,) * 3)),
     }
 
 

@@ -260,6 +260,22 @@ class Polynomial:
             return self
         return Polynomial(self._coeffs, order)
 
+    def tight(self):
+        """The same polynomial declared with its true degree as its order (at least 1).
+
+        A sum keeps the larger declared order even where terms cancel; this lowers the order to what the
+        terms need.
+
+        Examples
+        --------
+        >>> x = Polynomial.from_terms({(1, 0, 0): 1.0})
+        >>> p = (x * x + 1.0) - x * x
+        >>> p.order, p.tight().order
+        (2, 1)
+        """
+        order = max(self.degree, 1)
+        return self if order == self._order else Polynomial(self._coeffs, order)
+
     # ------------------------------------------------------------------ properties
     @property
     def order(self):

@@ -47,11 +47,6 @@ def _xyz():
     )
 
 
-def _tight(poly):
-    """The same polynomial declared with its true degree as its order."""
-    return Polynomial(poly.coeffs, max(poly.degree, 1))
-
-
 def _box(x, y, z):
     return ((-x, -y, -z), (x, y, z))
 
@@ -63,7 +58,7 @@ def _build():
 
     def add(name, label, description, poly, bounds):
         # Arithmetic adds declared orders (x * y is declared order 2 + ...): keep the true degree.
-        out.append(Preset(name, label, description, _tight(poly), bounds))
+        out.append(Preset(name, label, description, poly.tight(), bounds))
 
     big_r, small_r = 1.0, 0.35
     add(
@@ -210,9 +205,9 @@ def default_polynomial(kind, order=None):
     x, y, z, one = _xyz()
     kind = kind.upper()
     if kind == "PLANE":
-        return _tight(y), _box(1.0, 1.0, 1.0)
+        return y.tight(), _box(1.0, 1.0, 1.0)
     if kind == "QUADRIC":
-        return _tight(x**2 + y**2 + z**2 - 1.0), _box(1.2, 1.2, 1.2)
+        return (x**2 + y**2 + z**2 - 1.0).tight(), _box(1.2, 1.2, 1.2)
     if kind == "CUBIC":
         return presets()["CAYLEY"].polynomial, presets()["CAYLEY"].bounds
     if kind == "QUARTIC":
@@ -220,6 +215,6 @@ def default_polynomial(kind, order=None):
     if kind == "POLY":
         n = 5 if order is None else int(order)
         even = max(2, n - n % 2)
-        poly = _tight(x**even + y**even + z**even - 1.0).padded(n)
+        poly = (x**even + y**even + z**even - 1.0).tight().padded(n)
         return poly, _box(1.2, 1.2, 1.2)
     raise ValueError(f"kind must be one of PLANE, QUADRIC, CUBIC, QUARTIC, POLY; got {kind!r}")

@@ -12,9 +12,7 @@ Z = Polynomial.from_terms({(0, 0, 1): 1.0})
 ONE = Polynomial.from_terms({(0, 0, 0): 1.0})
 
 
-def tight(p):
-    """``p`` with its declared order lowered to its true degree (at least 1)."""
-    return Polynomial(p.coeffs, max(p.degree, 1))
+tight = Polynomial.tight  # the declared order lowered to the true degree (at least 1)
 
 
 def sphere(r=1.0, c=(0.0, 0.0, 0.0)):
