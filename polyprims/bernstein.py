@@ -18,24 +18,97 @@ undecided interval (multiple roots, clusters, roots on an end) go to the exact p
 Everything is vectorised over (row, interval) pairs; loops run over degree and depth.
 """
 
+from functools import lru_cache
 from math import comb
 
 import numpy as np
 
-__all__ = ["bernstein_coefficients", "isolate"]
+__all__ = ["bernstein_coefficients", "isolate", "basis_matrix", "interval_matrix", "variations", "halve"]
 
 EPS = np.finfo(np.float64).eps
 MAX_DEPTH = 40
 MAX_INTERVALS = 64
 
 
-def _basis_matrix(d):
-    """(d+1, d+1) matrix T with b_i = sum_j T[i, j] q_j, q_j the coefficient of u^j."""
+@lru_cache(maxsize=64)
+def basis_matrix(d):
+    """The (d+1, d+1) matrix T with ``b_i = sum_j T[i, j] q_j``: power coefficients on [0, 1] to Bernstein ones.
+
+    ``q_j`` is the coefficient of ``u^j`` (lowest first), ``b_i`` the i-th Bernstein coefficient of degree d;
+    ``T[i, j] = C(i, j) / C(d, j)`` for ``j <= i``. Read-only (cached).
+
+    Examples
+    --------
+    >>> basis_matrix(2)
+    array([[1. , 0. , 0. ],
+           [1. , 0.5, 0. ],
+           [1. , 1. , 1. ]])
+    """
     T = np.zeros((d + 1, d + 1))
     for i in range(d + 1):
         for j in range(i + 1):
             T[i, j] = comb(i, j) / comb(d, j)
+    T.flags.writeable = False
     return T
+
+
+def interval_matrix(n, a, b):
+    """Matrices mapping power coefficients (highest first) to Bernstein coefficients on [a, b].
+
+    Parameters
+    ----------
+    n : int
+        Degree.
+    a, b : float or ndarray, shape (S,)
+        Interval ends.
+
+    Returns
+    -------
+    ndarray, shape (n+1, n+1), or (S, n+1, n+1) for arrays
+        ``M @ c`` are the Bernstein coefficients on [a, b] of the polynomial with coefficients ``c``
+        (highest degree first). Plain float64 products, without error bounds (see
+        :func:`bernstein_coefficients` for certified ones).
+
+    Examples
+    --------
+    >>> interval_matrix(2, 0.0, 1.0) @ np.array([1.0, 0.0, -0.25])  # u² - 1/4 on [0, 1]
+    array([-0.25, -0.25,  0.75])
+    """
+    a = np.asarray(a, dtype=np.float64)
+    w = np.asarray(b, dtype=np.float64) - a
+    k = np.arange(n + 1)
+    binom = np.array([[comb(int(kk), int(mm)) for kk in k] for mm in k], dtype=np.float64)  # [m, k] = C(k, m)
+    expo = np.clip(k[None, :] - k[:, None], 0, None)  # k - m where >= 0
+    # q(u) = p(a + w u): d_m = sum_k c_k C(k, m) a^(k-m) w^m   (c lowest first)
+    shift = binom * a[..., None, None] ** expo * w[..., None, None] ** k[:, None]
+    return (basis_matrix(n) @ shift)[..., ::-1]
+
+
+def variations(b, axis=-1):
+    """Sign variations of Bernstein coefficients along ``axis`` (Descartes' rule: a bound on the roots).
+
+    A zero counts as positive; for a bound that can only add variations, so it stays safe.
+
+    Examples
+    --------
+    >>> int(variations(np.array([-0.25, -0.25, 0.75])))
+    1
+    """
+    neg = b < 0
+    return np.count_nonzero(np.diff(neg, axis=axis), axis=axis)
+
+
+def halve(b):
+    """De Casteljau split at the midpoint: Bernstein coefficients (P, n+1) to those of the left and right halves."""
+    n = b.shape[1] - 1
+    left = np.empty_like(b)
+    right = np.empty_like(b)
+    work = b.copy()
+    left[:, 0], right[:, n] = work[:, 0], work[:, n]
+    for k in range(1, n + 1):
+        work = 0.5 * (work[:, :-1] + work[:, 1:])
+        left[:, k], right[:, n - k] = work[:, 0], work[:, -1]
+    return left, right
 
 
 def bernstein_coefficients(P, a, b):
@@ -69,7 +142,7 @@ def bernstein_coefficients(P, a, b):
         hp = hp * h
         q[:, j] *= hp
         qa[:, j] *= np.abs(hp)
-    T = _basis_matrix(d)
+    T = basis_matrix(d)
     B = q @ T.T
     err = 4 * (d + 2) * EPS * (qa @ T.T) * (1 + 1e-6)
     return B, err
@@ -104,8 +177,7 @@ def isolate(P, lo, hi):
         end_bad = (~sure[:, 0] & (a == lo[row])) | (~sure[:, -1] & (b == hi[row]))
         resolved[row[end_bad]] = False
         allsure = sure.all(axis=1)
-        s = B > 0
-        V = (s[:, 1:] != s[:, :-1]).sum(axis=1)
+        V = variations(B)  # every coefficient is nonzero where it counts (allsure)
         zero = allsure & (V == 0)
         one = allsure & (V == 1)
         for lst, z in zip(out, (row[one], a[one], b[one], B[one, 0], B[one, -1])):

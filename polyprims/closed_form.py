@@ -23,6 +23,7 @@ is within [-1, 1], coefficients normalised), which keeps the formulas in range.
 
 import numpy as np
 
+from .horner import horner
 from .sturm import refine
 
 __all__ = ["closed_form_roots", "complex_roots_2_4"]
@@ -112,22 +113,15 @@ def complex_roots_2_4(P):
 
 def _newton(P, z, steps):
     d = P.shape[1] - 1
+    c = P.T[:, :, None]  # (d+1, K, 1): coefficient k of every row, against the (K, d) roots
     corr = np.zeros(z.shape)
     for _ in range(steps):
-        p = np.broadcast_to(P[:, :1], z.shape).astype(z.dtype)
-        dp = np.zeros_like(z)
-        for j in range(1, d + 1):
-            dp = dp * z + p
-            p = p * z + P[:, j : j + 1]
+        p, dp = horner(c, z, derivative=True)
         step = p / dp
         z = z - step
         corr = np.abs(step)
     # rounding-error bound of p at z over |p'(z)|: how far float64 can place a simple root
-    az = np.abs(z)
-    s = np.broadcast_to(np.abs(P[:, :1]), z.shape).copy()
-    for j in range(1, d + 1):
-        s = s * az + np.abs(P[:, j : j + 1])
-    err = 2 * (d + 1) * _EPS * s / np.abs(dp)
+    err = 2 * (d + 1) * _EPS * horner(np.abs(c), np.abs(z)) / np.abs(dp)
     return z, corr, err
 
 

@@ -63,8 +63,9 @@ import numpy as np
 
 from . import bernstein, sturm
 from .exact_roots import exact_real_roots
+from .horner import horner
 
-__all__ = ["real_roots", "count_roots", "first_root"]
+__all__ = ["real_roots", "count_roots", "first_root", "bracketed_roots"]
 
 _DROP = 2.0**-60
 _METHODS = ("sturm", "closed", "exact")
@@ -328,3 +329,72 @@ def first_root(coeffs, lo, hi):
     zero = (c == 0).all(axis=1)
     out[zero] = np.broadcast_to(np.asarray(lo, dtype=np.float64), (M,))[zero]
     return out
+
+
+def bracketed_roots(coeffs, lo, hi):
+    """A root of each polynomial in its bracket [lo, hi], where the end values have opposite signs.
+
+    The mesher's ``solver='auto'``: the node signs at the ends of a grid edge certify a sign change, so no
+    root count is needed. A few Newton steps from the regula-falsi point, accepted where a sign change at
+    the neighbouring floats certifies the result (:func:`_fast_newton`); the rest by Newton's method
+    safeguarded by bisection (:func:`polyprims.sturm.polish`).
+
+    Parameters
+    ----------
+    coeffs : ndarray, shape (n+1, M)
+        One polynomial a column, highest degree first (this layout keeps Horner's rule fast).
+    lo, hi : ndarray, shape (M,)
+        The brackets.
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        A root in each bracket, to float64 precision for a simple root. Where the polynomial's own end
+        values do not have opposite signs (a root within rounding of an end), the end with the smaller
+        magnitude.
+
+    Examples
+    --------
+    >>> x = bracketed_roots(np.array([[1.0], [0.0], [-2.0]]), np.array([1.0]), np.array([2.0]))  # x² - 2 on [1, 2]
+    >>> bool(abs(x[0] - 2**0.5) <= 2 * np.spacing(2**0.5))
+    True
+    """
+    x, ok = _fast_newton(coeffs, lo, hi)
+    todo = np.flatnonzero(~ok)
+    if todo.size:
+        c, a, b = coeffs[:, todo], lo[todo], hi[todo]
+        fa, fb = horner(c, a), horner(c, b)
+        x[todo] = np.where(np.abs(fa) <= np.abs(fb), a, b)
+        sign_change = np.flatnonzero(np.sign(fa) * np.sign(fb) < 0)
+        if sign_change.size:
+            s = sign_change
+            x[todo[s]] = sturm.polish(c.T, s, a[s], b[s], fa[s], fb[s])
+    return x
+
+
+def _fast_newton(ct, lo, hi, *, steps=3):
+    """A few plain Newton steps from the regula-falsi point, then a check.
+
+    A row is accepted when the ends bracket a root, its last Newton step is within four ulps and the
+    polynomial changes sign across the result (at the neighbouring floats), or when the value is exactly
+    zero; the others go to :func:`polyprims.sturm.polish`. ``ct`` is (n+1, M), one polynomial a column
+    (contiguous rows keep Horner's rule fast).
+    Returns (x (M,), accepted (M,) bool).
+    """
+    n = ct.shape[0] - 1
+    dct = ct[:-1] * np.arange(n, 0, -1)[:, None]
+    fa, fb = horner(ct, lo), horner(ct, hi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = (lo * fb - hi * fa) / (fb - fa)
+        x = np.where(np.isfinite(x), np.clip(x, lo, hi), 0.5 * (lo + hi))
+        for _ in range(steps):
+            x = np.clip(x - horner(ct, x) / horner(dct, x), lo, hi)
+        fx = horner(ct, x)
+        step = fx / horner(dct, x)
+    small = np.abs(step) <= 4 * np.spacing(np.abs(x))
+    # Converged inside the edge and certified by a sign change at the neighbouring floats (a root within
+    # one ulp); the rest (noisy values next to singular points) go to the bracketed iteration.
+    fl, fh = horner(ct, np.nextafter(x, lo)), horner(ct, np.nextafter(x, hi))
+    certified = (np.sign(fl) * np.sign(fh) <= 0) | (np.sign(fl) * np.sign(fx) <= 0)
+    ok = ((small & (x >= lo) & (x <= hi) & certified) | (fx == 0)) & (np.sign(fa) * np.sign(fb) < 0) & np.isfinite(x)
+    return x, ok

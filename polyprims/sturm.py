@@ -37,7 +37,9 @@ degree 11 on; ``method="exact"`` remains the reference.
 
 import numpy as np
 
-__all__ = ["build_chain", "chain_values", "variations", "sturm_counts", "isolate", "polish", "refine", "comp_horner"]
+from .horner import comp_horner, horner
+
+__all__ = ["build_chain", "chain_values", "variations", "sturm_counts", "isolate", "polish", "refine"]
 
 EPS = np.finfo(np.float64).eps
 CHAIN_TOL = 1e-9
@@ -103,11 +105,7 @@ def chain_values(C, x):
         if x == 1:
             return C.sum(axis=0)
     x = np.broadcast_to(np.asarray(x, dtype=np.float64), C.shape[1:2])[:, None]
-    v = C[0].copy()
-    for j in range(1, n1):
-        v *= x
-        v += C[j]
-    return v
+    return horner(C, x)
 
 
 def variations(v):
@@ -207,35 +205,6 @@ def isolate(C, beta, lo, hi, Vlo, Vhi, plo, phi):
     return brackets, (ex_row[keep], ex_x[keep]), flagged
 
 
-def _split(a):
-    c = 134217729.0 * a  # 2**27 + 1 (Dekker)
-    hi = c - (c - a)
-    return hi, a - hi
-
-
-def comp_horner(Q, x):
-    """Compensated Horner (Graillat, Langlois, Louvet): p(x) as accurate as in twice float64 precision.
-
-    ``Q`` is (d+1, R) coefficients, highest first, ``x`` is (R,); |coefficients|, |x| <= 1 keep
-    Dekker's splitting free of overflow.  Returns ``p(x)`` and ``p'(x)`` (the latter plain Horner).
-    """
-    s = Q[0].copy()
-    c = np.zeros_like(s)
-    dp = np.zeros_like(s)
-    xh, xl = _split(x)
-    for j in range(1, Q.shape[0]):
-        dp = dp * x + (s + c)
-        p = s * x
-        sh, sl = _split(s)
-        pe = sl * xl - (((p - sh * xh) - sl * xh) - sh * xl)
-        t = p + Q[j]
-        z = t - p
-        se = (p - (t - z)) + (Q[j] - z)
-        c = c * x + (pe + se)
-        s = t
-    return s + c, dp
-
-
 def polish(P, row, a, b, pa, pb, *, tol=0.0, compensated=False):
     """Polish bracketed simple roots by safeguarded Newton (bisection when Newton leaves the bracket).
 
@@ -253,7 +222,7 @@ def polish(P, row, a, b, pa, pb, *, tol=0.0, compensated=False):
     tol : float or (R,) array
         Absolute tolerance; 0 means as close as float64 allows (steps below 2 ulp of x).
     compensated : bool
-        Evaluate ``p`` by compensated Horner (:func:`comp_horner`): roots of ill-conditioned
+        Evaluate ``p`` by compensated Horner (:func:`polyprims.horner.comp_horner`): roots of ill-conditioned
         rows (clusters) then come out accurate to about ``cond * eps**2`` instead of ``cond * eps``.
 
     Returns
@@ -275,16 +244,7 @@ def polish(P, row, a, b, pa, pb, *, tol=0.0, compensated=False):
     for _ in range(MAX_POLISH):
         if idx.size == 0:
             break
-        if compensated:
-            p, dp = comp_horner(Q, x)
-        else:
-            p = Q[0].copy()
-            dp = np.zeros_like(p)
-            for j in range(1, d + 1):
-                dp *= x
-                dp += p
-                p *= x
-                p += Q[j]
+        p, dp = comp_horner(Q, x) if compensated else horner(Q, x, derivative=True)
         right = (p > 0) == sa
         a = np.where(right, x, a)
         b = np.where(right, b, x)

@@ -1,52 +1,14 @@
 """Hidden crossings: roots on grid edges that the node signs miss, bounded by Bernstein coefficients."""
 
-from math import comb
 from time import perf_counter
 
 import numpy as np
 
 from .. import roots as _roots
+from ..bernstein import halve, interval_matrix, variations
+from ..horner import horner
 
 _SEGMENT = None  # edges per Bernstein segment along grid lines; None: 16 up to degree 4, else 8 (measured best)
-
-
-def _bernstein_matrix(n, a, b):
-    """Matrices mapping monomial coefficients (highest first) on s to Bernstein coefficients on [a, b].
-
-    ``a`` and ``b`` may be arrays (S,) (then the result is (S, n+1, n+1)) or scalars ((n+1, n+1)).
-    """
-    a = np.asarray(a, dtype=np.float64)
-    w = np.asarray(b, dtype=np.float64) - a
-    k = np.arange(n + 1)
-    binom = np.array([[comb(int(kk), int(mm)) for kk in k] for mm in k], dtype=np.float64)  # [m, k] = C(k, m)
-    expo = np.clip(k[None, :] - k[:, None], 0, None)  # k - m where >= 0
-    # q(u) = p(a + w u): d_m = sum_k c_k C(k, m) a^(k-m) w^m   (c lowest first)
-    shift = binom * a[..., None, None] ** expo * w[..., None, None] ** k[:, None]
-    bern = np.array([[comb(int(i), int(m)) / comb(n, int(m)) if m <= i else 0.0 for m in k] for i in k])
-    return (bern @ shift)[..., ::-1]
-
-
-def _variations(b, axis=-1):
-    """Sign variations of Bernstein coefficients along ``axis``.
-
-    A zero counts as positive, as node classes do; that can only add variations (a safe bound).
-    """
-    neg = b < 0
-    d = np.diff(neg, axis=axis)
-    return np.count_nonzero(d, axis=axis)
-
-
-def _halve(b):
-    """De Casteljau split at the midpoint: Bernstein coefficients (P, n+1) -> left, right (P, n+1)."""
-    n = b.shape[1] - 1
-    left = np.empty_like(b)
-    right = np.empty_like(b)
-    work = b.copy()
-    left[:, 0], right[:, n] = work[:, 0], work[:, n]
-    for k in range(1, n + 1):
-        work = 0.5 * (work[:, :-1] + work[:, 1:])
-        left[:, k], right[:, n - k] = work[:, 0], work[:, -1]
-    return left, right
 
 
 def hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
@@ -85,14 +47,12 @@ def hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
         params = gp.params[axis]
         ds = (params[-1] - params[0]) / (m - 1)
         starts = np.arange(0, m - 1, seg_len)
-        mats = _bernstein_matrix(n, params[0] + starts * ds, params[0] + (starts + seg_len) * ds)
+        mats = interval_matrix(n, params[0] + starts * ds, params[0] + (starts + seg_len) * ds)
         # Bernstein coefficients of every line on every segment, one matrix product: (S, n+1, L). A
         # segment with at most one sign variation has at most one root, which its end classes then show,
         # so only segments with two or more variations can hold a hidden crossing.
         bern = (np.ascontiguousarray(mats.reshape(-1, n + 1)) @ coeffs).reshape(len(starts), n + 1, -1)
-        neg = bern < 0
-        var = (neg[:, 1:] != neg[:, :-1]).sum(axis=1, dtype=np.int16)
-        seg, line = np.nonzero(var >= 2)
+        seg, line = np.nonzero(variations(bern, axis=1) >= 2)
         if not seg.size:
             continue
         pieces = bern[seg, :, line]
@@ -103,12 +63,12 @@ def hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
         valid = nodes[:, 1:] <= m - 1
         cls = flat[base[:, None] + np.minimum(nodes, m - 1) * strides[axis]]
         ch_edges = (cls[:, 1:] != cls[:, :-1]) & valid  # (P, seg_len)
-        sus = _variations(pieces) > ch_edges.sum(axis=1)
+        sus = variations(pieces) > ch_edges.sum(axis=1)
         if not sus.any():
             continue
         pieces, seg, line, ch_edges, valid, cls = pieces[sus], seg[sus], line[sus], ch_edges[sus], valid[sus], cls[sus]
         for _ in range(split):
-            left, right = _halve(pieces)
+            left, right = halve(pieces)
             pieces = np.stack([left, right], axis=1).reshape(-1, n + 1)
         edge = (starts[seg][:, None] + sub).ravel()
         line = np.repeat(line, seg_len)
@@ -117,7 +77,7 @@ def hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
         # The node classes are the authority at the ends (their values were rounded separately).
         for end, c in ((0, cls[:, :-1].ravel()[real]), (n, cls[:, 1:].ravel()[real])):
             pieces[:, end] = np.where(c, -np.abs(pieces[:, end]) - 1e-300, np.abs(pieces[:, end]))
-        doubt = _variations(pieces) > ch
+        doubt = variations(pieces) > ch
         pieces, edge, line, ch = pieces[doubt], edge[doubt], line[doubt], ch[doubt]
         if not len(edge):
             continue
@@ -130,7 +90,7 @@ def hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
         # counts as a root pair here, and the depth test below calls it a tangency.
         noise = 64 * np.finfo(float).eps * np.abs(coeffs[:, line]).sum(axis=0)
         for _ in range(levels):
-            v = _variations(pieces)
+            v = variations(pieces)
             flat_piece = np.abs(pieces).max(axis=1) <= noise[owner]
             v = np.where(flat_piece & (v > 1), 2, v)
             done = (v <= 1) | flat_piece
@@ -139,7 +99,7 @@ def hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
             pieces, owner, lo, width = pieces[keep], owner[keep], lo[keep], width[keep]
             if not len(owner):
                 break
-            left, right = _halve(pieces)
+            left, right = halve(pieces)
             pieces = np.concatenate([left, right])
             owner = np.concatenate([owner, owner])
             width = np.concatenate([0.5 * width, 0.5 * width])
@@ -159,7 +119,7 @@ def hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
         depth = _depth(
             gp,
             axis,
-            coeffs[:, line[mask]].T,
+            coeffs[:, line[mask]],
             params[0] + edge[mask] * ds,
             ds,
             ch_end_inside=flat_inside_at(flat, strides, axis, others, shape, line[mask], edge[mask]),
@@ -212,14 +172,13 @@ def flat_inside_at(flat, strides, axis, others, shape, line, edge):
 def _depth(gp, axis, coeffs, lo, ds, *, ch_end_inside, line, samples=33):
     """How far (world units) the hidden part of each edge reaches into the other class.
 
-    The edge polynomial is sampled at ``samples`` points; at the sample most of the other class the
+    ``coeffs`` (n+1, M) holds the edge polynomials, one a column, highest degree first. Each is sampled at
+    ``samples`` points; at the sample most of the other class the
     first-order distance ``|f| / |grad f|`` (exact gradient of the grid polynomial) is the estimate.
     Zero where no sample is of the other class (a sliver thinner than a 32nd of the step).
     """
     t = lo[:, None] + ds * np.linspace(0.0, 1.0, samples)[None, :]
-    vals = np.zeros_like(t)
-    for k in range(coeffs.shape[1]):
-        vals = vals * t + coeffs[:, k : k + 1]
+    vals = horner(coeffs[:, :, None], t)
     signed = np.where(ch_end_inside[:, None], vals, -vals)  # > 0 means the other class
     best = np.argmax(signed, axis=1)
     rows = np.arange(len(t))

@@ -60,21 +60,13 @@ def place_vertices(verts, axes, gp, lines, method):
     return vertices, keys, on_surface, nudge
 
 
-def _horner(c, x):
-    out = c[:, 0].copy()
-    for k in range(1, c.shape[1]):
-        out = out * x + c[:, k]
-    return out
-
-
-def _edge_roots(columns, lo, hi, method, *, iterations=100):
+def _edge_roots(columns, lo, hi, method):
     """A root of each polynomial in [lo, hi] where the ends have opposite classes.
 
     ``columns`` (n+1, M) holds one polynomial per column, highest degree first. ``method`` 'sturm' /
     'closed' asks :func:`polyprims.roots.real_roots` and takes the first root in the edge; polynomials
     without one there (the node classes come from a separately rounded evaluation) and method 'auto'
-    use Newton steps with a certificate, then a bracketed Newton iteration for the rest. Returns (M,)
-    parameters in [lo, hi].
+    go to :func:`polyprims.roots.bracketed_roots`. Returns (M,) parameters in [lo, hi].
     """
     out = np.full(columns.shape[1], np.nan)
     if method in ("sturm", "closed"):
@@ -83,94 +75,7 @@ def _edge_roots(columns, lo, hi, method, *, iterations=100):
         out[has] = r[off[:-1][has]]
     todo = np.flatnonzero(np.isnan(out))
     if todo.size == out.size:
-        x, ok = _fast_newton(columns, lo, hi)
-        out[ok] = x[ok]
-        todo = np.flatnonzero(~ok)
-    elif todo.size:
-        x, ok = _fast_newton(columns[:, todo], lo[todo], hi[todo])
-        out[todo[ok]] = x[ok]
-        todo = todo[~ok]
+        return _roots.bracketed_roots(columns, lo, hi)
     if todo.size:
-        out[todo] = _bracketed_newton(columns[:, todo].T, lo[todo], hi[todo], iterations=iterations)
-    return out
-
-
-def _fast_newton(ct, lo, hi, *, steps=3):
-    """A few plain Newton steps from the regula-falsi point, then a check.
-
-    A row is accepted when the ends bracket a root, its last Newton step is within four ulps and the
-    polynomial changes sign across the result (at the neighbouring floats), or when the value is exactly
-    zero; the others go to :func:`_bracketed_newton`. ``ct`` is (n+1, M), one polynomial a column
-    (contiguous rows keep Horner's rule fast).
-    Returns (x (M,), accepted (M,) bool).
-    """
-    n = ct.shape[0] - 1
-    dct = ct[:-1] * np.arange(n, 0, -1)[:, None]
-
-    def horner(t, x):
-        out = t[0].copy()
-        for k in range(1, len(t)):
-            out *= x
-            out += t[k]
-        return out
-
-    fa, fb = horner(ct, lo), horner(ct, hi)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x = (lo * fb - hi * fa) / (fb - fa)
-        x = np.where(np.isfinite(x), np.clip(x, lo, hi), 0.5 * (lo + hi))
-        for _ in range(steps):
-            x = np.clip(x - horner(ct, x) / horner(dct, x), lo, hi)
-        fx = horner(ct, x)
-        step = fx / horner(dct, x)
-    small = np.abs(step) <= 4 * np.spacing(np.abs(x))
-    # Converged inside the edge and certified by a sign change at the neighbouring floats (a root within
-    # one ulp); the rest (noisy values next to singular points) go to the bracketed iteration.
-    fl, fh = horner(ct, np.nextafter(x, lo)), horner(ct, np.nextafter(x, hi))
-    certified = (np.sign(fl) * np.sign(fh) <= 0) | (np.sign(fl) * np.sign(fx) <= 0)
-    ok = ((small & (x >= lo) & (x <= hi) & certified) | (fx == 0)) & (np.sign(fa) * np.sign(fb) < 0) & np.isfinite(x)
-    return x, ok
-
-
-def _bracketed_newton(c, a, b, *, iterations=100):
-    """Root of each row's polynomial in its bracket [a, b] by Newton's method safeguarded by bisection.
-
-    The bracket shrinks with the sign of every new value, a Newton step that leaves it is replaced by
-    bisection, and a row stops when its Newton step is within two ulps (or the bracket is one ulp
-    wide, or a value is exactly zero). Where the polynomial's own end values do not bracket a root (a
-    root within rounding of an end), the end with the smaller magnitude is returned. Vectorised.
-    """
-    n = c.shape[1] - 1
-    dc = c[:, :-1] * np.arange(n, 0, -1)
-    a = np.array(a, dtype=np.float64)
-    b = np.array(b, dtype=np.float64)
-    fa, fb = _horner(c, a), _horner(c, b)
-    out = np.where(np.abs(fa) <= np.abs(fb), a, b)
-    active = np.flatnonzero(np.sign(fa) * np.sign(fb) < 0)
-    a, b, fa, fb, c, dc = a[active], b[active], fa[active], fb[active], c[active], dc[active]
-    x = (a * fb - b * fa) / (fb - fa)
-    x = np.where((x > a) & (x < b), x, a + 0.5 * (b - a))
-    for _ in range(iterations):
-        if not active.size:
-            break
-        fx, dfx = _horner(c, x), _horner(dc, x)
-        left = np.sign(fx) == np.sign(fa)
-        a, fa = np.where(left, x, a), np.where(left, fx, fa)
-        b, fb = np.where(left, b, x), np.where(left, fb, fx)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            newton = x - fx / dfx
-        ok = np.isfinite(newton) & (newton >= a) & (newton <= b)
-        xn = np.where(ok, newton, a + 0.5 * (b - a))
-        done = (
-            (fx == 0)
-            | (ok & (np.abs(xn - x) <= 2 * np.spacing(np.abs(x) + np.spacing(1.0))))
-            | (np.nextafter(a, b) >= b)
-        )
-        xn = np.where(fx == 0, x, xn)
-        if done.any():
-            out[active[done]] = np.clip(xn[done], a[done], b[done])
-            keep = ~done
-            active, a, b, fa, fb, c, dc, xn = (v[keep] for v in (active, a, b, fa, fb, c, dc, xn))
-        x = xn
-    if active.size:
-        out[active] = a + 0.5 * (b - a)
+        out[todo] = _roots.bracketed_roots(columns[:, todo], lo[todo], hi[todo])
     return out
