@@ -67,3 +67,21 @@ def check_bounds(bounds, what="bounds"):
     if np.any(b[1] <= b[0]):
         raise PolyprimsError(f"{what} must have x0 < x1, y0 < y1 and z0 < z1, got {b.tolist()}")
     return b
+
+
+def check_budget(value, name):
+    """Validate a budget (``max_bytes``, ``max_nodes``) and return it as an int.
+
+    Raises
+    ------
+    PolyprimsError
+        When it is not a positive integer.
+
+    Examples
+    --------
+    >>> check_budget(1 << 20, "max_nodes")
+    1048576
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
+        raise PolyprimsError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)

@@ -21,8 +21,8 @@ from math import comb
 import numpy as np
 
 from .errors import PolyprimsError
+from .limits import MAX_ORDER
 
-MAX_ORDER = 35
 
 _SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 

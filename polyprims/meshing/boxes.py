@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..errors import PolyprimsError
+from ..limits import RESOLUTION_MIN, check_bounds, check_resolution
 
 PAD_STEPS = 2.0  # finite bounds are padded by this many grid steps
 
@@ -22,35 +23,6 @@ def grow(box, d):
 def is_empty_box(box):
     """True when the box (2, 3) has no volume."""
     return bool(np.any(box[1] <= box[0]))
-
-
-def check_bounds(bounds, what="bounds"):
-    """Validate user bounds and return them as a (2, 3) float64 array ``[lo, hi]``.
-
-    Raises
-    ------
-    PolyprimsError
-        When ``bounds`` is not two finite 3-vectors with ``lo < hi`` on every axis.
-    """
-    try:
-        b = np.array(bounds, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise PolyprimsError(f"{what} must be ((x0, y0, z0), (x1, y1, z1)), got {bounds!r}") from None
-    if b.shape != (2, 3) or not np.all(np.isfinite(b)):
-        raise PolyprimsError(f"{what} must be ((x0, y0, z0), (x1, y1, z1)) with finite numbers, got {bounds!r}")
-    if np.any(b[1] <= b[0]):
-        raise PolyprimsError(f"{what} must have x0 < x1, y0 < y1 and z0 < z1, got {b.tolist()}")
-    return b
-
-
-def check_resolution(resolution):
-    """Validate ``resolution`` (grid nodes along the longest side) and return it as an int."""
-    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or not 3 <= resolution <= 4096:
-        raise PolyprimsError(
-            f"resolution must be an integer from 3 to 4096 (grid nodes along the longest side of "
-            f"the bounds), got {resolution!r}"
-        )
-    return int(resolution)
 
 
 def root_bounds(shape, bounds, resolution):
@@ -102,8 +74,8 @@ def root_bounds(shape, bounds, resolution):
 
 
 def grid_resolution(box, step):
-    """Grid nodes along the longest side of ``box`` for grid step ``step`` (at least 3)."""
-    return max(3, int(np.rint(float(np.max(box[1] - box[0])) / step)) + 1)
+    """Grid nodes along the longest side of ``box`` for grid step ``step`` (at least ``RESOLUTION_MIN``)."""
+    return max(RESOLUTION_MIN, int(np.rint(float(np.max(box[1] - box[0])) / step)) + 1)
 
 
 def shape_label(shape):

@@ -50,6 +50,7 @@ import manifold3d
 import numpy as np
 
 from ..errors import PolyprimsError
+from ..limits import check_resolution
 from ..meshdata import Mesh, vertex_owners, vertex_sources
 from ..shapes import CSG, Poly
 from .boxes import (
@@ -58,7 +59,6 @@ from .boxes import (
     grow,
     intersect,
     shape_label,
-    check_resolution,
     grid_resolution,
     is_empty_box,
     root_bounds,

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from ..errors import PolyprimsError
+from ..limits import check_bounds, check_resolution
 
 
 def grid_axes(bounds, resolution):
@@ -13,7 +13,7 @@ def grid_axes(bounds, resolution):
     bounds : ((x0, y0, z0), (x1, y1, z1))
         Finite, with ``x0 < x1`` etc.
     resolution : int
-        Nodes along the longest side, at least 2.
+        Nodes along the longest side (:data:`polyprims.limits.RESOLUTION_MIN` to ``RESOLUTION_MAX``).
 
     Returns
     -------
@@ -21,8 +21,8 @@ def grid_axes(bounds, resolution):
         Ascending coordinates, the first and last exactly the box faces. Shorter sides get
         ``ceil(side / step) + 1`` nodes (at least 2), so their step is at most the longest side's.
     """
-    lo, hi = _check_bounds(bounds)
-    resolution = _check_resolution(resolution)
+    lo, hi = check_bounds(bounds)
+    resolution = check_resolution(resolution)
     size = hi - lo
     step = size.max() / (resolution - 1)
     counts = np.maximum(2, np.ceil(size / step - 1e-9).astype(np.int64) + 1)
@@ -48,24 +48,6 @@ def estimate_bytes(shape):
     padded = (nx + 2) * (ny + 2) * (nz + 2)
     surface_cells = 4 * (nx * ny + ny * nz + nz * nx)
     return 4 * padded + 3 * nodes + (64 << 20) + 400 * surface_cells
-
-
-def _check_bounds(bounds):
-    try:
-        b = np.array(bounds, dtype=np.float64).reshape(2, 3)
-    except (TypeError, ValueError):
-        raise PolyprimsError(f"bounds must be ((x0, y0, z0), (x1, y1, z1)), got {bounds!r}") from None
-    if not np.all(np.isfinite(b)):
-        raise PolyprimsError(f"bounds must be finite numbers, got {b.tolist()}")
-    if np.any(b[1] <= b[0]):
-        raise PolyprimsError(f"bounds must have x0 < x1, y0 < y1 and z0 < z1, got {b.tolist()}")
-    return b[0], b[1]
-
-
-def _check_resolution(resolution):
-    if isinstance(resolution, bool) or int(resolution) != resolution or resolution < 2:
-        raise PolyprimsError(f"resolution must be an integer >= 2 (nodes along the longest side), got {resolution!r}")
-    return int(resolution)
 
 
 def box_face_source(vertices, faces, box):

@@ -57,7 +57,8 @@ from ..errors import PolyprimsError
 from ..gridpoly import GridPolynomial
 from ..meshdata import Mesh
 from ..polynomial import Polynomial
-from .grid import _check_bounds, _check_resolution, box_face_source, estimate_bytes, grid_axes
+from ..limits import DEFAULT_MAX_BYTES, DEFAULT_MAX_NODES, RESOLUTION_MAX, check_bounds, check_resolution
+from .grid import box_face_source, estimate_bytes, grid_axes
 from .hidden import hidden_crossings
 from .normals import normals_and_errors
 from .refine import MAX_LOCAL_DEPTH, refine_locally
@@ -65,13 +66,7 @@ from .squarefree import square_free_part
 from .vertices import place_vertices
 from .weld import flip_slivers, weld
 
-__all__ = ["mesh_leaf", "DEFAULT_MAX_BYTES", "DEFAULT_MAX_NODES", "SOLVERS"]
-
-DEFAULT_MAX_BYTES = 3 << 30
-"""Memory the mesher may plan to use for one grid (bytes)."""
-
-DEFAULT_MAX_NODES = 1 << 24
-"""Node budget that ``refine='auto'`` does not exceed (about 256³)."""
+__all__ = ["mesh_leaf", "SOLVERS"]
 
 SOLVERS = ("auto", "sturm", "closed")
 REFINE = ("auto", "off")
@@ -146,8 +141,8 @@ def mesh_leaf(
     polynomial, affine, sign, wants_sturm = _leaf_parts(poly)
     if polynomial.is_zero:
         raise PolyprimsError("the polynomial is zero everywhere: its surface is all of space, nothing to mesh")
-    resolution = _check_resolution(resolution)
-    _check_bounds(bounds)
+    resolution = check_resolution(resolution)
+    check_bounds(bounds)
     warnings = []
     sq_info = None
     if square_free:
@@ -170,8 +165,8 @@ def mesh_leaf(
         if refine == "off" or not result["detached"]:
             break
         nxt = 2 * (resolution - 1) + 1
-        nxt_shape = [len(a) for a in grid_axes(bounds, nxt)]
-        if np.prod(nxt_shape) > max_nodes or estimate_bytes(nxt_shape) > max_bytes:
+        nxt_shape = [len(a) for a in grid_axes(bounds, min(nxt, RESOLUTION_MAX))]
+        if nxt > RESOLUTION_MAX or np.prod(nxt_shape) > max_nodes or estimate_bytes(nxt_shape) > max_bytes:
             local = None
             if _depth < MAX_LOCAL_DEPTH and len(result["where"]):
                 local = refine_locally(
