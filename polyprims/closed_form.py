@@ -125,13 +125,13 @@ def _newton(P, z, steps):
     return z, corr, err
 
 
-def closed_form_roots(c, s, deg, lo, hi, k, rows):
+def closed_form_roots(prep, rows):
     """Closed-form roots of the given rows (degrees 2..4) with the accuracy check.
 
     Parameters
     ----------
-    c, s, deg, lo, hi, k : the prepared arrays of :func:`polyprims.roots._prepare`
-        (original and scaled coefficients, degrees, interval, variable scale exponents).
+    prep : polyprims.roots.Prepared
+        The prepared rows (scaled coefficients, degrees, interval, variable scale exponents).
     rows : (K,) int
         Rows to try (degree 2..4).
 
@@ -142,6 +142,7 @@ def closed_form_roots(c, s, deg, lo, hi, k, rows):
     root_rows, roots : (R,) arrays
         Row index and root of every real root in [lo, hi] of the accepted rows (original variable).
     """
+    s, lo, hi, k, deg = prep.s, prep.lo, prep.hi, prep.k, prep.deg
     ok = np.zeros(rows.size, dtype=bool)
     out_r, out_x = [], []
     n1 = s.shape[1]

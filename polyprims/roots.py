@@ -59,6 +59,8 @@ box around a squared sphere), and so do rows of high degree with clustered roots
 a row at degree 20..35).
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 from . import bernstein, sturm
@@ -71,8 +73,34 @@ _DROP = 2.0**-60
 _METHODS = ("sturm", "closed", "exact")
 
 
+class Prepared(NamedTuple):
+    """Rows validated and scaled for the solvers (module docstring, step 1)."""
+
+    c: np.ndarray  #: (M, n+1) the coefficients as given, highest degree first
+    s: np.ndarray  #: (M, n+1) scaled: variable by 2**-k, row to largest coefficient in [0.5, 1)
+    lo: np.ndarray  #: (M,) interval ends, original variable
+    hi: np.ndarray
+    k: np.ndarray  #: (M,) the variable's scale exponents (t = 2**k u)
+    deg: np.ndarray  #: (M,) degrees after dropping negligible leading coefficients; -1 for the zero polynomial
+
+
+class GroupChain(NamedTuple):
+    """Sturm chains of one degree group of prepared rows and their counts at the interval ends."""
+
+    P: np.ndarray  #: (K, d+1) the group's scaled coefficients
+    C: np.ndarray  #: (d+1, K, d+1) chains (:func:`polyprims.sturm.build_chain`)
+    beta: np.ndarray  #: (K,) rounding bound of p on [-1, 1]
+    a: np.ndarray  #: (K,) scaled interval ends
+    b: np.ndarray
+    Vlo: np.ndarray  #: (K,) sign variations at a and b
+    Vhi: np.ndarray
+    plo: np.ndarray  #: (K,) p(a), p(b)
+    phi: np.ndarray
+    flag: np.ndarray  #: (K,) rows the float chain cannot decide (bad chain or ambiguous end sign)
+
+
 def _prepare(coeffs, lo, hi):
-    """Validate, scale and split rows; see the module docstring (step 1)."""
+    """Validate, scale and split rows; see the module docstring (step 1). Returns a :class:`Prepared`."""
     c = np.asarray(coeffs, dtype=np.float64)
     if c.ndim == 1:
         c = c[None, :]
@@ -99,7 +127,7 @@ def _prepare(coeffs, lo, hi):
     signif = np.abs(s) >= _DROP
     first = np.where(zero, n1 - 1, signif.argmax(axis=1))
     deg = np.where(zero, -1, n1 - 1 - first)
-    return c, s, lo, hi, k, deg
+    return Prepared(c, s, lo, hi, k, deg)
 
 
 def _exact_rows(c, deg, lo, hi, rows):
@@ -122,6 +150,7 @@ def _groups(deg):
 
 
 def _group_chain(s, lo_s, hi_s, d, rows):
+    """Chains and end counts of the rows of degree ``d`` (a :class:`GroupChain`)."""
     P = s[rows, s.shape[1] - 1 - d :]
     C, bad = sturm.build_chain(P)
     beta = 2 * (d + 1) * sturm.EPS * np.abs(P).sum(axis=1)
@@ -130,7 +159,7 @@ def _group_chain(s, lo_s, hi_s, d, rows):
     a0 = a[0] if (a == a[0]).all() else a
     b0 = b[0] if (b == b[0]).all() else b
     Vlo, Vhi, plo, phi, amb = sturm.sturm_counts(C, a0, b0, beta)
-    return P, C, beta, a, b, Vlo, Vhi, plo, phi, bad | amb
+    return GroupChain(P, C, beta, a, b, Vlo, Vhi, plo, phi, bad | amb)
 
 
 def _linear(c, deg, lo, hi):
@@ -196,11 +225,11 @@ def count_roots(coeffs, lo, hi, *, method="sturm"):
     exact = [lin_edge]
     lo_s, hi_s = np.ldexp(lo, -k), np.ldexp(hi, -k)
     for d, rows in _groups(deg):
-        P, _, _, a, b, Vlo, Vhi, plo, _, flag = _group_chain(s, lo_s, hi_s, d, rows)
-        count[rows] = Vlo - Vhi + (plo == 0)
-        f = np.flatnonzero(flag)
+        g = _group_chain(s, lo_s, hi_s, d, rows)
+        count[rows] = g.Vlo - g.Vhi + (g.plo == 0)
+        f = np.flatnonzero(g.flag)
         if f.size:
-            (br, *_), resolved = bernstein.isolate(P[f], a[f], b[f])
+            (br, *_), resolved = bernstein.isolate(g.P[f], g.a[f], g.b[f])
             count[rows[f]] = np.bincount(br, minlength=f.size)
             exact.append(rows[f[~resolved]])
     ex = np.concatenate(exact)
@@ -243,7 +272,8 @@ def real_roots(coeffs, lo, hi, *, tol=None, method="sturm", return_multiplicity=
         raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
     if tol is not None and not (np.isfinite(tol) and tol >= 0):
         raise ValueError(f"tol must be a finite number >= 0 or None, got {tol!r}")
-    c, s, lo, hi, k, deg = _prepare(coeffs, lo, hi)
+    prep = _prepare(coeffs, lo, hi)
+    c, s, lo, hi, k, deg = prep
     M = c.shape[0]
     out_row, out_x, out_m = [], [], []
 
@@ -266,7 +296,7 @@ def real_roots(coeffs, lo, hi, *, tol=None, method="sturm", return_multiplicity=
         cf = todo & (deg <= 4)
         rows = np.flatnonzero(cf)
         if rows.size:
-            ok, r, x = closed_form_roots(c, s, deg, lo, hi, k, rows)
+            ok, r, x = closed_form_roots(prep, rows)
             emit(r, x)
             todo[rows[ok]] = False
     lo_s, hi_s = np.ldexp(lo, -k), np.ldexp(hi, -k)

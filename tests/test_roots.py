@@ -353,8 +353,7 @@ def test_closed_form_rejects_ill_conditioned_rows():
             [1, -2, 1 + 1e-14, 0, 0],
         ]
     )
-    c, s, deg, lo, hi, k = (lambda t: (t[0], t[1], t[5], t[2], t[3], t[4]))(R._prepare(rows, 0, 1))
-    ok, _, _ = closed_form_roots(c, s, deg, lo, hi, k, np.arange(len(rows)))
+    ok, _, _ = closed_form_roots(R._prepare(rows, 0, 1), np.arange(len(rows)))
     assert list(ok) == [False, False, False, False, True, False]
     check_rows(rows, 0, 1, method="closed")
 
