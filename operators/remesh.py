@@ -336,11 +336,10 @@ def record_stats(pg, m, *, total_ms, core_ms):
     pg.stat_triangles = len(m.faces)
     err = stats.get("max_vertex_error")
     pg.stat_error = float(err) if err is not None else -1.0
-    pg.stat_hidden = int(stats.get("hidden_crossings", -1))
-    pg.stat_detached = int(stats.get("hidden_detached", -1))
+    pg.stat_hidden = -1 if stats.get("hidden_crossings") is None else int(stats["hidden_crossings"])
+    pg.stat_detached = -1 if stats.get("hidden_detached") is None else int(stats["hidden_detached"])
     pg.stat_resolution = int(stats.get("resolution", 0) or 0)
-    warnings = list(stats.get("warnings") or []) + list(stats.get("messages") or [])
-    pg.last_message = "; ".join(str(w) for w in warnings)[:500]
+    pg.last_message = "; ".join(str(msg) for msg in stats.get("messages") or [])[:500]
 
 
 def remesh_object(obj, *, reason="operator"):

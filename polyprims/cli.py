@@ -183,7 +183,7 @@ def _cmd_mesh(args, out):
     except OSError as exc:
         raise _UsageError(f"cannot write {args.output}: {exc.strerror}") from None
     out.write(f"{args.output}: {len(m.vertices)} vertices, {len(m.faces)} faces\n")
-    for msg in m.stats.get("messages", []) if isinstance(m.stats, dict) else []:
+    for msg in m.stats["messages"]:
         out.write(f"note: {msg}\n")
     return 0
 

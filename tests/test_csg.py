@@ -191,13 +191,13 @@ def test_union_with_itself_is_the_shape():
     twice = run(CSG("union", [sphere(), sphere()]))
     assert twice.volume() == pytest.approx(alone.volume(), rel=1e-12)
     assert len(twice.faces) == len(alone.faces)
-    assert any("coincident" in msg for msg in twice.stats["messages"])
+    assert any(msg.code == "leaf-coincident" for msg in twice.stats["messages"])
 
 
 def test_difference_with_itself_is_empty_with_a_message():
     m = run(CSG("difference", [sphere(), sphere()]))
     assert len(m.faces) == 0 and len(m.vertices) == 0
-    assert any("empty" in msg for msg in m.stats["messages"])
+    assert any(msg.code == "result-empty" for msg in m.stats["messages"])
 
 
 def test_two_coincident_planes():
@@ -212,7 +212,7 @@ def test_boxes_sharing_faces_subtract_cleanly():
     m = run(CSG("difference", [box((-1, -1, -1), (1, 1, 1)), box((0, -1, -1), (1, 1, 1))]), resolution=32)
     check_solid(m, genus=0, volume=4.0, rtol=1e-12)
     assert m.area() == pytest.approx(16.0, rel=1e-12)  # no hidden double walls on the shared planes
-    assert any("coincident" in msg for msg in m.stats["messages"])
+    assert any(msg.code == "leaf-coincident" for msg in m.stats["messages"])
 
 
 def test_nearly_coincident_faces_still_give_a_valid_mesh():
@@ -263,13 +263,25 @@ def test_squared_factor_is_meshed_square_free_with_a_message():
     squared = Poly(Polynomial.from_terms({(2, 0, 0): 1, (0, 2, 0): 1, (0, 0, 2): 1, (0, 0, 0): -0.25}) ** 2, "poly")
     m = run(CSG("intersection", [sphere(), squared]))
     check_solid(m, genus=0, volume=SPHERE / 8, rtol=1e-2)
-    assert any("square-free" in msg for msg in m.stats["messages"])
+    assert any(msg.code == "square-free" for msg in m.stats["messages"])
+
+
+def test_a_leaf_and_a_tree_report_the_same_stats_and_repeated_messages_once():
+    alone = polyprims.mesh(sphere(), bounds=BIG, resolution=24)
+    tree = polyprims.mesh(
+        CSG("union", [sphere(), Poly(Polynomial(np.zeros((3, 3, 3))), "poly")] * 2), bounds=BIG, resolution=24
+    )
+    assert list(alone.stats) == list(tree.stats) and alone.stats["messages"] == []
+    assert tree.stats["leaves"] == 4 and tree.stats["hidden_detached"] == 0
+    assert tree.stats["max_vertex_error"] <= 1e-12 and set(tree.stats["time"]) >= {"leaves", "boolean", "total"}
+    degenerate = [msg for msg in tree.stats["messages"] if msg.code == "leaf-degenerate"]
+    assert len(degenerate) == 1 and degenerate[0].count == 2
 
 
 def test_empty_children_list():
     m = run(CSG("union", []))
     assert len(m.faces) == 0
-    assert any("no children" in msg for msg in m.stats["messages"])
+    assert any(msg.code == "no-children" for msg in m.stats["messages"])
 
 
 def test_bounds_missing_the_shape_give_an_empty_mesh():
@@ -340,7 +352,7 @@ def test_clipped_by_sphere_boundary_lies_on_the_clipping_sphere():
     assert np.allclose(m.vertices[:, 1], 0.0, atol=1e-9)  # only the plane's faces remain
     edges = boundary_edges(m.faces)
     d = np.linalg.norm(m.vertices[edges.ravel()] - (0.9, 0, 0), axis=1)
-    step = m.stats["step"]
+    step = max(m.stats["step"])
     assert np.all(np.abs(d - 0.8) < step**2)  # on the clipping sphere's mesh: within its sagitta
     assert np.pi * 0.8**2 == pytest.approx(m.area(), rel=1e-2)
 
@@ -436,7 +448,7 @@ def test_a_leaf_manifold3d_rejects_is_reported_and_skipped(monkeypatch):
     monkeypatch.setattr(leaf, "mesh_leaf", open_mesh)
     m = run(CSG("union", [sphere(), plane((1, 0, 0), -1.5)]), resolution=24)
     check_solid(m, genus=0, volume=SPHERE, rtol=3e-2)
-    assert any("rejected" in msg and "NotManifold" in msg for msg in m.stats["messages"])
+    assert any(msg.code == "leaf-rejected" and "NotManifold" in msg.text for msg in m.stats["messages"])
 
 
 def test_resource_errors_of_the_mesher_are_not_swallowed():

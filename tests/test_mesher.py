@@ -115,7 +115,7 @@ def test_squared_sphere_shows_its_surface():
     assert np.all(p.evaluate(np.random.default_rng(0).uniform(-1.3, 1.3, (1000, 3))) >= 0)  # no inside at all
     m = mesh_leaf(p, box(1.3), 41)
     check_valid(m)
-    assert m.stats["square_free"] and "square-free" in m.stats["square_free"]
+    assert m.stats["square_free"] and m.stats["square_free"].code == "square-free"
     assert m.volume() == pytest.approx(4 / 3 * math.pi, rel=1e-2)
     assert m.stats["max_vertex_error"] <= 1e-12
     empty = mesh_leaf(p, box(1.3), 41, square_free=False)
@@ -144,7 +144,7 @@ def test_stats_report_stages_and_counts():
         assert st["time"][key] >= 0
     assert st["vertices"] == len(m.vertices) and st["triangles"] == len(m.faces)
     assert st["grid"] == (31, 31, 31) and st["resolution"] == 31
-    assert st["hidden_crossings"] == 0 and st["hidden_detached"] == 0 and st["warnings"] == []
+    assert st["hidden_crossings"] == 0 and st["hidden_detached"] == 0 and st["messages"] == []
 
 
 def test_hidden_scan_can_be_skipped_when_not_refining():

@@ -86,7 +86,7 @@ def test_thin_torus_auto_refines_to_one_part_of_genus_one():
     bounds = ((-1.05, -0.05, -1.05), (1.05, 0.05, 1.05))  # step 0.05 at 43 nodes
     coarse = mesh_leaf(poly, bounds, 43, refine="off")
     assert coarse.stats["hidden_detached"] > 0
-    assert any("detached" in w for w in coarse.stats["warnings"])
+    assert any(w.code == "hidden-detached" for w in coarse.stats["messages"])
     m = mesh_leaf(poly, bounds, 43)
     check_valid(m)
     assert m.stats["refinements"] >= 1 and m.stats["hidden_detached"] == 0
@@ -99,7 +99,7 @@ def test_refinement_respects_the_node_budget():
     bounds = ((-1.05, -0.05, -1.05), (1.05, 0.05, 1.05))
     m = mesh_leaf(poly, bounds, 43, max_nodes=100_000)
     assert m.stats["resolution"] == 85 and m.stats["hidden_detached"] > 0
-    assert any("max_nodes=100000" in w for w in m.stats["warnings"])
+    assert any(w.code == "refine-stopped" for w in m.stats["messages"])
 
 
 def test_two_spheres_a_hair_apart():
@@ -112,7 +112,7 @@ def test_two_spheres_a_hair_apart():
     m = mesh_leaf(poly, ((-2.1, -1.1, -1.1), (2.13, 1.1, 1.1)), 43, refine="off")
     check_valid(m)
     assert m.stats["hidden_crossings"] > 0 and m.stats["hidden_detached"] > 0
-    assert any("detached" in w for w in m.stats["warnings"])
+    assert any(w.code == "hidden-detached" for w in m.stats["messages"])
 
 
 def test_two_spheres_a_hair_apart_separate_in_auto_mode():
@@ -127,7 +127,7 @@ def test_two_spheres_a_hair_apart_separate_in_auto_mode():
     m = mesh_leaf(poly, bounds, 43, max_nodes=2_000_000)
     check_valid(m)
     assert (m.components(), m.genus(), m.stats["hidden_detached"]) == (2, 0, 0)
-    assert any("refined locally" in w for w in m.stats["warnings"])
+    assert any(w.code == "refined-locally" for w in m.stats["messages"])
     assert m.stats["max_vertex_error"] <= 1e-12  # seam vertices too
     assert m.volume() == pytest.approx(2 * 4 / 3 * np.pi, rel=5e-3)
 

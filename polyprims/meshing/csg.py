@@ -43,7 +43,7 @@ and each such event (and every warning of the mesher) adds a sentence to ``mesh.
 Bad parameters and a grid over the mesher's memory budget still raise :class:`PolyprimsError`.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from time import perf_counter
 
 import manifold3d
@@ -67,6 +67,8 @@ from .creases import crease_half_edges, snap_creases
 from . import leaf
 from .leafcache import default_cache
 from .normals import crease_corner_normals, output_normals
+from .options import MeshOptions
+from .stats import Message, Stats, merge_messages
 
 _OK = manifold3d.Error.NoError
 
@@ -130,8 +132,7 @@ class _Walk:
         self.origin = root[0]
         self.pad = PAD_STEPS * self.step
         self.cache = cache
-        self.options = options
-        self.options_key = repr(sorted(options.items()))
+        self.options = options  # a MeshOptions: hashable, part of every leaf's cache key
         self.uses = {}  # manifold3d original id -> _Use
         self.sources = []
         self.messages = []
@@ -152,10 +153,6 @@ class _Walk:
         """The box an inverse is the complement within: half a step inside the leaves' boxes."""
         return grow(self.leaf_box(limit), -0.5 * self.step)
 
-    @staticmethod
-    def _empty(**stats):
-        return Mesh.empty(stats=stats)
-
     def box_solid(self, box):
         man, oid = _box_manifold(box)
         self.uses[oid] = _Use(None, None, False, -1, "box")
@@ -171,7 +168,7 @@ class _Walk:
             bool(getattr(poly, "sturm", 0)),
             _float_key(box),
             res,
-            self.options_key,
+            self.options,
         )
         entry = self.cache.get(key) if self.cache is not None else None
         if entry is None:
@@ -182,14 +179,17 @@ class _Walk:
             self.meshed += 1
         else:
             self.reused += 1
-        for warning in entry.mesh.stats.get("warnings", ()):
-            self.messages.append(f"{label}: {warning}")
+        self.messages.extend(replace(m, where=label) for m in entry.mesh.stats.get("messages", ()))
         if entry.status != "NoError":
-            self.messages.append(f"{label}: manifold3d rejected its mesh ({entry.status}); treated as empty")
+            self.messages.append(
+                Message("leaf-rejected", f"manifold3d rejected its mesh ({entry.status}); treated as empty", label)
+            )
             return manifold3d.Manifold()
         man, oid = entry.manifold, entry.original_id
         if key in self.seen_keys:
-            self.messages.append(f"{label}: the same solid as an earlier operand (coincident surfaces)")
+            self.messages.append(
+                Message("leaf-coincident", "the same solid as an earlier operand (coincident surfaces)", label)
+            )
         self.seen_keys.add(key)
         if oid in self.uses:  # the same cached solid twice in one tree: give this use its own id
             man, oid, _ = _to_manifold(entry.mesh.vertices, entry.mesh.faces)
@@ -199,17 +199,16 @@ class _Walk:
             self.sources.append(poly)
         self.uses[oid] = _Use(poly, entry.mesh, clip, source, label)
         if man.is_empty():
-            self.messages.append(f"{label}: empty within its box")
+            self.messages.append(Message("leaf-empty", "empty within its box", label))
         return man
 
     def _mesh_leaf(self, poly, box, res, label):
         t0 = perf_counter()
         degenerate = _degenerate(poly)
         if degenerate:  # kept in the cache entry, so that every use repeats the message
-            return _LeafEntry(
-                self._empty(warnings=[f"{degenerate}; treated as empty"]), manifold3d.Manifold(), -1, "NoError"
-            )
-        mesh = leaf.mesh_leaf(poly, (tuple(box[0]), tuple(box[1])), res, **self.options)
+            stats = Stats(messages=[Message("leaf-degenerate", f"{degenerate}; treated as empty")])
+            return _LeafEntry(Mesh.empty(stats=stats), manifold3d.Manifold(), -1, "NoError")
+        mesh = leaf.mesh_leaf(poly, (tuple(box[0]), tuple(box[1])), res, options=self.options)
         man, oid, status = _to_manifold(mesh.vertices, mesh.faces)
         self.time_leaves += perf_counter() - t0
         return _LeafEntry(mesh, man, oid, status)
@@ -243,7 +242,7 @@ class _Walk:
             ]
             result = _combine(shape.op, parts)
             if not parts:
-                self.messages.append(f"{label}: no children; empty")
+                self.messages.append(Message("no-children", "no children; empty", label))
             if shape.inverse:
                 result = self.box_solid(self.inverse_box(limit)) - result
         else:
@@ -298,7 +297,7 @@ def _within(points, box):
     )
 
 
-def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
+def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keywords):
     """Mesh a shape tree (CSG, or a Poly with clipped_by) with manifold3d booleans.
 
     Parameters
@@ -313,25 +312,26 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         Grid nodes along the longest side of the root box; every leaf is meshed with that grid step.
     cache : LeafCache, False or None, keyword-only
         Leaf cache; None uses the module-wide :data:`polyprims.meshing.leafcache.default_cache`, False none.
-    **options
-        Passed on to :func:`polyprims.meshing.leaf.mesh_leaf` (and part of the cache key).
+    options : MeshOptions, optional, keyword-only
+        The mesher's options for every leaf (part of the cache key); keywords given as well replace its fields.
+    **keywords
+        The fields of :class:`~polyprims.meshing.options.MeshOptions`.
 
     Returns
     -------
     Mesh
         Closed where no ``clipped_by`` is involved; ``face_source`` indexes ``sources`` (the world-space
         leaves, clipping solids excluded), -1 for faces on the root box or an inverse's box. Vertices are
-        shared between faces. ``stats`` has ``messages`` (list of str: empty results, rejected or
-        coincident operands, the mesher's warnings), ``leaves``, ``leaves_meshed``, ``leaves_cached``,
-        ``time_leaves``, ``time_boolean``, ``time_output`` (seconds), ``genus`` (manifold3d's, ``1 - χ/2``
-        over all parts; None for an open result), ``status`` (manifold3d's), ``bounds`` (the root box),
-        ``resolution`` and ``step``.
+        shared between faces. ``stats`` is a :class:`~polyprims.meshing.stats.Stats`, as for a leaf: the leaf
+        figures summed (maximum for the vertex error) over the leaves, the tree's own (``leaves_meshed``,
+        ``leaves_cached``, ``genus``, ``status``, ``crease_vertices_snapped``, messages about operands).
 
     Notes
     -----
     The accuracy is the mesher's: boolean cuts are straight within each triangle, so intersection
     curves are accurate to the leaf meshes' deviation from their surfaces.
     """
+    options = MeshOptions.from_keywords(options, **keywords)
     resolution = check_resolution(resolution)
     root, step = root_bounds(shape, bounds, resolution)
     cache = default_cache if cache is None else (None if cache is False else cache)
@@ -339,7 +339,7 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
     walk = _Walk(root, step, cache, options)
     if is_empty_box(root):
         result = manifold3d.Manifold()
-        walk.messages.append("the bounds do not meet the shape's finite bounds; empty result")
+        walk.messages.append(Message("bounds-miss", "the bounds do not meet the shape's finite bounds; empty result"))
     else:
         result = walk.solid(shape, np.eye(4), root, clip=False, path="root")
     try:
@@ -354,11 +354,11 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
             out = result.to_mesh64()
             vertices = np.array(np.asarray(out.vert_properties)[:, :3], dtype=np.float64)
     except RuntimeError as exc:  # manifold3d's C++ errors arrive as RuntimeError
-        walk.messages.append(f"manifold3d raised {exc}; empty result")
+        walk.messages.append(Message("boolean-failed", f"manifold3d raised {exc}; empty result"))
         status, result = manifold3d.Error.InvalidConstruction, manifold3d.Manifold()
     t1 = perf_counter()
     if status != _OK:
-        walk.messages.append(f"manifold3d failed ({status.name}); empty result")
+        walk.messages.append(Message("boolean-failed", f"manifold3d failed ({status.name}); empty result"))
         result = manifold3d.Manifold()
         out = result.to_mesh64()
         vertices = np.zeros((0, 3))
@@ -384,24 +384,11 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, **options):
         vertices, normals, faces = _compact(vertices, normals, faces)
         genus = None  # an open surface
         corners = (None, None, None)
-    if len(faces) == 0 and not any(m.endswith("empty result") for m in walk.messages):
-        walk.messages.append("the result is empty (disjoint, cancelling or empty operands); empty result")
+    if len(faces) == 0 and not any(m.code in ("bounds-miss", "boolean-failed") for m in walk.messages):
+        walk.messages.append(Message("result-empty", "the result is empty (disjoint, cancelling or empty operands)"))
     t2 = perf_counter()
-    stats = {
-        "messages": walk.messages,
-        "leaves": walk.meshed + walk.reused,
-        "leaves_meshed": walk.meshed,
-        "leaves_cached": walk.reused,
-        "time_leaves": walk.time_leaves,
-        "time_boolean": t1 - t0 - walk.time_leaves,
-        "time_output": t2 - t1,
-        "genus": genus,
-        "status": status.name,
-        "bounds": root.tolist(),
-        "resolution": resolution,
-        "step": walk.step,
-        "crease_vertices_snapped": len(snapped),
-    }
+    times = {"leaves": walk.time_leaves, "boolean": t1 - t0 - walk.time_leaves, "output": t2 - t1, "total": t2 - t0}
+    stats = _tree_stats(walk, root, resolution, times, len(vertices), len(faces), genus, status.name, len(snapped))
     return Mesh(
         vertices=vertices,
         faces=faces,
@@ -452,3 +439,47 @@ def _compact(vertices, normals, faces):
     used[faces.ravel()] = True
     remap = np.cumsum(used) - 1
     return vertices[used], normals[used], remap[faces]
+
+
+def _tree_stats(walk, root, resolution, times, n_vertices, n_faces, genus, status, snapped):
+    """The :class:`Stats` of a tree: the leaf figures summed (the vertex error: its maximum) and the tree's own."""
+    leaf_stats = [u.mesh.stats for u in walk.uses.values() if u.mesh is not None and not u.clip]
+    leaf_stats = [s for s in leaf_stats if isinstance(s, Stats)]
+
+    def total(key):
+        values = [s[key] for s in leaf_stats]
+        return None if any(v is None for v in values) else int(sum(values))
+
+    counts = np.maximum(np.rint((root[1] - root[0]) / walk.step).astype(np.int64) + 1, 2)
+    return Stats(
+        resolution=resolution,
+        grid=tuple(int(n) for n in counts),
+        step=(walk.step,) * 3,
+        bounds=tuple(map(tuple, root.tolist())),
+        solver=walk.options.solver,
+        time=times,
+        vertices=n_vertices,
+        triangles=n_faces,
+        max_vertex_error=max((s.max_vertex_error for s in leaf_stats), default=0.0),
+        **{
+            key: total(key)
+            for key in (
+                "ill_conditioned_vertices",
+                "singular_vertices",
+                "nudged_vertices",
+                "flipped_slivers",
+                "hidden_crossings",
+                "hidden_detached",
+                "hidden_tangencies",
+                "refinements",
+            )
+        },
+        square_free=next((s.square_free for s in leaf_stats if s.square_free is not None), None),
+        leaves=walk.meshed + walk.reused,
+        leaves_meshed=walk.meshed,
+        leaves_cached=walk.reused,
+        crease_vertices_snapped=snapped,
+        genus=genus,
+        status=status,
+        messages=merge_messages(walk.messages),
+    )

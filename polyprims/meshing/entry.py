@@ -7,6 +7,7 @@ bounds alone), then sends a bare primitive to :func:`polyprims.meshing.leaf.mesh
 
 from ..shapes import Poly
 from . import boxes, csg, leaf
+from .options import MeshOptions
 
 
 def mesh(shape, bounds=None, resolution=128, **options):
@@ -23,13 +24,15 @@ def mesh(shape, bounds=None, resolution=128, **options):
         Grid nodes along the longest side of ``bounds`` (3 to 4096); the grid step is the same for every
         primitive of a tree.
     **options
-        Passed to the mesher (:func:`polyprims.meshing.leaf.mesh_leaf`); ``cache`` (a
+        The mesher's options (:class:`~polyprims.meshing.options.MeshOptions`: ``solver``, ``refine``,
+        ``max_bytes``, ``max_nodes``, ``square_free``, ``scan_hidden``), validated once; ``cache`` (a
         :class:`~polyprims.meshing.leafcache.LeafCache`, or False) selects the CSG leaf cache.
 
     Returns
     -------
     Mesh
-        See :class:`polyprims.meshdata.Mesh`; ``stats["messages"]`` explains empty or degenerate results.
+        See :class:`polyprims.meshdata.Mesh`. ``stats`` is a :class:`~polyprims.meshing.stats.Stats` (the same
+        fields for a primitive and a tree); ``stats["messages"]`` explains empty or degenerate results.
 
     Raises
     ------
@@ -45,9 +48,10 @@ def mesh(shape, bounds=None, resolution=128, **options):
     >>> bool(m.is_closed())
     True
     """
+    cache = options.pop("cache", None)
+    opts = MeshOptions.from_keywords(**options)
     if isinstance(shape, Poly) and not shape.clipped_by:
-        options.pop("cache", None)
         box, step = boxes.root_bounds(shape, bounds, resolution)
         if not boxes.is_empty_box(box):
-            return leaf.mesh_leaf(shape, (tuple(box[0]), tuple(box[1])), boxes.grid_resolution(box, step), **options)
-    return csg.mesh_tree(shape, bounds, resolution, **options)
+            return leaf.mesh_leaf(shape, (tuple(box[0]), tuple(box[1])), boxes.grid_resolution(box, step), options=opts)
+    return csg.mesh_tree(shape, bounds, resolution, cache=cache, options=opts)

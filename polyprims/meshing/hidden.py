@@ -1,18 +1,17 @@
 """Hidden crossings: roots on grid edges that the node signs miss, bounded by Bernstein coefficients."""
 
-from time import perf_counter
-
 import numpy as np
 
 from .. import roots as _roots
 from ..bernstein import halve, interval_matrix, variations
 from ..horner import horner
+from .records import HiddenScan
 
 _SEGMENT = None  # edges per Bernstein segment along grid lines; None: 16 up to degree 4, else 8 (measured best)
 
 
-def hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
-    """(hidden, significant, tangencies, where): roots on grid edges beyond what the node classes show.
+def hidden_crossings(gp, inside, *, levels=24, deep_fraction=0.1):
+    """Roots on grid edges beyond what the node classes show, as a :class:`HiddenScan` (hidden, detached, ...).
 
     *hidden*: extra roots on edges where the polynomial reaches the other class at one of 33 samples
     (a sliver at least about a 32nd of the step wide); *tangencies*: the others (touching, or roots
@@ -29,7 +28,6 @@ def hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
     are counted by :func:`polyprims.roots.count_roots`. Roots within 1e-9 of a step from a node belong
     to the node (its class decides them) and are not hidden.
     """
-    t0 = perf_counter()
     n = gp.local.order
     shape = inside.shape
     hidden = detached = tangencies = 0
@@ -137,8 +135,7 @@ def hidden_crossings(gp, inside, times, *, levels=24, deep_fraction=0.1):
             node[:, others[0]] = gp.params[others[0]][j]
             node[:, others[1]] = gp.params[others[1]][k]
             where.append(gp.centre + gp.half * node)
-    times["hidden"] = times.get("hidden", 0.0) + perf_counter() - t0
-    return hidden, detached, tangencies, (np.concatenate(where) if where else np.zeros((0, 3)))
+    return HiddenScan(hidden, detached, tangencies, np.concatenate(where) if where else np.zeros((0, 3)))
 
 
 def _detached(inside, axis, line_index, edge, shape):

@@ -3,17 +3,21 @@
 import numpy as np
 
 from ..meshdata import _cross, _unit_or, area_weighted_normals, vertex_owners
+from .records import VertexErrors
 
 
-def normals_and_errors(mesh, polynomial, affine, sign, on_surface, size):
-    """Set ``mesh.normals``; return the vertex error statistics.
+def normals_and_errors(mesh, parts, on_surface, size):
+    """Set ``mesh.normals`` (and orient the faces outward); return the vertex error figures.
 
-    Surface vertices get the exact gradient direction; cap vertices and vertices where the gradient
-    vanishes (below 1e-9 of the coefficient scale: nodes, pinch points) get area-weighted face normals.
+    Surface vertices (``on_surface``, (V,) bool) get the exact gradient direction of ``parts`` (a
+    :class:`~.records.LeafParts`); cap vertices and vertices where the gradient vanishes (below 1e-9 of the
+    coefficient scale: nodes, pinch points) get area-weighted face normals. ``size`` is the box's longest
+    side (the scale of the ill-conditioning test). Returns a :class:`~.records.VertexErrors`.
     """
+    polynomial, affine, sign = parts.polynomial, parts.affine, parts.sign
     normals = np.zeros_like(mesh.vertices)
     need = ~on_surface
-    stats = {"max_vertex_error": 0.0, "ill_conditioned_vertices": 0, "singular_vertices": 0}
+    errors = VertexErrors(0.0, 0, 0)
     sel = np.flatnonzero(on_surface)
     if sel.size:
         a, b = np.ascontiguousarray(affine[:, :3]), affine[:, 3]
@@ -38,9 +42,7 @@ def normals_and_errors(mesh, polynomial, affine, sign, on_surface, size):
                 rounding = 16 * np.finfo(float).eps * magnitude
                 ill[check] = (np.abs(value[check]) <= rounding) & ~(rounding / gnorm[check] <= 1e-12 * size)
         fine = err[~ill]
-        stats["max_vertex_error"] = float(fine.max()) if fine.size else 0.0
-        stats["ill_conditioned_vertices"] = int(ill.sum())
-        stats["singular_vertices"] = int(singular.sum())
+        errors = VertexErrors(float(fine.max()) if fine.size else 0.0, int(ill.sum()), int(singular.sum()))
     # Orientation: scikit-image winds triangles outward for this sign convention; check it against the
     # exact gradient on a sample of faces (cheaper than a volume) and flip everything if it ever is not.
     good_vertex = ~need
@@ -56,7 +58,7 @@ def normals_and_errors(mesh, polynomial, affine, sign, on_surface, size):
         faces = mesh.faces[need[mesh.faces].any(axis=1)]
         normals[need] = _unit_or(area_weighted_normals(mesh.vertices, faces)[need], np.array([0.0, 0.0, 1.0]))
     mesh.normals = normals
-    return stats
+    return errors
 
 
 def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=(), owner=None, at=None):

@@ -5,10 +5,11 @@ from fractions import Fraction
 import numpy as np
 
 from ..polynomial import Polynomial
+from .stats import Message
 
 
 def square_free_part(polynomial):
-    """(polynomial to mesh, description or None): the square-free part when ``f`` has repeated factors."""
+    """(polynomial to mesh, Message or None): the square-free part when ``f`` has repeated factors."""
     try:
         import flint
     except ImportError:  # pragma: no cover - flint is a dependency here, optional elsewhere
@@ -41,4 +42,4 @@ def square_free_part(polynomial):
         f"{square_free.degree}) is meshed so that the surface shows. The true solid {{f < 0}} differs from "
         "this mesh by what only even-multiplicity factors enclose: use it in CSG with care"
     )
-    return square_free, info
+    return square_free, Message("square-free", info)

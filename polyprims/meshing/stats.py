@@ -1,0 +1,198 @@
+"""What a meshing run reports: :class:`Stats` (``Mesh.stats``, one type for a leaf and a tree) and :class:`Message`.
+
+``polyprims.mesh`` returns the same fields for a bare primitive and for a CSG tree; :class:`Stats` is a
+read-only mapping (``m.stats["max_vertex_error"]``) whose keys are its fields, listed below. Every message
+carries a stable ``code`` next to its text (scripts and tests compare codes, never the English text), and
+repeated messages appear once, with a count.
+
+Message codes
+-------------
+
+==================== ==================================================================================
+code                 meaning
+==================== ==================================================================================
+``square-free``      the polynomial has repeated factors; its square-free part was meshed (for CSG the
+                     solid ``{f < 0}`` differs by what only even-multiplicity factors enclose)
+``hidden-detached``  grid edges hold roots that the node signs miss and that matter (thin parts or gaps
+                     the grid does not resolve): ``hidden_detached`` counts them
+``refine-stopped``   automatic refinement stopped: the next grid would exceed ``max_nodes``,
+                     ``max_bytes`` or the largest resolution
+``refined-locally``  the box around the hidden crossings was remeshed finer and spliced in
+``leaf-degenerate``  a CSG operand has no solid (a zero polynomial, a singular transform): treated as empty
+``leaf-rejected``    manifold3d rejected an operand's mesh (not manifold): treated as empty
+``leaf-coincident``  an operand is the same solid as an earlier one (coincident surfaces)
+``leaf-empty``       an operand is empty within its box
+``no-children``      a CSG node without children: empty
+``bounds-miss``      the bounds do not meet the shape's finite bounds: empty result
+``boolean-failed``   manifold3d raised or failed on the booleans: empty result
+``result-empty``     the result is empty (disjoint, cancelling or empty operands)
+==================== ==================================================================================
+
+Fields
+------
+resolution : int
+    Grid nodes along the longest side (for a leaf after automatic refinement).
+grid : tuple of 3 int
+    Nodes per axis of that grid (for a tree, of the root box's lattice).
+step : tuple of 3 float
+    Grid step per axis (world units).
+bounds : tuple
+    The box meshed, ``((x0, y0, z0), (x1, y1, z1))``.
+solver : str
+    The vertex solver used ('auto', 'sturm' or 'closed'; a leaf with ``sturm`` set uses 'sturm').
+time : dict
+    Seconds per stage and ``total``: ``square_free``, ``grid``, ``marching_cubes``, ``vertices``,
+    ``weld_normals``, ``hidden`` for a leaf (``hidden`` absent without the scan); ``leaves``, ``boolean``,
+    ``output`` for a tree.
+vertices, triangles : int
+    Sizes of the result.
+max_vertex_error : float
+    Largest ``|f| / |grad f|`` over surface vertices, world units (a tree: over its leaf meshes; crease
+    vertices are moved onto both surfaces afterwards, see ``crease_vertices_snapped``).
+ill_conditioned_vertices : int
+    Vertices where float64 rounding of ``f`` alone moves the root by more than 1e-12 of the box (next to
+    singular points); they are left out of ``max_vertex_error``.
+singular_vertices : int
+    Vertices where the gradient vanishes (normal from the faces).
+nudged_vertices, flipped_slivers : int
+    Vertices kept apart at pinching nodes, zero-area triangles removed by edge flips.
+hidden_crossings, hidden_detached, hidden_tangencies : int or None
+    Roots on grid edges beyond what the node classes show: all hidden crossings, the significant ones
+    (detached or deep) and tangencies. None when the scan was off (``scan_hidden=False``). A tree sums its
+    leaves.
+refinements : int
+    Grid doublings and local refinements (a tree sums its leaves).
+square_free : Message or None
+    The ``square-free`` message when the square-free part was meshed (a tree: that of its first such leaf).
+leaves, leaves_meshed, leaves_cached : int
+    Primitives in the tree, how many were meshed and how many came from the leaf cache (a leaf: 1, 1, 0).
+crease_vertices_snapped : int
+    Crease vertices moved onto both exact surfaces (0 for a leaf).
+genus : int or None
+    manifold3d's genus of a CSG result (``1 - χ/2`` over all parts); None for an open result and for a
+    leaf (:meth:`polyprims.meshdata.Mesh.genus` computes it).
+status : str
+    manifold3d's status of the boolean result ('NoError' for a leaf).
+messages : list of Message
+    What the user should know, deduplicated (see the codes above).
+
+Examples
+--------
+>>> s = Stats(messages=merge_messages([Message("leaf-empty", "empty within its box", "root.union[0]")] * 2))
+>>> s["messages"][0].count, str(s["messages"][0])
+(2, 'root.union[0]: empty within its box (2 times)')
+>>> s["hidden_crossings"], "time" in s, s.get("nonsense") is None
+(0, True, True)
+"""
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+
+__all__ = ["Message", "Stats", "merge_messages", "CODES"]
+
+CODES = (
+    "square-free",
+    "hidden-detached",
+    "refine-stopped",
+    "refined-locally",
+    "leaf-degenerate",
+    "leaf-rejected",
+    "leaf-coincident",
+    "leaf-empty",
+    "no-children",
+    "bounds-miss",
+    "boolean-failed",
+    "result-empty",
+)
+"""Every message code (the table in the module docstring says what each means)."""
+
+
+@dataclass(frozen=True)
+class Message:
+    """A message of a meshing run: a stable ``code`` (see :data:`CODES`), its text, where it applies.
+
+    Parameters
+    ----------
+    code : str
+        One of :data:`CODES`.
+    text : str
+        What happened, in words.
+    where : str or None
+        The CSG path of the operand it concerns (``root.union[1] (poly)``), None for the whole result.
+    count : int
+        How many times it occurred (repeats are merged by :func:`merge_messages`).
+    """
+
+    code: str
+    text: str
+    where: str | None = None
+    count: int = 1
+
+    def __post_init__(self):
+        if self.code not in CODES:
+            raise ValueError(f"unknown message code {self.code!r}; expected one of {', '.join(CODES)}")
+
+    def __str__(self):
+        """The text, prefixed by ``where`` and followed by the count when it repeated."""
+        text = f"{self.where}: {self.text}" if self.where else self.text
+        return text if self.count == 1 else f"{text} ({self.count} times)"
+
+
+def merge_messages(messages):
+    """Messages in first-seen order with repeats (same code and text) merged into one, counted.
+
+    The first occurrence's ``where`` is kept.
+    """
+    out = {}
+    for m in messages:
+        key = (m.code, m.text)
+        out[key] = replace(out[key], count=out[key].count + m.count) if key in out else m
+    return list(out.values())
+
+
+@dataclass(frozen=True, eq=False)
+class Stats(Mapping):
+    """The figures of one meshing run, as a read-only mapping (fields in the module docstring)."""
+
+    resolution: int = 0
+    grid: tuple = (0, 0, 0)
+    step: tuple = (0.0, 0.0, 0.0)
+    bounds: tuple | None = None
+    solver: str = "auto"
+    time: dict = field(default_factory=dict)
+    vertices: int = 0
+    triangles: int = 0
+    max_vertex_error: float = 0.0
+    ill_conditioned_vertices: int = 0
+    singular_vertices: int = 0
+    nudged_vertices: int = 0
+    flipped_slivers: int = 0
+    hidden_crossings: int | None = 0
+    hidden_detached: int | None = 0
+    hidden_tangencies: int | None = 0
+    refinements: int = 0
+    square_free: Message | None = None
+    leaves: int = 1
+    leaves_meshed: int = 1
+    leaves_cached: int = 0
+    crease_vertices_snapped: int = 0
+    genus: int | None = None
+    status: str = "NoError"
+    messages: list = field(default_factory=list)
+
+    def __getitem__(self, key):
+        """The field ``key``; KeyError for anything else."""
+        if key not in _FIELDS:
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def __iter__(self):
+        """The field names, in the documented order."""
+        return iter(_FIELDS)
+
+    def __len__(self):
+        """The number of fields."""
+        return len(_FIELDS)
+
+
+_FIELDS = tuple(f.name for f in fields(Stats))
