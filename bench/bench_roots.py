@@ -24,7 +24,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from polyprims import roots as R  # noqa: E402
-from polyprims.benchmarks import best_time  # noqa: E402
+from bench_mesher import best_time  # noqa: E402
 from polyprims.exact_roots import exact_real_roots  # noqa: E402
 
 RESULTS = os.path.join(os.path.dirname(__file__), "results")

@@ -7,8 +7,9 @@ never with a traceback.
 """
 
 import argparse
-import importlib
+import importlib.util
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -51,7 +52,9 @@ def _build_parser():
     )
     sp.add_argument("--resolution", type=int, default=128, help="grid nodes along the longest side (default 128)")
     sp.add_argument("-o", "--output", required=True, metavar="OUT", help="output file: .ply, .obj or .stl")
-    sub.add_parser("bench", help="run the benchmarks (polyprims.benchmarks)")
+    sub.add_parser(
+        "bench", help="run the mesher benchmark (bench/bench_mesher.py of the repository; its options pass on)"
+    )
     return p
 
 
@@ -188,15 +191,17 @@ def _cmd_mesh(args, out):
     return 0
 
 
+#: The mesher benchmark of the repository (absent from an installed extension or wheel).
+BENCH = Path(__file__).resolve().parent.parent / "bench" / "bench_mesher.py"
+
+
 def _cmd_bench(args, out):
-    try:
-        bench = importlib.import_module(f"{__package__}.benchmarks")
-    except ModuleNotFoundError as exc:
-        if exc.name and exc.name.endswith("benchmarks"):
-            raise _UsageError("the benchmarks (polyprims.benchmarks) are not available in this installation") from None
-        raise
-    result = bench.main()
-    return int(result or 0)
+    if not BENCH.is_file():
+        raise _UsageError(f"the benchmarks live in the repository's bench/ folder, not found here ({BENCH.parent})")
+    spec = importlib.util.spec_from_file_location("bench_mesher", BENCH)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    return int(bench.main(args.args) or 0)
 
 
 def main(argv=None, *, stdout=None, stderr=None):
@@ -218,7 +223,10 @@ def main(argv=None, *, stdout=None, stderr=None):
     err = stderr or sys.stderr
     parser = _build_parser()
     try:
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(argv)
+        if extra and args.command != "bench":
+            parser.parse_args(argv)  # reports the unknown arguments and exits
+        args.args = extra
     except SystemExit as exc:
         return int(exc.code or 0)
     handlers = {"info": _cmd_info, "classify": _cmd_classify, "mesh": _cmd_mesh, "bench": _cmd_bench}

@@ -111,19 +111,16 @@ def test_python_dash_m_entry_point_no_traceback(tmp_path):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
 
 
-def test_bench_delegates_or_says_it_is_missing(monkeypatch):
-    import importlib
+def test_bench_delegates_or_says_it_is_missing(monkeypatch, tmp_path):
+    from polyprims import cli
 
-    try:
-        importlib.import_module("polyprims.benchmarks")
-    except ModuleNotFoundError:
-        status, out, err = run("bench")
-        assert status == 2 and "benchmarks" in err
-        return
-    import polyprims.benchmarks as bench
-
-    monkeypatch.setattr(bench, "main", lambda *a, **k: 0)
-    assert run("bench")[0] == 0
+    assert cli.BENCH.is_file()  # the repository's bench/bench_mesher.py
+    monkeypatch.setattr(cli, "BENCH", tmp_path / "bench" / "bench_mesher.py")
+    status, out, err = run("bench")
+    assert status == 2 and err.count("\n") == 1 and "bench/" in err
+    cli.BENCH.parent.mkdir()
+    cli.BENCH.write_text("def main(argv):\n    return 0 if argv == ['--quick'] else 1\n")
+    assert run("bench", "--quick")[0] == 0
 
 
 def test_mesh_default_is_the_union_of_top_level_objects(scene, tmp_path):

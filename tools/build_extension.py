@@ -50,14 +50,12 @@ PYTHONS = {
 #: Import name -> distribution, for every third-party module the add-on may import. The default build
 #: bundles exactly the distributions that ``polyprims/`` and ``operators/`` import (found by reading their
 #: import statements, function-level ones included), plus the helpers those need at run time. An import
-#: missing from this table stops the build with a message, so nothing is left out silently; None marks a
-#: module used outside Blender only (matplotlib: the benchmarks' plots, imported inside that function).
+#: missing from this table stops the build with a message, so nothing is left out silently.
 IMPORT_TO_DIST = {
     "skimage": "scikit-image",
     "manifold3d": "manifold3d",
     "scipy": "scipy",
     "flint": "python-flint",
-    "matplotlib": None,
     "networkx": "networkx",
     "PIL": "pillow",
     "imageio": "imageio",
@@ -127,7 +125,7 @@ def bundled_distributions() -> list[str]:
             + ", ".join(f"{name} (imported in {', '.join(sorted(set(imports[name])))})" for name in unknown)
             + "; add it to IMPORT_TO_DIST in tools/build_extension.py"
         )
-    dists = {IMPORT_TO_DIST[name] for name in imports} - {None}
+    dists = {IMPORT_TO_DIST[name] for name in imports}
     for dist in list(dists):
         dists.update(RUNTIME_HELPERS.get(dist, ()))
     return sorted(dists)
