@@ -24,4 +24,5 @@ class _RootIsAPlainDirectory:
 
 
 def pytest_configure(config):
+    """Register the plugin that collects the root folder as a plain directory."""
     config.pluginmanager.register(_RootIsAPlainDirectory(), "polyprims-root-is-a-plain-directory")

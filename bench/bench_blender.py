@@ -70,8 +70,9 @@ def make_cases(bpy, quick):
 
 
 def run_live_move(addon, bpy, result, operand, repeat):
-    """A live boolean after one operand moved: the depsgraph handler's update against ``polyprims.mesh`` for
-    the same change. Every run moves the operand somewhere new, so both sides mesh the moved leaf again
+    """Time a live boolean after one operand moved: the depsgraph handler's update against ``polyprims.mesh``.
+
+    Both sides make the same change. Every run moves the operand somewhere new, so both sides mesh the moved leaf again
     (the core caches it by its placement) and take the other one from the cache.
     """
     remesh = addon.operators.remesh

@@ -18,6 +18,7 @@ import argparse
 import os
 import sys
 import time
+from functools import partial
 
 import manifold3d
 import numpy as np
@@ -137,7 +138,7 @@ def main(argv=None):
     a = torus()
     b = torus().rotated((90, 0, 0)).translated((0.5, 0.0, 0.0))  # linked with a, the tubes cross twice
     bounds = ((-1.4, -1.4, -1.4), (1.9, 1.4, 1.4))
-    span = max(hi - lo for lo, hi in zip(*bounds))
+    span = max(hi - lo for lo, hi in zip(*bounds, strict=True))
     resolution = int(round(span / args.step)) + 1
     cache = LeafCache(max_bytes=4 << 30)
     lines = []
@@ -166,8 +167,8 @@ def main(argv=None):
         runs = {"arrays": [], "boolean": [], "ours": []}
         result = None
         for _ in range(args.repeat):
-            runs["arrays"].append(median_time(lambda: bare_from_arrays(leaves, op), 1))
-            runs["boolean"].append(median_time(lambda: bare_boolean(mans, op), 1))
+            runs["arrays"].append(median_time(partial(bare_from_arrays, leaves, op), 1))
+            runs["boolean"].append(median_time(partial(bare_boolean, mans, op), 1))
             t0 = time.perf_counter()
             result = csg.mesh_tree(tree, bounds, resolution, cache=cache)
             runs["ours"].append(time.perf_counter() - t0)

@@ -25,6 +25,7 @@ import math
 import subprocess
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +42,7 @@ _RESULTS = Path(__file__).resolve().parent / "results"
 
 
 def surfaces():
-    """The benchmark surfaces: name -> (Polynomial, bounds)."""
+    """Return the benchmark surfaces: name -> (Polynomial, bounds)."""
     x, y, z = (Polynomial.from_terms({e: 1.0}) for e in ((1, 0, 0), (0, 1, 0), (0, 0, 1)))
     one = Polynomial.from_terms({(0, 0, 0): 1.0})
 
@@ -133,7 +134,7 @@ def run(*, resolutions=(41, 81, 151), solvers=("auto", "sturm", "closed"), level
     for name, (poly, bounds) in surfaces().items():
         for res in resolutions:
             step = float(grid_axes(bounds, res)[0][1] - grid_axes(bounds, res)[0][0])
-            t, (v, f) = best_time(lambda: baseline(poly, bounds, res), repeat)
+            t, (v, f) = best_time(partial(baseline, poly, bounds, res), repeat)
             ve, ce = _errors(poly, v, f, bounds)
             rows.append(
                 dict(
@@ -149,7 +150,7 @@ def run(*, resolutions=(41, 81, 151), solvers=("auto", "sturm", "closed"), level
             )
             log(_fmt(rows[-1]))
             for solver in solvers:
-                t, m = best_time(lambda: mesh_leaf(poly, bounds, res, solver=solver, refine="off"), repeat)
+                t, m = best_time(partial(mesh_leaf, poly, bounds, res, solver=solver, refine="off"), repeat)
                 ve, ce = _errors(poly, m.vertices, m.faces, bounds)
                 rows.append(
                     dict(
@@ -167,7 +168,7 @@ def run(*, resolutions=(41, 81, 151), solvers=("auto", "sturm", "closed"), level
                 )
                 log(_fmt(rows[-1]))
             if res <= level_set_max or name == "torus":
-                t, (v, f) = best_time(lambda: level_set(poly, bounds, res), 1)
+                t, (v, f) = best_time(partial(level_set, poly, bounds, res), 1)
                 ve, ce = _errors(poly, v, f, bounds)
                 rows.append(
                     dict(
@@ -182,7 +183,7 @@ def run(*, resolutions=(41, 81, 151), solvers=("auto", "sturm", "closed"), level
                     )
                 )
                 log(_fmt(rows[-1]))
-        t, m = best_time(lambda: mesh_leaf(poly, bounds, resolutions[0]), 1)
+        t, m = best_time(partial(mesh_leaf, poly, bounds, resolutions[0]), 1)
         ve, ce = _errors(poly, m.vertices, m.faces, bounds)
         rows.append(
             dict(
@@ -226,7 +227,7 @@ def peak_memory_512(resolution=512):
 
 
 def targets(rows, *, repeat=7, log=print):
-    """The torus targets at 151 nodes a side, measured again side by side (interleaved, best of ``repeat``)."""
+    """Measure the torus targets at 151 nodes a side, measured again side by side (interleaved, best of ``repeat``)."""
     poly, bounds = surfaces()["torus"]
     times = {"baseline": math.inf, "polyprims": math.inf, "no_scan": math.inf}
     for _ in range(repeat):
@@ -325,14 +326,14 @@ def write_results(rows, target, memory, directory=_RESULTS):
     for row, (key, label) in enumerate(
         (("vertex_error", "max vertex error |f|/|∇f|"), ("chordal_error", "max chordal error (centroids)"))
     ):
-        for ax, name in zip(axs[row], names):
+        for ax, name in zip(axs[row], names, strict=True):
             methods = list(dict.fromkeys(r["method"] for r in rows if r["surface"] == name))
             for method in methods:
                 sel = [r for r in rows if r["surface"] == name and r["method"] == method]
                 t = [r["time"] for r in sel]
                 e = [max(r[key], 1e-17) for r in sel]
                 ax.loglog(t, e, "o-" if len(sel) > 1 else "s", label=method)
-                for r, ti, ei in zip(sel, t, e):
+                for r, ti, ei in zip(sel, t, e, strict=True):
                     ax.annotate(str(r["resolution"]), (ti, ei), fontsize=7, xytext=(3, 3), textcoords="offset points")
             ax.set_title(name)
             ax.set_xlabel("time (s)")

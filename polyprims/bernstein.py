@@ -32,7 +32,7 @@ MAX_INTERVALS = 64
 
 @lru_cache(maxsize=64)
 def basis_matrix(d):
-    """The (d+1, d+1) matrix T with ``b_i = sum_j T[i, j] q_j``: power coefficients on [0, 1] to Bernstein ones.
+    """Return the (d+1, d+1) matrix T with ``b_i = sum_j T[i, j] q_j``: power coefficients on [0, 1] to Bernstein ones.
 
     ``q_j`` is the coefficient of ``u^j`` (lowest first), ``b_i`` the i-th Bernstein coefficient of degree d;
     ``T[i, j] = C(i, j) / C(d, j)`` for ``j <= i``. Read-only (cached).
@@ -180,7 +180,7 @@ def isolate(P, lo, hi):
         V = variations(B)  # every coefficient is nonzero where it counts (allsure)
         zero = allsure & (V == 0)
         one = allsure & (V == 1)
-        for lst, z in zip(out, (row[one], a[one], b[one], B[one, 0], B[one, -1])):
+        for lst, z in zip(out, (row[one], a[one], b[one], B[one, 0], B[one, -1]), strict=True):
             lst.append(z)
         split = ~(zero | one) & resolved[row]
         tiny = (b - a) <= 8 * EPS * np.maximum(np.abs(a), np.abs(b)) + 1e-300

@@ -47,7 +47,7 @@ def _quadratic(a, b, c):
 
 
 def _cubic(a, b, c, d):
-    """The three roots of a z^3 + b z^2 + c z + d (complex arrays), Cardano."""
+    """Return the three roots of a z^3 + b z^2 + c z + d (complex arrays), Cardano."""
     d0 = b * b - 3 * a * c
     d1 = 2 * b**3 - 9 * a * b * c + 27 * a * a * d
     sq = _csqrt(d1 * d1 - 4 * d0**3)
@@ -64,7 +64,7 @@ def _cubic(a, b, c, d):
 
 
 def _quartic(a, b, c, d, e):
-    """The four roots of a quartic (complex arrays), Ferrari via the resolvent cubic."""
+    """Return the four roots of a quartic (complex arrays), Ferrari via the resolvent cubic."""
     b, c, d, e = b / a, c / a, d / a, e / a
     p = c - 3 * b * b / 8
     q = d - b * c / 2 + b**3 / 8

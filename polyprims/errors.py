@@ -26,7 +26,9 @@ class PovSyntaxError(PolyprimsError):
         super().__init__(str(self))
 
     def __str__(self):
+        """Return ``file:line:col: error: message``."""
         return f"{self.filename}:{self.line}:{self.col}: error: {self.message}"
 
     def __reduce__(self):
+        """Pickle with the position (exceptions cross process boundaries)."""
         return (type(self), (self.message, self.filename, self.line, self.col))

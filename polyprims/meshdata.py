@@ -55,6 +55,7 @@ class Mesh:
     crease_edge_index: np.ndarray = None
 
     def __post_init__(self):
+        """Convert the arrays to their dtypes and fill the defaults."""
         self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64).reshape(-1, 3)
         self.faces = np.ascontiguousarray(self.faces, dtype=np.int64).reshape(-1, 3)
         if self.normals is None:
@@ -75,14 +76,14 @@ class Mesh:
 
     @classmethod
     def empty(cls, *, stats=None):
-        """A mesh with no vertices and no faces."""
+        """Return a mesh with no vertices and no faces."""
         return cls(
             np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.int32), [], dict(stats or {})
         )
 
     @classmethod
     def box(cls, lo, hi):
-        """The closed box ``[lo, hi]`` as 12 outward-wound triangles, all cut faces (``face_source`` -1)."""
+        """Return the closed box ``[lo, hi]`` as 12 outward-wound triangles, all cut faces (``face_source`` -1)."""
         lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         # vertex index = 4*ix + 2*iy + iz; counter-clockwise seen from outside
@@ -143,7 +144,7 @@ class Mesh:
         return lo != hi
 
     def corner_normals(self):
-        """Unit normals per triangle corner, shape (F, 3, 3): smooth within a surface, sharp across creases.
+        """Return unit normals per triangle corner, shape (F, 3, 3): smooth within a surface, sharp across creases.
 
         A corner takes its vertex's normal, except at a *crease* vertex, one shared by faces of
         different sources (where two primitives of a CSG result meet, or a surface meets a cut face on
@@ -159,7 +160,7 @@ class Mesh:
         return out
 
     def crease_corners(self):
-        """The corners whose normal differs from their vertex's (see :meth:`corner_normals`).
+        """Return the corners whose normal differs from their vertex's (see :meth:`corner_normals`).
 
         Returns
         -------
@@ -186,8 +187,9 @@ class Mesh:
         return index, self._oriented_gradients(v[first], src[first], acc)[group]
 
     def _oriented_gradients(self, verts, src, fallback):
-        """Unit gradients of ``sources[src]`` at ``vertices[verts]``, turned to agree with ``fallback``
-        (kept where the source is -1, has no gradient, or the gradient vanishes).
+        """Return unit gradients of ``sources[src]`` at ``vertices[verts]``, turned to agree with ``fallback``.
+
+        ``fallback`` is kept where the source is -1, has no gradient, or the gradient vanishes.
         """
         out = fallback.copy()
         for k in np.unique(src[src >= 0]).tolist():
@@ -209,7 +211,7 @@ class Mesh:
         return out
 
     def edges(self):
-        """Unique undirected edges, shape (E, 2), smaller index first."""
+        """Return unique undirected edges, shape (E, 2), smaller index first."""
         e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
         return np.unique(e, axis=0)
 
@@ -230,11 +232,11 @@ class Mesh:
         return face_labels, len(uniq)
 
     def components(self):
-        """Number of connected parts (through shared vertices)."""
+        """Return the number of connected parts (through shared vertices)."""
         return self.component_labels()[1]
 
     def is_closed(self):
-        """True when every directed edge occurs once and its reverse once (closed and consistently oriented)."""
+        """Return True when every directed edge occurs once and its reverse once (closed and consistently oriented)."""
         if not len(self.faces):
             return True
         e = self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
@@ -265,7 +267,7 @@ class Mesh:
 
     # ------------------------------------------------------------------ manifold3d
     def to_manifold(self, *, source_offset=0):
-        """This mesh as a :class:`manifold3d.Manifold` (float64 positions).
+        """Return this mesh as a :class:`manifold3d.Manifold` (float64 positions).
 
         Parameters
         ----------
@@ -291,7 +293,7 @@ class Mesh:
 
     @classmethod
     def from_manifold(cls, manifold, *, sources=(), stats=None, normals=None):
-        """A mesh from a :class:`manifold3d.Manifold` in float64 (``to_mesh64``).
+        """Return a mesh from a :class:`manifold3d.Manifold` in float64 (``to_mesh64``).
 
         Parameters
         ----------
@@ -315,8 +317,10 @@ class Mesh:
 
     # ------------------------------------------------------------------ files
     def write(self, path):
-        """Write the mesh to ``.ply`` (binary, float64 vertices), ``.obj`` (text, with the sharp crease corners
-        of :meth:`corner_normals`) or ``.stl`` (binary).
+        """Write the mesh to ``.ply``, ``.obj`` or ``.stl``.
+
+        ``.ply`` is binary with float64 vertices, ``.obj`` text with the sharp crease corners of
+        :meth:`corner_normals`, ``.stl`` binary.
 
         Parameters
         ----------
@@ -417,7 +421,7 @@ def vertex_owners(n_vertices, faces, *, prefer=None):
 
 
 def vertex_sources(n_vertices, faces, face_source, *, owner=None, seams=False):
-    """The sources of the faces around each vertex, without a sort.
+    """Return the sources of the faces around each vertex, without a sort.
 
     Parameters
     ----------

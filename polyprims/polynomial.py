@@ -28,14 +28,14 @@ _SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
 def monomial(i, j, k):
-    """The monomial x^i y^j z^k as text: ``'x²yz³'`` for (2, 1, 3), ``''`` for the constant."""
+    """Return the monomial x^i y^j z^k as text: ``'x²yz³'`` for (2, 1, 3), ``''`` for the constant."""
     return "".join(
         name + (str(e).translate(_SUPERSCRIPTS) if e > 1 else "") for name, e in (("x", i), ("y", j), ("z", k)) if e
     )
 
 
 def term_count(order):
-    """Number of coefficients of a POV ``poly`` of this order: (n+1)(n+2)(n+3)/6."""
+    """Return the number of coefficients of a POV ``poly`` of this order: (n+1)(n+2)(n+3)/6."""
     return (order + 1) * (order + 2) * (order + 3) // 6
 
 
@@ -87,8 +87,9 @@ def _as_points(points):
 
 
 def _monomial_values(coords, monos, out):
-    """Fill ``out`` (M, N) with the monomials ``monos`` (M, 3) at points ``coords`` (3, N): power tables by
-    successive products (within a few ulps of pow() for n <= 35), then one product a monomial.
+    """Fill ``out`` (M, N) with the monomials ``monos`` (M, 3) at points ``coords`` (3, N).
+
+    Power tables by successive products (within a few ulps of pow() for n <= 35), then one product a monomial.
     """
     n = max(int(monos.max()) if monos.size else 0, 1)
     pw = np.empty((3, n + 1, coords.shape[1]))
@@ -169,7 +170,7 @@ class Polynomial:
             raise PolyprimsError(f"term of degree {top} exceeds the order {order}")
         _check_order(order)
         c = np.zeros((order + 1,) * 3)
-        for key, value in zip(keys, terms.values()):
+        for key, value in zip(keys, terms.values(), strict=True):
             c[key] = float(value)
         return cls(c, order)
 
@@ -224,7 +225,7 @@ class Polynomial:
 
     # ------------------------------------------------------------------ conversion back
     def to_pov_vector(self):
-        """The POV ``poly`` vector of the declared order, as a list of Python floats."""
+        """Return the POV ``poly`` vector of the declared order, as a list of Python floats."""
         t = pov_terms(self._order)
         return self._coeffs[t[:, 0], t[:, 1], t[:, 2]].tolist()
 
@@ -241,7 +242,7 @@ class Polynomial:
         )
 
     def to_plane(self):
-        """``(normal, d)`` of a degree-1 polynomial ``n·p − d`` (the normal as stored)."""
+        """Return ``(normal, d)`` of a degree-1 polynomial ``n·p − d`` (the normal as stored)."""
         if self.degree > 1:
             raise PolyprimsError(f"a plane has degree 1, this polynomial has degree {self.degree}")
         c = self.padded(1)._coeffs
@@ -252,16 +253,16 @@ class Polynomial:
         t = pov_terms(self._order)
         vals = self._coeffs[t[:, 0], t[:, 1], t[:, 2]]
         keep = vals != 0
-        return {tuple(e): float(v) for e, v in zip(t[keep].tolist(), vals[keep])}
+        return {tuple(e): float(v) for e, v in zip(t[keep].tolist(), vals[keep], strict=True)}
 
     def padded(self, order):
-        """The same polynomial with a declared order raised to ``order``."""
+        """Return the same polynomial with a declared order raised to ``order``."""
         if order == self._order:
             return self
         return Polynomial(self._coeffs, order)
 
     def tight(self):
-        """The same polynomial declared with its true degree as its order (at least 1).
+        """Return the same polynomial declared with its true degree as its order (at least 1).
 
         A sum keeps the larger declared order even where terms cancel; this lowers the order to what the
         terms need.
@@ -310,26 +311,30 @@ class Polynomial:
         return self._coeffs[: d + 1, : d + 1, : d + 1].tobytes() + bytes([d])
 
     def __eq__(self, other):
+        """Compare exactly, independently of the declared orders."""
         if not isinstance(other, Polynomial):
             return NotImplemented
         return self.key() == other.key()
 
     def __hash__(self):
+        """Hash consistent with ``==``."""
         return hash(self.key())
 
     def __repr__(self):
+        """Return the order and the equation."""
         return f"Polynomial(order={self._order}, {self.equation()!r})"
 
     # ------------------------------------------------------------------ evaluation
     @cached_property
     def _point_tables(self):
-        """Monomials (M, 3) that evaluation at points needs, and the (4, M) matrix that maps their values to
-        the value (row 0) and the gradient (rows 1..3): the nonzero terms first, then the further monomials
-        of the three partial derivatives.
+        """Return the monomials (M, 3) that evaluation at points needs, and the (4, M) matrix of their weights.
+
+        The matrix maps the monomials' values to the value (row 0) and the gradient (rows 1..3): the nonzero
+        terms first, then the further monomials of the three partial derivatives.
         """
         exps, vals = self._sparse
-        rows = {tuple(e): [float(v), 0.0, 0.0, 0.0] for e, v in zip(exps.tolist(), vals)}
-        for (i, j, k), c in zip(exps.tolist(), vals.tolist()):
+        rows = {tuple(e): [float(v), 0.0, 0.0, 0.0] for e, v in zip(exps.tolist(), vals, strict=True)}
+        for (i, j, k), c in zip(exps.tolist(), vals.tolist(), strict=True):
             for axis, e in enumerate((i, j, k)):
                 if e:
                     mono = [i, j, k]
@@ -400,8 +405,9 @@ class Polynomial:
         return Polynomial(np.moveaxis(d, 0, axis), self._order)
 
     def gradient(self, points, *, chunk=None):
-        """Exact gradient at points, shape (N, 3): the partial derivatives share one table of their
-        monomials.
+        """Return the exact gradient at points, shape (N, 3).
+
+        The partial derivatives share one table of their monomials.
         """
         return self.at_coordinates(_as_points(points).T, [1, 2, 3], chunk=chunk).T
 
@@ -417,13 +423,15 @@ class Polynomial:
     # ------------------------------------------------------------------ lines
     @cached_property
     def _line_tables(self):
-        """Index tables for :meth:`restrict`: for every term and every split of its exponents
-        between origin and direction, the positions in the per-line power tables and the weight.
+        """Return the index tables of :meth:`restrict`.
+
+        For every term and every split of its exponents between origin and direction: the positions in the
+        per-line power tables and the weight.
         """
         n = self._order
         exps, vals = self._sparse
         rows = []
-        for (i, j, k), c in zip(exps.tolist(), vals.tolist()):
+        for (i, j, k), c in zip(exps.tolist(), vals.tolist(), strict=True):
             a1, a2, a3 = np.meshgrid(np.arange(i + 1), np.arange(j + 1), np.arange(k + 1), indexing="ij")
             a1, a2, a3 = a1.ravel(), a2.ravel(), a3.ravel()
             w = c * np.array([comb(i, a) for a in range(i + 1)])[a1]
@@ -534,7 +542,7 @@ class Polynomial:
 
     # ------------------------------------------------------------------ change of variables
     def compose_affine(self, a, b):
-        """The polynomial ``g(p) = f(A p + b)``: an exact change of variables.
+        """Return the polynomial ``g(p) = f(A p + b)``: an exact change of variables.
 
         Parameters
         ----------
@@ -587,6 +595,7 @@ class Polynomial:
         return order
 
     def __add__(self, other):
+        """Return the sum (a number is a constant term)."""
         if not isinstance(other, Polynomial):
             other = Polynomial.from_terms({(0, 0, 0): float(other)}, order=1)
         n = max(self._order, other._order)
@@ -595,15 +604,19 @@ class Polynomial:
     __radd__ = __add__
 
     def __neg__(self):
+        """Return the negation."""
         return Polynomial(-self._coeffs, self._order)
 
     def __sub__(self, other):
+        """Return the difference."""
         return self + (-other)
 
     def __rsub__(self, other):
+        """Return ``other - self``."""
         return (-self) + other
 
     def __mul__(self, other):
+        """Return the product (by a number or a polynomial; order: the sum of the degrees)."""
         if not isinstance(other, Polynomial):
             return Polynomial(self._coeffs * float(other), self._order)
         da, db = max(self.degree, 0), max(other.degree, 0)
@@ -611,13 +624,14 @@ class Polynomial:
         res = np.zeros((n + 1,) * 3)
         m = da + 1
         mine = self._coeffs[:m, :m, :m]
-        for (i, j, k), v in zip(*other._sparse):
+        for (i, j, k), v in zip(*other._sparse, strict=True):
             res[i : i + m, j : j + m, k : k + m] += v * mine
         return Polynomial(res, n)
 
     __rmul__ = __mul__
 
     def __pow__(self, k):
+        """Return the ``k``-th power (``k`` a non-negative integer)."""
         if not isinstance(k, (int, np.integer)) or k < 0:
             raise PolyprimsError(f"polynomial power must be a non-negative integer, got {k!r}")
         result = Polynomial.from_terms({(0, 0, 0): 1.0}, order=1)
@@ -627,13 +641,13 @@ class Polynomial:
 
     # ------------------------------------------------------------------ text
     def equation(self, *, digits=6):
-        """A readable equation such as ``'x⁴ + 2x²y² − 3 = 0'`` (highest degree first)."""
+        """Return a readable equation such as ``'x⁴ + 2x²y² − 3 = 0'`` (highest degree first)."""
         exps, vals = self._sparse
         if not len(vals):
             return "0 = 0"
         order = np.lexsort((-exps[:, 2], -exps[:, 1], -exps[:, 0], -exps.sum(axis=1)))
         parts = []
-        for (i, j, k), v in zip(exps[order].tolist(), vals[order].tolist()):
+        for (i, j, k), v in zip(exps[order].tolist(), vals[order].tolist(), strict=True):
             mono = monomial(i, j, k)
             mag = f"{abs(v):.{digits}g}"
             text = mono if (mag == "1" and mono) else mag + mono

@@ -33,7 +33,7 @@ class Preset:
 
 
 def kind_for_order(order):
-    """The natural POV primitive kind for a polynomial of this order (1 plane ... 5+ poly)."""
+    """Return the natural POV primitive kind for a polynomial of this order (1 plane ... 5+ poly)."""
     return {1: "PLANE", 2: "QUADRIC", 3: "CUBIC", 4: "QUARTIC"}.get(int(order), "POLY")
 
 
@@ -181,7 +181,7 @@ def presets():
 
 
 def get(name):
-    """The preset called ``name`` (case-insensitive); ``KeyError`` lists the valid names."""
+    """Return the preset called ``name`` (case-insensitive); ``KeyError`` lists the valid names."""
     table = presets()
     key = str(name).upper()
     if key not in table:
@@ -190,7 +190,7 @@ def get(name):
 
 
 def default_polynomial(kind, order=None):
-    """A starting polynomial and POV bounds for a bare kind from the Add menu.
+    """Return a starting polynomial and POV bounds for a bare kind from the Add menu.
 
     Parameters
     ----------

@@ -179,7 +179,7 @@ _COUNT_BY_CHAIN = 10
 
 
 def count_roots(coeffs, lo, hi, *, method="sturm"):
-    """Number of distinct real roots of each polynomial in the closed interval [lo, hi].
+    """Return the number of distinct real roots of each polynomial in the closed interval [lo, hi].
 
     Parameters
     ----------
@@ -362,7 +362,7 @@ def first_root(coeffs, lo, hi):
 
 
 def bracketed_roots(coeffs, lo, hi):
-    """A root of each polynomial in its bracket [lo, hi], where the end values have opposite signs.
+    """Return a root of each polynomial in its bracket [lo, hi], where the end values have opposite signs.
 
     The mesher's ``solver='auto'``: the node signs at the ends of a grid edge certify a sign change, so no
     root count is needed. A few Newton steps from the regula-falsi point, accepted where a sign change at
@@ -403,7 +403,7 @@ def bracketed_roots(coeffs, lo, hi):
 
 
 def _fast_newton(ct, lo, hi, *, steps=3):
-    """A few plain Newton steps from the regula-falsi point, then a check.
+    """Take a few plain Newton steps from the regula-falsi point, then a check.
 
     A row is accepted when the ends bracket a root, its last Newton step is within four ulps and the
     polynomial changes sign across the result (at the neighbouring floats), or when the value is exactly

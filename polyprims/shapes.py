@@ -105,10 +105,11 @@ class Shape:
 
     # ---------------------------------------------------------------- transforms
     def copy(self):
-        """A deep copy of the tree (polynomials are immutable and shared)."""
+        """Return a deep copy of the tree (polynomials are immutable and shared)."""
         return _copy.deepcopy(self)
 
     def __deepcopy__(self, memo):
+        """Return a deep copy that shares the (immutable) polynomials."""
         new = _copy.copy(self)
         new.transform = self.transform.copy()
         new.clipped_by = [c.copy() for c in self.clipped_by]
@@ -125,26 +126,26 @@ class Shape:
             self.bounded_by._apply(m)
 
     def transformed(self, matrix):
-        """A copy with ``matrix`` (4×4) applied after the shape's own transform, clipping and bounds included."""
+        """Return a copy with ``matrix`` (4×4) applied after the shape's own transform, clipping and bounds included."""
         m = np.asarray(matrix, dtype=np.float64).reshape(4, 4)
         new = self.copy()
         new._apply(m)
         return new
 
     def translated(self, v):
-        """A copy after ``translate v``."""
+        """Return a copy after ``translate v``."""
         return self.transformed(transforms.translation(v))
 
     def scaled(self, v):
-        """A copy after ``scale v``."""
+        """Return a copy after ``scale v``."""
         return self.transformed(transforms.scaling(v))
 
     def rotated(self, degrees):
-        """A copy after ``rotate <a, b, c>`` (degrees, x then y then z)."""
+        """Return a copy after ``rotate <a, b, c>`` (degrees, x then y then z)."""
         return self.transformed(transforms.rotation(degrees))
 
     def inverted(self):
-        """A copy with ``inverse`` toggled."""
+        """Return a copy with ``inverse`` toggled."""
         new = self.copy()
         new.inverse = not new.inverse
         return new
@@ -166,7 +167,7 @@ class Shape:
         return _intersect_boxes([own] + extra)
 
     def leaves(self):
-        """The :class:`Poly` leaves under this shape, in order (clipping shapes not included)."""
+        """Return the :class:`Poly` leaves under this shape, in order (clipping shapes not included)."""
         return []
 
 
@@ -208,12 +209,12 @@ class Poly(Shape):
 
     @classmethod
     def from_terms(cls, terms, order=None, **modifiers):
-        """A ``polynomial { n, xyz(i,j,k): c, ... }`` primitive from ``{(i, j, k): c}``."""
+        """Return a ``polynomial { n, xyz(i,j,k): c, ... }`` primitive from ``{(i, j, k): c}``."""
         return cls(Polynomial.from_terms(terms, order), "polynomial", **modifiers)
 
     @classmethod
     def from_pov(cls, kind, values, order=None, **modifiers):
-        """A primitive from its POV parameters, flattened.
+        """Return a primitive from its POV parameters, flattened.
 
         Parameters
         ----------
@@ -248,7 +249,7 @@ class Poly(Shape):
         return cls(poly, kind, **modifiers)
 
     def pov_values(self):
-        """The POV parameters back, bit-identical to what :meth:`from_pov` was given (planes normalised)."""
+        """Return the POV parameters back, bit-identical to what :meth:`from_pov` was given (planes normalised)."""
         p = self.polynomial
         if self.kind == "quadric":
             abc, def_, ghi, j = p.to_quadric()
@@ -270,7 +271,7 @@ class Poly(Shape):
         return cached[1]
 
     def world_polynomial(self):
-        """The world-space polynomial ``±f ∘ M⁻¹`` (negated when ``inverse``): inside where negative."""
+        """Return the world-space polynomial ``±f ∘ M⁻¹`` (negated when ``inverse``): inside where negative."""
         w = self.polynomial.transformed(self.transform)
         return -w if self.inverse else w
 
@@ -280,8 +281,9 @@ class Poly(Shape):
         return np.asarray(points, dtype=np.float64) @ aff[:, :3].T + aff[:, 3]
 
     def world_value_gradient(self, points, *, value=True):
-        """Value ``f(M⁻¹ p)`` (N,) (None unless ``value``) and its world gradient, shape (3, N), at world
-        points (N, 3); the sign of ``f`` as written (``inverse`` is ignored).
+        """Return the value ``f(M⁻¹ p)`` (N,) and its world gradient (3, N) at world points (N, 3).
+
+        The value is None unless ``value``; the sign of ``f`` is as written (``inverse`` is ignored).
 
         Column layout throughout: NumPy's broadcasts and small matrix products are several times faster on
         (3, N) than on (N, 3).
@@ -328,9 +330,11 @@ class Poly(Shape):
         return centre - half, centre + half
 
     def leaves(self):
+        """Return the :class:`Poly` leaves under this shape, in order (clipping shapes not included)."""
         return [self]
 
     def __repr__(self):
+        """Return a short description."""
         return f"Poly({self.kind}, {self.polynomial.equation()!r}{', inverse' if self.inverse else ''})"
 
 
@@ -387,7 +391,9 @@ class CSG(Shape):
         return child[0]
 
     def leaves(self):
+        """Return the :class:`Poly` leaves under this shape, in order (clipping shapes not included)."""
         return [leaf for c in self.children for leaf in c.leaves()]
 
     def __repr__(self):
+        """Return a short description."""
         return f"CSG({self.op}, {self.children!r}{', inverse' if self.inverse else ''})"

@@ -167,7 +167,7 @@ def isolate(C, beta, lo, hi, Vlo, Vhi, plo, phi):
         ok = (c == 1) & (pa != 0) & (pb != 0) & ((pa > 0) != (pb > 0))
         ex_row.append(row[at_b])
         ex_x.append(b[at_b])
-        for lst, z in zip(done, (row, a, b, pa, pb)):
+        for lst, z in zip(done, (row, a, b, pa, pb), strict=True):
             lst.append(z[ok])
         go = ~(at_b | ok)
         row, a, b, Va, Vb, pa, pb = (z[go] for z in (row, a, b, Va, Vb, pa, pb))
@@ -229,7 +229,6 @@ def polish(P, row, a, b, pa, pb, *, tol=0.0, compensated=False):
     -------
     x : (R,) float64 roots, each inside its bracket.
     """
-    d = P.shape[1] - 1
     Q = np.ascontiguousarray(P[row].T)
     a, b = a.copy(), b.copy()
     tol = np.broadcast_to(np.asarray(tol, dtype=np.float64), a.shape)

@@ -65,7 +65,7 @@ def from_pov_matrix(values):
 
 
 def to_pov_matrix(m):
-    """The 12 POV ``matrix`` values of a 4×4 column-vector affine matrix."""
+    """Return the 12 POV ``matrix`` values of a 4×4 column-vector affine matrix."""
     m = np.asarray(m, dtype=np.float64).reshape(4, 4)
     return np.vstack([m[:3, :3].T, m[:3, 3]]).ravel().tolist()
 
@@ -73,6 +73,6 @@ def to_pov_matrix(m):
 def transform_bounds(bounds, m):
     """Axis-aligned box around the image of a box under an affine matrix (its 8 corners)."""
     lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
-    corners = np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(3, -1).T
+    corners = np.array(np.meshgrid(*zip(lo, hi, strict=True), indexing="ij")).reshape(3, -1).T
     world = corners @ m[:3, :3].T + m[:3, 3]
     return world.min(axis=0), world.max(axis=0)

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def has_bpy() -> bool:
-    """True when the bpy module is installed (found without importing it)."""
+    """Return True when the bpy module is installed (found without importing it)."""
     return importlib.util.find_spec("bpy") is not None
 
 
@@ -101,7 +101,7 @@ def blender_ext() -> Path:
 
 @pytest.fixture(scope="session")
 def extension_zip(tmp_path_factory, blender_ext) -> Path:
-    """An extension zip built from this tree by tools/build_extension.py, without bundled wheels.
+    """Build an extension zip from this tree by tools/build_extension.py, without bundled wheels.
 
     The tests' Python already has the dependencies, so installing this zip tests the packaging (manifest,
     excludes, relative imports) without downloading wheels; ``make extension`` builds the full zips.
@@ -161,7 +161,7 @@ def installed_extension(tmp_path, extension_zip):
 
 
 def needs_povray():
-    """A skip marker for tests that run the real POV-Ray."""
+    """Return a skip marker for tests that run the real POV-Ray."""
     return pytest.mark.skipif(
         shutil.which("povray") is None,
         reason="povray is not installed (apt-get install povray); POV-Ray oracle tests skipped",

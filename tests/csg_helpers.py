@@ -18,7 +18,7 @@ def plane(normal, d, **modifiers):
 
 
 def box(lo, hi, **modifiers):
-    """A box as the intersection of six planes (inside where every plane is negative)."""
+    """Return a box as the intersection of six planes (inside where every plane is negative)."""
     faces = [
         plane((-1, 0, 0), -lo[0]),
         plane((1, 0, 0), hi[0]),

@@ -25,12 +25,12 @@ def torus(big=1.0, small=0.3):
 
 
 def box(h):
-    """The cube [-h, h]³ as bounds."""
+    """Return the cube [-h, h]³ as bounds."""
     return ((-h, -h, -h), (h, h, h))
 
 
 def check_valid(m, *, min_kept=0.99):
-    """Closed, outward, manifold3d-valid, no NaN, no degenerate triangle.
+    """Check that the mesh is closed, outward, manifold3d-valid, no NaN, no degenerate triangle.
 
     manifold3d may collapse a few slivers within its tolerance: at least the fraction ``min_kept`` of the
     faces must survive (at singular points it may collapse many, so the hard cases pass 0).

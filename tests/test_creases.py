@@ -75,8 +75,10 @@ def test_csg_crease_vertices_lie_on_both_surfaces():
 
 
 def test_csg_crease_corners_agree_with_the_generic_computation():
-    """The CSG layer hands over its crease corners; recomputing them from the mesh alone gives the same corner
-    normals, except that a box edge keeps each cut face's own plane normal instead of their average.
+    """Check that the CSG layer's crease corners agree with those recomputed from the mesh alone.
+
+    The same corner normals, except that a box edge keeps each cut face's own plane normal instead of their
+    average.
     """
     torus = Poly(presets.get("torus").polynomial, "quartic")
     shape = CSG("union", [torus, sphere(0.5).translated([1, 0, 0])])

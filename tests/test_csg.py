@@ -24,7 +24,7 @@ def run(shape, bounds=BIG, resolution=RES, **options):
 
 
 def check_solid(m, *, genus, volume, rtol):
-    """Closed, manifold for manifold3d, expected genus and volume, shared vertices, unit normals."""
+    """Check that the mesh is closed, manifold, of the expected genus and volume, with unit normals."""
     assert m.is_closed()
     man = m.to_manifold()
     assert man.status().name == "NoError"

@@ -36,9 +36,9 @@ OWN = {
     "box { <-2, -0.1, -0.3>, <2, 0.1, 0.3> } rotate <20, 10, 5> translate <0.1, 0.2, 0> }",
     "Merge_Inverse": "intersection { merge { sphere { <-0.5, 0, 0>, 0.8 } sphere { <0.5, 0, 0>, 0.8 } inverse } "
     "sphere { 0, 1.8 } }",
-    "Poly_Csg": "difference { quartic { <%s> sturm rotate <90, 0, 0> } "
-    "quadric { <1, 1, 1>, <0, 0, 0>, <0, 0, 0>, -0.8 } translate <0, 0, 0.3> }"
-    % ", ".join(repr(v) for v in torus(1.0, 0.4).polynomial.to_pov_vector()),
+    "Poly_Csg": "difference { quartic { <"
+    + ", ".join(repr(v) for v in torus(1.0, 0.4).polynomial.to_pov_vector())
+    + "> sturm rotate <90, 0, 0> } quadric { <1, 1, 1>, <0, 0, 0>, <0, 0, 0>, -0.8 } translate <0, 0, 0.3> }",
 }
 FROM_FILE = ["Diff_Many", "Nested_Inverse", "Intersection_3"]
 
@@ -49,8 +49,9 @@ def leaves_with_clips(shape):
 
 
 def near_any_surface(shape, points, distance):
-    """Points within ``distance`` of a leaf surface: a sign change of the leaf's value at one of 26 probes
-    at that distance, or ``|f| / |grad f| < distance``.
+    """Return which points lie within ``distance`` of a leaf surface.
+
+    A sign change of the leaf's value at one of 26 probes at that distance, or ``|f| / |grad f| < distance``.
     """
     probes = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if i or j or k], float)
     probes *= distance / np.linalg.norm(probes, axis=1)[:, None]

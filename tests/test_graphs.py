@@ -38,7 +38,7 @@ def test_matches_breadth_first_search(case):
     ref_count, ref = bfs_labels(n, edges)
     assert count == ref_count
     # Same partition: labels map one-to-one.
-    pairs = set(zip(labels.tolist(), ref.tolist()))
+    pairs = set(zip(labels.tolist(), ref.tolist(), strict=True))
     assert len(pairs) == count
 
 

@@ -168,7 +168,7 @@ def test_empty_and_full_boxes():
 def test_anisotropic_box_keeps_the_step():
     axes = grid_axes(((0.0, 0.0, 0.0), (2.0, 0.5, 1.0)), 41)
     assert [len(a) for a in axes] == [41, 11, 21]
-    assert all(a[0] == lo and a[-1] == hi for a, lo, hi in zip(axes, (0, 0, 0), (2.0, 0.5, 1.0)))
+    assert all(a[0] == lo and a[-1] == hi for a, lo, hi in zip(axes, (0, 0, 0), (2.0, 0.5, 1.0), strict=True))
 
 
 def test_bad_input_messages():

@@ -200,7 +200,7 @@ def test_restriction_matches_direct_evaluation(order, seed):
     coef = p.restrict(o, d)
     assert coef.shape == (50, order + 1)
     t = rng.uniform(-2, 2, size=50)
-    along = np.array([np.polyval(c, s) for c, s in zip(coef, t)])
+    along = np.array([np.polyval(c, s) for c, s in zip(coef, t, strict=True)])
     direct = term_by_term(p, o + t[:, None] * d)
     scale = np.abs(list(p.terms().values())).sum() * (1 + np.abs(o + t[:, None] * d).max()) ** order
     np.testing.assert_allclose(along, direct, atol=1e-12 * scale)

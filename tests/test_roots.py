@@ -72,7 +72,7 @@ def _squarefree_factors(p):
     while len(b) > 1:
         nb = len(b) - 1
         db = [x * (nb - j) for j, x in enumerate(b[:-1])]
-        d = [x - y for x, y in zip(c, [0] * (len(c) - len(db)) + db)] if len(c) >= len(db) else None
+        d = [x - y for x, y in zip(c, [0] * (len(c) - len(db)) + db, strict=True)] if len(c) >= len(db) else None
         d = _trim(d)
         a = _gcd(b, d) if d else b
         if len(a) > 1:
@@ -175,7 +175,7 @@ def check_rows(coeffs, lo, hi, *, method="sturm", expect_mult=False):
         assert got.size == len(ref), (m, got, ref)
         assert np.all(np.diff(got) > 0)
         assert np.all((got >= lo_a[m]) & (got <= hi_a[m]))
-        for x, (r, k) in zip(got, ref):
+        for x, (r, k) in zip(got, ref, strict=True):
             assert abs(x - float(r)) <= bound(c, r) if k == 1 else abs(x - float(r)) <= 2 * EPS * abs(float(r)), (x, r)
         if expect_mult:
             assert list(mult[offsets[m] : offsets[m + 1]]) == [k for _, k in ref]
@@ -314,7 +314,7 @@ def test_random_batches_match_exact_counts(n, real_fraction):
         ref = reference(c[m], 0.0, 1.0)
         got = roots[offsets[m] : offsets[m + 1]]
         assert got.size == len(ref)
-        for x, (r, k) in zip(got, ref):
+        for x, (r, _k) in zip(got, ref, strict=True):
             assert abs(x - float(r)) <= bound(c[m], r)
 
 
@@ -336,7 +336,7 @@ def test_closed_form_matches_sturm(n):
     assert np.all(np.abs(r0 - r1) <= 1e-9 * np.maximum(1, np.abs(r0)))
     for m in range(0, 2000, 100):
         ref = reference(c[m], 0.0, 1.0)
-        for x, (r, k) in zip(r1[o1[m] : o1[m + 1]], ref):
+        for x, (r, _k) in zip(r1[o1[m] : o1[m + 1]], ref, strict=False):
             assert abs(x - float(r)) <= bound(c[m], r)
 
 
@@ -440,14 +440,14 @@ def test_property_exact_multiplicities(ks, ms):
     ms = ms[: len(ks)]
     c = np.array([1.0])
     exact = [Fraction(1)]
-    for k, m in zip(ks, ms):
+    for k, m in zip(ks, ms, strict=True):
         for _ in range(m):
             c = np.polymul(c, [1.0, -k / 64])
-            exact = [a - Fraction(k, 64) * b for a, b in zip(exact + [Fraction(0)], [Fraction(0)] + exact)]
-    assume(all(Fraction(float(x)) == e for x, e in zip(c, exact)))
+            exact = [a - Fraction(k, 64) * b for a, b in zip(exact + [Fraction(0)], [Fraction(0)] + exact, strict=True)]
+    assume(all(Fraction(float(x)) == e for x, e in zip(c, exact, strict=True)))
     r, o, mult = R.real_roots(c, -1, 1, return_multiplicity=True)
     assert list(mult) == ms
-    for x, k, m in zip(r, ks, ms):
+    for x, k, m in zip(r, ks, ms, strict=True):
         if m > 1:
             assert x == k / 64  # exact path: correctly rounded, and k/64 is a float
         else:

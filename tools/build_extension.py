@@ -116,7 +116,7 @@ def third_party_imports(packages=("polyprims", "operators")) -> dict[str, list[s
 
 
 def bundled_distributions() -> list[str]:
-    """The distributions the default build bundles: those the add-on imports, and their run-time helpers."""
+    """Return the distributions the default build bundles: those the add-on imports, and their run-time helpers."""
     imports = third_party_imports()
     unknown = sorted(set(imports) - set(IMPORT_TO_DIST))
     if unknown:
@@ -224,8 +224,9 @@ def download_wheels(platform: str, python: str, *, cache: Path, minimal: bool) -
 
 
 def deduplicate_pure(wheels: list[Path]) -> list[Path]:
-    """One copy of each wheel file (abi3 wheels serve both Pythons), and of each pure-Python wheel
-    (``py3-none-any``) only the newest version, which Blender would pick anyway.
+    """Keep one copy of each wheel file, and of each pure-Python wheel only the newest version.
+
+    abi3 wheels serve both Pythons; of a ``py3-none-any`` wheel Blender would pick the newest anyway.
     """
     pure: dict[str, Path] = {}
     out = []

@@ -9,24 +9,27 @@ PAD_STEPS = 2.0  # finite bounds are padded by this many grid steps
 
 
 def make_box(lo, hi):
+    """Return the box ``[lo, hi]`` as a (2, 3) float64 array."""
     return np.array([lo, hi], dtype=np.float64)
 
 
 def intersect(a, b):
+    """Return the intersection of two boxes (empty when ``lo >= hi`` somewhere)."""
     return make_box(np.maximum(a[0], b[0]), np.minimum(a[1], b[1]))
 
 
 def grow(box, d):
+    """Return the box grown by ``d`` on every side (shrunk for negative ``d``)."""
     return make_box(box[0] - d, box[1] + d)
 
 
 def is_empty_box(box):
-    """True when the box (2, 3) has no volume."""
+    """Return True when the box (2, 3) has no volume."""
     return bool(np.any(box[1] <= box[0]))
 
 
 def root_bounds(shape, bounds, resolution):
-    """The box a shape is meshed in, and the grid step.
+    """Return the box a shape is meshed in, and the grid step.
 
     Parameters
     ----------
@@ -79,6 +82,7 @@ def grid_resolution(box, step):
 
 
 def shape_label(shape):
+    """Return a short label for messages: the kind and the name of a shape."""
     name = getattr(shape, "name", None)
     kind = getattr(shape, "op", None) or getattr(shape, "source", None) or getattr(shape, "kind", None)
     return f"{kind} {name!r}" if name else str(kind or type(shape).__name__)

@@ -6,8 +6,10 @@ from .normals import touches
 
 
 def crease_half_edges(faces, face_source, owner, crease, seam):
-    """The edges between faces of different sources, as half-edge ids ``3 * face + k`` (the edge from corner
-    ``k`` to corner ``k + 1``), one or both halves of each; from the faces with seam corners only.
+    """Return the edges between faces of different sources, found from the faces with seam corners only.
+
+    They are half-edge ids ``3 * face + k`` (the edge from corner ``k`` to corner ``k + 1``), one or both halves
+    of each.
 
     Every such edge has a face with a seam corner (a corner whose face's source differs from the vertex
     owner's): at either end, one of its two faces disagrees with the owner. So the candidates are the
@@ -74,8 +76,9 @@ def snap_creases(vertices, faces, sources, lo, hi, third, *, max_move, iteration
 
 
 def _undo_flips(vertices, faces, original, index):
-    """Put back moved vertices (``index``) of triangles that a move turned over (slivers at a crease);
-    returns which of ``index`` went back.
+    """Put back moved vertices (``index``) of triangles that a move turned over (slivers at a crease).
+
+    Returns which of ``index`` went back.
     """
     moved = np.zeros(len(vertices), bool)
     moved[index] = True

@@ -99,7 +99,7 @@ def _float_key(a):
 
 
 def _to_manifold(vertices, faces):
-    """A Manifold of one leaf mesh with its own original id; returns (manifold, id, status name)."""
+    """Return (Manifold, original id, status name) of one leaf mesh, with an original id of its own."""
     if len(faces) == 0:
         return manifold3d.Manifold(), -1, "NoError"
     oid = manifold3d.Manifold.reserve_ids(1)
@@ -142,15 +142,17 @@ class _Walk:
         self.time_leaves = 0.0
 
     def leaf_box(self, limit):
-        """The box leaves under ``limit`` are meshed in: ``limit`` snapped outwards to the grid lattice of
-        the root box, plus one grid step, so that its faces lie strictly outside ``limit``.
+        """Return the box the leaves under ``limit`` are meshed in.
+
+        That is ``limit`` snapped outwards to the grid lattice of the root box, plus one grid step, so that its
+        faces lie strictly outside ``limit``.
         """
         lo = self.origin + (np.floor((limit[0] - self.origin) / self.step + 1e-9) - 1) * self.step
         hi = self.origin + (np.ceil((limit[1] - self.origin) / self.step - 1e-9) + 1) * self.step
         return make_box(lo, hi)
 
     def inverse_box(self, limit):
-        """The box an inverse is the complement within: half a step inside the leaves' boxes."""
+        """Return the box an inverse is the complement within: half a step inside the leaves' boxes."""
         return grow(self.leaf_box(limit), -0.5 * self.step)
 
     def box_solid(self, box):
@@ -280,7 +282,7 @@ def _combine(op, parts):
 
 
 def _inside(man, box):
-    """True when the manifold's bounding box (which may be larger than the manifold) lies in the box."""
+    """Return True when the manifold's bounding box (which may be larger than the manifold) lies in the box."""
     if man.is_empty():
         return True
     bb = np.array(man.bounding_box(), dtype=np.float64).reshape(2, 3)
@@ -288,7 +290,7 @@ def _inside(man, box):
 
 
 def _within(points, box):
-    """True when every point (N, 3) lies in the box (2, 3)."""
+    """Return True when every point (N, 3) lies in the box (2, 3)."""
     # column by column: NumPy's reductions along the short axis of an (N, 3) array are several times slower
     return (
         all(points[:, k].min() >= box[0, k] and points[:, k].max() <= box[1, k] for k in range(3))
@@ -403,8 +405,10 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
 
 
 def _face_sources(out, uses, n_faces):
-    """Per output face: source index (-1 for boxes), gradient sign (see :func:`gradient_normals`) and
-    whether it is kept (False for faces of clipping solids).
+    """Return, per output face, the source index, the gradient sign and whether it is kept.
+
+    The source is -1 for boxes, the sign is that of :func:`~.normals.gradient_normals`, and faces of
+    clipping solids are not kept.
     """
     face_source = np.full(n_faces, -1, dtype=np.int32)
     face_sign = np.ones(n_faces)
@@ -442,7 +446,7 @@ def _compact(vertices, normals, faces):
 
 
 def _tree_stats(walk, root, resolution, times, n_vertices, n_faces, genus, status, snapped):
-    """The :class:`Stats` of a tree: the leaf figures summed (the vertex error: its maximum) and the tree's own."""
+    """Return the :class:`Stats` of a tree: its leaves' figures summed (the vertex error: maximum), and its own."""
     leaf_stats = [u.mesh.stats for u in walk.uses.values() if u.mesh is not None and not u.clip]
     leaf_stats = [s for s in leaf_stats if isinstance(s, Stats)]
 

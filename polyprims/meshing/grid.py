@@ -64,7 +64,7 @@ def box_face_source(vertices, faces, box):
 
 
 def node_classes(parts, axes):
-    """The grid polynomial and the class of every node: inside where ``sign * f < 0``.
+    """Return the grid polynomial and the class of every node: inside where ``sign * f < 0``.
 
     Parameters
     ----------

@@ -5,50 +5,48 @@ primitive apart (:class:`~.records.LeafParts`), meshes one grid after another th
 (:func:`mesh_grid`, which returns a :class:`~.records.GridResult`) and builds the one
 :class:`~.stats.Stats` record. Each stage is a module of this package:
 
-Pipeline (:func:`mesh_leaf`):
+1. *Grid* (:mod:`.grid`). ``resolution`` nodes along the longest side of the box, the same step (as near as
+   the box allows) along the others, nodes exactly on the box faces. The object-space polynomial is composed
+   with the grid's centred coordinates once (:class:`polyprims.gridpoly.GridPolynomial`), so a torus moved to
+   (100, 0, 0) by its transform is as accurate as one at the origin.
+2. *Signs* (:mod:`.grid`). Node values give a class per node: inside where ``f < 0``; ``f == 0`` counts as
+   outside (so a plane through grid nodes is seen consistently). The class volume, padded by one layer of
+   outside nodes so that the solid closes at the box, goes to scikit-image's classic marching cubes as values
+   -1 / +1: topology from the signs only (consistent, watertight tables) and every vertex at an edge midpoint,
+   which names its grid edge without ambiguity. It runs on the index box of the inside nodes grown by one
+   layer only (cells outside it have no inside corner and give no triangles).
+3. *Exact vertices* (:mod:`.vertices`). Each vertex moves, in float64, to the root of the edge's univariate
+   polynomial inside the edge (the bracket is certified by the node signs). ``solver='sturm'`` or ``'closed'``
+   asks :func:`polyprims.roots.real_roots`; ``'auto'`` uses a certified bracketed Newton iteration
+   (:func:`polyprims.roots.bracketed_roots`), which needs only the sign change, unless the shape asks for
+   ``sturm``. Vertices on edges into the padding lie exactly on the box faces (the caps).
+4. *Weld and clean* (:mod:`.weld`). Vertices that land on the same node (caps at box edges and corners, a
+   surface through a node) are merged and the triangles that collapse are dropped. Where merging would make
+   the mesh non-manifold (a singular point exactly on a node), that node's vertices are kept apart, each moved
+   about 1e-12 of its edge off the node; triangles left with three collinear corners are removed by edge
+   flips.
+5. *Hidden crossings* (:mod:`.hidden`, refinement in :mod:`.refine`). Grid edges whose ends have the same
+   class can still hold roots (thin sheets, thin tubes, tangencies). The sign variations of Bernstein
+   coefficients bound the roots of every grid line cheaply (whole line, then segments of 16 edges, then de
+   Casteljau halving down to the edge and below it); pieces still in doubt after 24 halvings are counted by
+   :func:`polyprims.roots.count_roots`. An extra root pair on an edge is a *hidden crossing* when the edge
+   polynomial reaches the other class at one of 33 samples, else a *tangency* (touching, or roots closer than
+   a 32nd of a step; at rounding level the count itself depends on rounding). A hidden crossing is
+   *significant* when no node of the other class is adjacent to its edge (a missed part or gap) or its sliver
+   reaches deeper than a tenth of the step (a tube or sheet thinner than the grid resolves); smooth surfaces
+   grazed by a grid line give shallow, attached slivers of depth at most ``step² / (8 R)``. ``refine='auto'``
+   doubles the resolution (nested grids) while significant crossings remain and ``max_nodes`` / ``max_bytes``
+   allow; where doubling the whole grid would not fit, only the box around those crossings is remeshed finer
+   and spliced in with manifold3d (local refinement, nested up to three deep); the stats and messages say what
+   is left.
+6. *Normals and errors* (:mod:`.normals`). Normals from the exact gradient; where it vanishes (nodes, pinch
+   points) and on the caps, the area-weighted face normal. ``stats['max_vertex_error']`` is the largest
+   ``|f| / |grad f|`` over surface vertices, evaluated independently in object space; vertices where float64
+   rounding of ``f`` alone moves the root by more than 1e-12 of the box (next to singular points) are counted
+   in ``stats['ill_conditioned_vertices']`` instead.
 
-1. *Grid* (:mod:`.grid`). ``resolution`` nodes along the longest side of the box, the same step (as near as the box
-   allows) along the others, nodes exactly on the box faces. The object-space polynomial is composed
-   with the grid's centred coordinates once (:class:`polyprims.gridpoly.GridPolynomial`), so a torus
-   moved to (100, 0, 0) by its transform is as accurate as one at the origin.
-2. *Signs* (:mod:`.grid`). Node values give a class per node: inside where ``f < 0``; ``f == 0`` counts as outside
-   (so a plane through grid nodes is seen consistently). The class volume, padded by one layer of
-   outside nodes so that the solid closes at the box, goes to scikit-image's classic marching cubes as
-   values -1 / +1: topology from the signs only (consistent, watertight tables) and every vertex at an
-   edge midpoint, which names its grid edge without ambiguity. It runs on the index box of the inside
-   nodes grown by one layer only (cells outside it have no inside corner and give no triangles).
-3. *Exact vertices* (:mod:`.vertices`). Each vertex moves, in float64, to the root of the edge's univariate polynomial
-   inside the edge (the bracket is certified by the node signs). ``solver='sturm'`` or ``'closed'`` asks
-   :func:`polyprims.roots.real_roots`; ``'auto'`` uses a certified bracketed Newton iteration
-   (:func:`polyprims.roots.bracketed_roots`), which needs only the sign change, unless the shape asks for ``sturm``. Vertices on
-   edges into the padding lie exactly on the box faces (the caps).
-4. *Weld and clean* (:mod:`.weld`). Vertices that land on the same node (caps at box edges and corners, a surface
-   through a node) are merged and the triangles that collapse are dropped. Where merging would make
-   the mesh non-manifold (a singular point exactly on a node), that node's vertices are kept apart,
-   each moved about 1e-12 of its edge off the node; triangles left with three collinear corners are
-   removed by edge flips.
-5. *Hidden crossings* (:mod:`.hidden`, refinement in :mod:`.refine`). Grid edges whose ends have the same class can still hold roots (thin sheets,
-   thin tubes, tangencies). The sign variations of Bernstein coefficients bound the roots of every
-   grid line cheaply (whole line, then segments of 16 edges, then de Casteljau halving down to the
-   edge and below it); pieces still in doubt after 24 halvings are counted by
-   :func:`polyprims.roots.count_roots`. An extra root pair on an edge is a *hidden crossing* when the
-   edge polynomial reaches the other class at one of 33 samples, else a *tangency* (touching, or
-   roots closer than a 32nd of a step; at rounding level the count itself depends on rounding). A
-   hidden crossing is *significant* when no node of the other class is adjacent to its edge
-   (a missed part or gap) or its sliver reaches deeper than a tenth of the step (a tube or sheet
-   thinner than the grid resolves); smooth surfaces grazed by a grid line give shallow, attached
-   slivers of depth at most ``step² / (8 R)``. ``refine='auto'`` doubles the resolution (nested grids)
-   while significant crossings remain and ``max_nodes`` / ``max_bytes`` allow; where doubling the
-   whole grid would not fit, only the box around those crossings is remeshed finer and spliced in with
-   manifold3d (local refinement, nested up to three deep); the stats and messages say what is left.
-6. *Normals and errors* (:mod:`.normals`). Normals from the exact gradient; where it vanishes (nodes, pinch points)
-   and on the caps, the area-weighted face normal. ``stats['max_vertex_error']`` is the largest
-   ``|f| / |grad f|`` over surface vertices, evaluated independently in object space; vertices where
-   float64 rounding of ``f`` alone moves the root by more than 1e-12 of the box (next to singular
-   points) are counted in ``stats['ill_conditioned_vertices']`` instead.
-
-Squared factors (:mod:`.squarefree`): when python-flint is available the object polynomial is factored square-free over the
-rationals (its float64 coefficients are exact rationals). If ``f = c * prod g_i ** m_i`` with some
+Squared factors (:mod:`.squarefree`): when python-flint is available the object polynomial is factored
+square-free over the rationals (its float64 coefficients are exact rationals). If ``f = c * prod g_i ** m_i`` with some
 ``m_i > 1`` the mesher meshes ``sign(c) * prod g_i`` instead, so that surfaces without a sign change
 (``(x²+y²+z²−1)²``) are still shown; a message (code ``square-free``) says so, since for CSG the true solid
 ``{f < 0}`` differs by the regions enclosed only by the even-multiplicity factors.
@@ -209,7 +207,7 @@ def _mesh_refined(poly, parts, bounds, resolution, method, options, times, depth
 
 
 def leaf_parts(poly):
-    """The :class:`~.records.LeafParts` of a Poly (or of a bare Polynomial, with the identity transform)."""
+    """Return the :class:`~.records.LeafParts` of a Poly (or of a bare Polynomial, with the identity transform)."""
     if isinstance(poly, Polynomial):
         return LeafParts(poly, np.eye(3, 4), 1.0, False)
     try:

@@ -39,6 +39,7 @@ class LeafCache:
         self.misses = 0
 
     def __len__(self):
+        """Return the number of entries."""
         return len(self._items)
 
     @property
@@ -47,7 +48,7 @@ class LeafCache:
         return self._bytes
 
     def get(self, key):
-        """The value stored under ``key`` (now the most recently used), or None."""
+        """Return the value stored under ``key`` (now the most recently used), or None."""
         with self._lock:
             item = self._items.get(key)
             if item is None:
@@ -72,7 +73,7 @@ class LeafCache:
                 self._bytes -= size
 
     def values(self):
-        """The stored values, least recently used first (a snapshot list)."""
+        """Return the stored values, least recently used first (a snapshot list)."""
         with self._lock:
             return [value for value, _ in self._items.values()]
 

@@ -62,7 +62,7 @@ def normals_and_errors(mesh, parts, on_surface, size):
 
 
 def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_faces=(), owner=None, at=None):
-    """Unit vertex normals from the exact gradient of each vertex's source primitive.
+    """Return unit vertex normals from the exact gradient of each vertex's source primitive.
 
     Parameters
     ----------
@@ -126,8 +126,10 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
 
 
 def output_normals(vertices, faces, face_source, face_sign, sources, by_faces=(), owner=None):
-    """Unit vertex normals of the boolean result: exact gradients (:func:`gradient_normals`), and
-    area-weighted face normals on box faces and where the gradient vanishes.
+    """Return unit vertex normals of a boolean result.
+
+    They are the exact gradients (:func:`gradient_normals`), and area-weighted face normals on box faces and
+    where the gradient vanishes.
     """
     normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces, owner=owner)
     bad = ~(np.einsum("ij,ij->i", normals, normals) > 0.25)  # rows are unit or zero
@@ -138,9 +140,10 @@ def output_normals(vertices, faces, face_source, face_sign, sources, by_faces=()
 
 
 def crease_corner_normals(vertices, faces, face_source, face_sign, sources, corners, by_faces=()):
-    """Unit normals (C, 3) of the corners (flat indices 3 * face + k) whose face's source is not their vertex
-    normal's: the exact gradient of the face's source (:func:`gradient_normals`), the face's own normal
-    on box faces and where the gradient vanishes.
+    """Return unit normals (C, 3) of the corners (flat indices 3 * face + k) given.
+
+    Those are the corners whose face's source is not their vertex normal's: the exact gradient of the face's
+    source (:func:`gradient_normals`), the face's own normal on box faces and where the gradient vanishes.
     """
     at = faces.ravel()[corners], corners // 3
     normals = gradient_normals(vertices, faces, face_source, face_sign, sources, by_faces=by_faces, at=at)

@@ -68,6 +68,7 @@ class MeshOptions:
     scan_hidden: bool = True
 
     def __post_init__(self):
+        """Validate every field (once, when the record is made)."""
         if self.solver not in SOLVERS:
             raise PolyprimsError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
         if self.refine not in REFINE:

@@ -37,7 +37,7 @@ class HiddenScan(NamedTuple):
 
     @classmethod
     def skipped(cls):
-        """The record of a scan that did not run."""
+        """Return the record of a scan that did not run."""
         return cls(None, None, None, np.zeros((0, 3)))
 
 

@@ -129,11 +129,12 @@ class Message:
     count: int = 1
 
     def __post_init__(self):
+        """Refuse an unknown code."""
         if self.code not in CODES:
             raise ValueError(f"unknown message code {self.code!r}; expected one of {', '.join(CODES)}")
 
     def __str__(self):
-        """The text, prefixed by ``where`` and followed by the count when it repeated."""
+        """Return the text, prefixed by ``where`` and followed by the count when it repeated."""
         text = f"{self.where}: {self.text}" if self.where else self.text
         return text if self.count == 1 else f"{text} ({self.count} times)"
 
@@ -181,17 +182,17 @@ class Stats(Mapping):
     messages: list = field(default_factory=list)
 
     def __getitem__(self, key):
-        """The field ``key``; KeyError for anything else."""
+        """Return the field ``key``; KeyError for anything else."""
         if key not in _FIELDS:
             raise KeyError(key)
         return getattr(self, key)
 
     def __iter__(self):
-        """The field names, in the documented order."""
+        """Return the field names, in the documented order."""
         return iter(_FIELDS)
 
     def __len__(self):
-        """The number of fields."""
+        """Return the number of fields."""
         return len(_FIELDS)
 
 

@@ -61,7 +61,7 @@ def place_vertices(verts, axes, gp, lines, method):
 
 
 def _edge_roots(columns, lo, hi, method):
-    """A root of each polynomial in [lo, hi] where the ends have opposite classes.
+    """Return a root of each polynomial in [lo, hi] where the ends have opposite classes.
 
     ``columns`` (n+1, M) holds one polynomial per column, highest degree first. ``method`` 'sturm' /
     'closed' asks :func:`polyprims.roots.real_roots` and takes the first root in the edge; polynomials

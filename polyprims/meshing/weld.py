@@ -117,7 +117,7 @@ def flip_slivers(vertices, faces, at_node, *, rounds=4):
         faces = faces.copy()
         nv = len(vertices)
         e = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-        lookup = dict(zip((e[:, 0] * nv + e[:, 1]).tolist(), np.repeat(np.arange(len(faces)), 3).tolist()))
+        lookup = dict(zip((e[:, 0] * nv + e[:, 1]).tolist(), np.repeat(np.arange(len(faces)), 3).tolist(), strict=True))
         done = set()
         for t in slivers.tolist():
             if t in done:
