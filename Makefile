@@ -3,7 +3,7 @@
 #   make test       create .venv (Python 3.11, bpy 5.0.1, NumPy 1.26) if missing or stale and run the tests;
 #                   then the same tests on the Blender 5.2 LTS module (Python 3.13, NumPy 2.x) in .venv313
 #                   where a Python 3.13 exists (skipped, and said so, where none does)
-#   make lint       ruff
+#   make lint       ruff check (rules in pyproject.toml), ruff format --check, mypy on the public API
 #   make demo       import examples/*.pov with the add-on, mesh, save out/demo.blend, render out/demo.png
 #   make gallery    render the README gallery (presets and a boolean, Cycles on the CPU) to docs/gallery/*.png
 #   make extension  build the split-platform extension zips with bundled wheels into dist/
@@ -55,9 +55,12 @@ test313:
 
 lint: venv
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
 
 format: venv
 	$(VENV)/bin/ruff check --fix .
+	$(VENV)/bin/ruff format .
 
 demo: venv
 	$(VENV)/bin/python tools/demo.py

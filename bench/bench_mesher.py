@@ -316,8 +316,11 @@ def write_results(rows, target, memory, directory=_RESULTS):
         json.dumps({"rows": plain, "target": target, "memory_512": memory}, indent=1, default=float), encoding="utf-8"
     )
 
-    import matplotlib
-
+    try:
+        import matplotlib
+    except ImportError:
+        print("matplotlib is not installed: no plot written")
+        return directory / "mesher.md", None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -361,7 +364,7 @@ def main(argv=None):
         memory = peak_memory_512()
         print(f"torus at 512³: {memory[0]:.1f} s, peak RSS {memory[1] / 2**30:.2f} GiB, {memory[2]} triangles")
     md, png = write_results(rows, target, memory, args.out)
-    print(f"wrote {md} and {png}")
+    print(f"wrote {md}" + (f" and {png}" if png else ""))
     return 0
 
 

@@ -7,10 +7,16 @@ the faces of the bounds box, the cut caps). It converts to and from :mod:`manifo
 float64 precision and writes ``.ply``, ``.obj`` and ``.stl``.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from os import PathLike
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import PolyprimsError
 from .graphs import connected_components
@@ -33,8 +39,9 @@ class Mesh:
         Index into ``sources`` of the surface each triangle lies on, ``-1`` for cut caps on the box.
     sources : list
         The primitives (:class:`polyprims.shapes.Poly`) that ``face_source`` refers to.
-    stats : dict
-        What the mesher measured (timings, counts, error estimates, warnings).
+    stats : Mapping
+        What the mesher measured: a :class:`polyprims.meshing.stats.Stats` for the meshes of
+        :func:`polyprims.mesh` (an empty dict for meshes made otherwise).
     crease_corner_index, crease_corner_normals : ndarray, shapes (C,) and (C, 3), optional
         :meth:`crease_corners`, when the producer computed them already (the CSG layer does); None computes
         them from the sources when needed.
@@ -46,15 +53,15 @@ class Mesh:
 
     vertices: np.ndarray
     faces: np.ndarray
-    normals: np.ndarray = None
-    face_source: np.ndarray = None
+    normals: np.ndarray = None  # type: ignore[assignment]  # None: area-weighted face normals (__post_init__)
+    face_source: np.ndarray = None  # type: ignore[assignment]  # None: all zero (__post_init__)
     sources: list = field(default_factory=list)
-    stats: dict = field(default_factory=dict)
-    crease_corner_index: np.ndarray = None
-    crease_corner_normals: np.ndarray = None
-    crease_edge_index: np.ndarray = None
+    stats: Mapping[str, Any] = field(default_factory=dict)
+    crease_corner_index: np.ndarray | None = None
+    crease_corner_normals: np.ndarray | None = None
+    crease_edge_index: np.ndarray | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Convert the arrays to their dtypes and fill the defaults."""
         self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64).reshape(-1, 3)
         self.faces = np.ascontiguousarray(self.faces, dtype=np.int64).reshape(-1, 3)
@@ -64,25 +71,25 @@ class Mesh:
         if self.face_source is None:
             self.face_source = np.zeros(len(self.faces), dtype=np.int32)
         self.face_source = np.ascontiguousarray(self.face_source, dtype=np.int32).reshape(-1)
-        if len(self.faces) and (self.faces.min() < 0 or self.faces.max() >= len(self.vertices)):
+        if len(self.faces) and (np.min(self.faces) < 0 or np.max(self.faces) >= len(self.vertices)):
             raise PolyprimsError("faces refer to vertices that do not exist")
         if len(self.face_source) != len(self.faces) or len(self.normals) != len(self.vertices):
             raise PolyprimsError("face_source must have one entry per face and normals one row per vertex")
-        if (self.crease_corner_index is None) != (self.crease_corner_normals is None) or (
-            self.crease_corner_index is not None
-            and np.shape(self.crease_corner_normals) != (len(self.crease_corner_index), 3)
+        index, corner_normals = self.crease_corner_index, self.crease_corner_normals
+        if (index is None) != (corner_normals is None) or (
+            index is not None and corner_normals is not None and np.shape(corner_normals) != (len(index), 3)
         ):
             raise PolyprimsError("crease_corner_index (C,) and crease_corner_normals (C, 3) go together")
 
     @classmethod
-    def empty(cls, *, stats=None):
+    def empty(cls, *, stats: Mapping[str, Any] | None = None) -> Mesh:
         """Return a mesh with no vertices and no faces."""
         return cls(
             np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.int32), [], dict(stats or {})
         )
 
     @classmethod
-    def box(cls, lo, hi):
+    def box(cls, lo: ArrayLike, hi: ArrayLike) -> Mesh:
         """Return the closed box ``[lo, hi]`` as 12 outward-wound triangles, all cut faces (``face_source`` -1)."""
         lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
@@ -104,23 +111,23 @@ class Mesh:
             ],
             dtype=np.int64,
         )
-        return cls(corners, faces, None, np.full(12, -1, np.int32))
+        return cls(corners, faces, face_source=np.full(12, -1, np.int32))
 
     # ------------------------------------------------------------------ measures
-    def _corners(self):
+    def _corners(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         v = self.vertices[self.faces]
         return v[:, 0], v[:, 1], v[:, 2]
 
-    def face_areas(self):
+    def face_areas(self) -> np.ndarray:
         """Triangle areas, shape (F,)."""
         a, b, c = self._corners()
         return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
 
-    def area(self):
+    def area(self) -> float:
         """Total surface area."""
         return float(self.face_areas().sum())
 
-    def volume(self):
+    def volume(self) -> float:
         """Signed enclosed volume (divergence theorem); positive for an outward-wound closed mesh.
 
         The vertices are centred on their mean first, which keeps the sum accurate for meshes far from
@@ -132,18 +139,18 @@ class Mesh:
         v = self.vertices[self.faces] - centre
         return float(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() / 6.0)
 
-    def face_normals_at_vertices(self):
+    def face_normals_at_vertices(self) -> np.ndarray:
         """Area-weighted vertex normals from the triangles, unit length; (0, 0, 1) for isolated vertices."""
         return _unit_or(area_weighted_normals(self.vertices, self.faces), np.array([0.0, 0.0, 1.0]))
 
-    def crease_vertices(self):
+    def crease_vertices(self) -> np.ndarray:
         """(V,) bool: vertices shared by faces of different sources (see :meth:`corner_normals`)."""
         if not len(self.faces) or self.face_source.min() == self.face_source.max():
             return np.zeros(len(self.vertices), bool)
         lo, hi, _ = vertex_sources(len(self.vertices), self.faces, self.face_source)
         return lo != hi
 
-    def corner_normals(self):
+    def corner_normals(self) -> np.ndarray:
         """Return unit normals per triangle corner, shape (F, 3, 3): smooth within a surface, sharp across creases.
 
         A corner takes its vertex's normal, except at a *crease* vertex, one shared by faces of
@@ -159,7 +166,7 @@ class Mesh:
         out.reshape(-1, 3)[index] = normals
         return out
 
-    def crease_corners(self):
+    def crease_corners(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the corners whose normal differs from their vertex's (see :meth:`corner_normals`).
 
         Returns
@@ -169,7 +176,7 @@ class Mesh:
         normals : ndarray, shape (C, 3)
             Their unit normals.
         """
-        if self.crease_corner_index is not None:
+        if self.crease_corner_index is not None and self.crease_corner_normals is not None:
             return self.crease_corner_index, self.crease_corner_normals
         crease = self.crease_vertices()
         if not crease.any():
@@ -180,20 +187,20 @@ class Mesh:
         tri = np.take(self.vertices, self.faces[index // 3], axis=0)
         fn = _cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         # one group per (vertex, source): its faces' summed area vectors orient that source's gradient there
-        keys, first, group = np.unique(v * (int(src.max()) + 2) + (src + 1), return_index=True, return_inverse=True)
+        keys, first, group = np.unique(v * (int(np.max(src)) + 2) + (src + 1), return_index=True, return_inverse=True)
         group = group.ravel()
         acc = np.stack([np.bincount(group, weights=fn[:, k], minlength=len(keys)) for k in range(3)], axis=1)
         acc = _unit_or(acc, np.array([0.0, 0.0, 1.0]))
         return index, self._oriented_gradients(v[first], src[first], acc)[group]
 
-    def _oriented_gradients(self, verts, src, fallback):
+    def _oriented_gradients(self, verts: np.ndarray, src: np.ndarray, fallback: np.ndarray) -> np.ndarray:
         """Return unit gradients of ``sources[src]`` at ``vertices[verts]``, turned to agree with ``fallback``.
 
         ``fallback`` is kept where the source is -1, has no gradient, or the gradient vanishes.
         """
         out = fallback.copy()
         for k in np.unique(src[src >= 0]).tolist():
-            source = self.sources[k] if k < len(self.sources) else None
+            source: Any = self.sources[k] if k < len(self.sources) else None
             rows = np.flatnonzero(src == k)
             pts = np.take(self.vertices, verts[rows], axis=0)
             if hasattr(source, "world_value_gradient"):  # a Poly
@@ -210,17 +217,17 @@ class Mesh:
             out[rows[good]] = g.T
         return out
 
-    def edges(self):
+    def edges(self) -> np.ndarray:
         """Return unique undirected edges, shape (E, 2), smaller index first."""
         e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
         return np.unique(e, axis=0)
 
-    def euler(self):
+    def euler(self) -> int:
         """Euler characteristic V - E + F of the vertices used by faces."""
         used = np.unique(self.faces)
         return int(len(used) - len(self.edges()) + len(self.faces))
 
-    def component_labels(self):
+    def component_labels(self) -> tuple[np.ndarray, int]:
         """Per-face label of the edge-connected part it belongs to, shape (F,), and the number of parts."""
         if not len(self.faces):
             return np.zeros(0, np.int64), 0
@@ -231,11 +238,11 @@ class Mesh:
         uniq, face_labels = np.unique(face_labels, return_inverse=True)
         return face_labels, len(uniq)
 
-    def components(self):
+    def components(self) -> int:
         """Return the number of connected parts (through shared vertices)."""
         return self.component_labels()[1]
 
-    def is_closed(self):
+    def is_closed(self) -> bool:
         """Return True when every directed edge occurs once and its reverse once (closed and consistently oriented)."""
         if not len(self.faces):
             return True
@@ -250,13 +257,13 @@ class Mesh:
         pos = np.minimum(pos, len(skey) - 1)
         return bool(np.all(skey[pos] == rkey))
 
-    def degenerate_faces(self):
+    def degenerate_faces(self) -> np.ndarray:
         """Boolean mask of triangles with a repeated vertex index or zero area, shape (F,)."""
         f = self.faces
         repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
         return repeated | (self.face_areas() == 0)
 
-    def genus(self):
+    def genus(self) -> int | None:
         """Total genus (sum over parts) of a closed mesh, or None when the mesh is not closed.
 
         For closed orientable parts ``chi = 2 * parts - 2 * genus``.
@@ -266,7 +273,7 @@ class Mesh:
         return (2 * self.components() - self.euler()) // 2
 
     # ------------------------------------------------------------------ manifold3d
-    def to_manifold(self, *, source_offset=0):
+    def to_manifold(self, *, source_offset: int = 0) -> Any:
         """Return this mesh as a :class:`manifold3d.Manifold` (float64 positions).
 
         Parameters
@@ -292,7 +299,14 @@ class Mesh:
         return manifold3d.Manifold(mesh)
 
     @classmethod
-    def from_manifold(cls, manifold, *, sources=(), stats=None, normals=None):
+    def from_manifold(
+        cls,
+        manifold: Any,
+        *,
+        sources: Sequence[Any] = (),
+        stats: Mapping[str, Any] | None = None,
+        normals: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    ) -> Mesh:
         """Return a mesh from a :class:`manifold3d.Manifold` in float64 (``to_mesh64``).
 
         Parameters
@@ -310,13 +324,13 @@ class Mesh:
         fid = np.asarray(m.face_id, dtype=np.int64).reshape(-1)
         if len(fid) != len(faces):
             fid = np.ones(len(faces), np.int64)
-        out = cls(verts, faces, None, (fid - 1).astype(np.int32), list(sources), dict(stats or {}))
+        out = cls(verts, faces, face_source=(fid - 1).astype(np.int32), sources=list(sources), stats=dict(stats or {}))
         if normals is not None:
             out.normals = normals(out.vertices, out.face_source)
         return out
 
     # ------------------------------------------------------------------ files
-    def write(self, path):
+    def write(self, path: str | PathLike[str]) -> None:
         """Write the mesh to ``.ply``, ``.obj`` or ``.stl``.
 
         ``.ply`` is binary with float64 vertices, ``.obj`` text with the sharp crease corners of
@@ -338,7 +352,7 @@ class Mesh:
         else:
             raise PolyprimsError(f"{path}: unknown mesh format {suffix!r}; use .ply, .obj or .stl")
 
-    def _write_ply(self, path):
+    def _write_ply(self, path: Path) -> None:
         header = (
             "ply\nformat binary_little_endian 1.0\ncomment polyprims\n"
             f"element vertex {len(self.vertices)}\nproperty double x\nproperty double y\nproperty double z\n"
@@ -359,7 +373,7 @@ class Mesh:
             fh.write(v.tobytes())
             fh.write(f.tobytes())
 
-    def _write_obj(self, path):
+    def _write_obj(self, path: Path) -> None:
         # vertex normals, then one more per crease corner (sharp creases, see corner_normals)
         crease, crease_normals = self.crease_corners()
         normal_index = self.faces.ravel().copy()
@@ -371,7 +385,7 @@ class Mesh:
             refs = np.stack([self.faces.ravel(), normal_index], axis=1).reshape(-1, 6) + 1
             np.savetxt(fh, refs, fmt="f %d//%d %d//%d %d//%d")
 
-    def _write_stl(self, path):
+    def _write_stl(self, path: Path) -> None:
         a, b, c = self._corners()
         fn = _unit_or(np.cross(b - a, c - a), np.array([0.0, 0.0, 1.0]))
         dt = np.dtype([("n", "<f4", (3,)), ("v", "<f4", (3, 3)), ("attr", "<u2")])
@@ -384,7 +398,7 @@ class Mesh:
             fh.write(rec.tobytes())
 
 
-def area_weighted_normals(vertices, faces):
+def area_weighted_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Per vertex, the sum of the cross products (twice the area vectors) of the faces around it.
 
     Parameters
@@ -405,7 +419,7 @@ def area_weighted_normals(vertices, faces):
     )
 
 
-def vertex_owners(n_vertices, faces, *, prefer=None):
+def vertex_owners(n_vertices: int, faces: np.ndarray, *, prefer: np.ndarray | None = None) -> np.ndarray:
     """One face per vertex (the last one listing it), shape (V,) int64; -1 for vertices of no face.
 
     ``prefer`` (F,) bool, optional: a vertex with any such face gets one of them.
@@ -420,7 +434,14 @@ def vertex_owners(n_vertices, faces, *, prefer=None):
     return owner
 
 
-def vertex_sources(n_vertices, faces, face_source, *, owner=None, seams=False):
+def vertex_sources(
+    n_vertices: int,
+    faces: np.ndarray,
+    face_source: np.ndarray,
+    *,
+    owner: np.ndarray | None = None,
+    seams: bool = False,
+) -> tuple[np.ndarray, ...]:
     """Return the sources of the faces around each vertex, without a sort.
 
     Parameters
@@ -467,7 +488,7 @@ def vertex_sources(n_vertices, faces, face_source, *, owner=None, seams=False):
     return out + (3 * mixed[rows] + cols,) if seams else out
 
 
-def _cross(a, b):
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of two (N, 3) arrays (column by column: np.cross is slow on short rows)."""
     return np.stack(
         [
@@ -479,7 +500,7 @@ def _cross(a, b):
     )
 
 
-def _unit_or(vectors, fallback):
+def _unit_or(vectors: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     """Rows scaled to unit length; rows of zero (or non-finite) length become ``fallback``."""
     norm = np.linalg.norm(vectors, axis=1)
     ok = np.isfinite(norm) & (norm > 0)

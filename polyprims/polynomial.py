@@ -15,10 +15,15 @@ does) and evaluate in object space: :meth:`Polynomial.evaluate_grid` and :meth:`
 take lines in object space with a centred parameter for that reason.
 """
 
+from __future__ import annotations
+
 from functools import cached_property, cache
 from math import comb
 
+from collections.abc import Mapping, Sequence
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import PolyprimsError
 from .limits import MAX_ORDER
@@ -27,19 +32,19 @@ from .limits import MAX_ORDER
 _SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
-def monomial(i, j, k):
+def monomial(i: int, j: int, k: int) -> str:
     """Return the monomial x^i y^j z^k as text: ``'x²yz³'`` for (2, 1, 3), ``''`` for the constant."""
     return "".join(
         name + (str(e).translate(_SUPERSCRIPTS) if e > 1 else "") for name, e in (("x", i), ("y", j), ("z", k)) if e
     )
 
 
-def term_count(order):
+def term_count(order: int) -> int:
     """Return the number of coefficients of a POV ``poly`` of this order: (n+1)(n+2)(n+3)/6."""
     return (order + 1) * (order + 2) * (order + 3) // 6
 
 
-def pov_terms(order):
+def pov_terms(order: int) -> np.ndarray:
     """Exponents of POV-Ray's poly term order.
 
     Parameters
@@ -64,14 +69,14 @@ def pov_terms(order):
     return np.array(rows, dtype=np.int64).reshape(-1, 3)
 
 
-def _check_order(order, what="order"):
+def _check_order(order: int, what: str = "order") -> int:
     if not isinstance(order, (int, np.integer)) or isinstance(order, bool) or not 0 <= order <= MAX_ORDER:
         raise PolyprimsError(f"{what} must be an integer from 0 to {MAX_ORDER}, got {order!r}")
     return int(order)
 
 
 @cache
-def _above_order(order):
+def _above_order(order: int) -> np.ndarray:
     """(n+1, n+1, n+1) bool mask of the exponents with ``i + j + k > order``."""
     i, j, k = np.indices((order + 1,) * 3)
     mask = i + j + k > order
@@ -79,14 +84,14 @@ def _above_order(order):
     return mask
 
 
-def _as_points(points):
+def _as_points(points: ArrayLike) -> np.ndarray:
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise PolyprimsError(f"points must have shape (N, 3), got {pts.shape}")
     return pts
 
 
-def _monomial_values(coords, monos, out):
+def _monomial_values(coords: np.ndarray, monos: np.ndarray, out: np.ndarray) -> np.ndarray:
     """Fill ``out`` (M, N) with the monomials ``monos`` (M, 3) at points ``coords`` (3, N).
 
     Power tables by successive products (within a few ulps of pow() for n <= 35), then one product a monomial.
@@ -132,7 +137,7 @@ class Polynomial:
 
     __slots__ = ("_coeffs", "_order", "__dict__")
 
-    def __init__(self, coeffs, order=None):
+    def __init__(self, coeffs: ArrayLike, order: int | None = None) -> None:
         c = np.array(coeffs, dtype=np.float64)
         if c.ndim != 3 or not (c.shape[0] == c.shape[1] == c.shape[2]) or c.shape[0] < 1:
             raise PolyprimsError(f"coefficients must be a cube (n+1, n+1, n+1), got shape {c.shape}")
@@ -154,7 +159,7 @@ class Polynomial:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_terms(cls, terms, order=None):
+    def from_terms(cls, terms: Mapping[tuple[int, int, int], float], order: int | None = None) -> Polynomial:
         """Build from a sparse mapping ``{(i, j, k): c}``; unset terms are zero.
 
         ``order`` defaults to the highest ``i + j + k`` among the terms (at least 1).
@@ -163,7 +168,7 @@ class Polynomial:
         for key in terms:
             if len(key) != 3 or any(int(e) != e or e < 0 for e in key):
                 raise PolyprimsError(f"term exponents must be three non-negative integers, got {key!r}")
-            keys.append(tuple(int(e) for e in key))
+            keys.append((int(key[0]), int(key[1]), int(key[2])))
         top = max((sum(key) for key in keys), default=1)
         order = max(top, 1) if order is None else _check_order(order)
         if top > order:
@@ -175,7 +180,7 @@ class Polynomial:
         return cls(c, order)
 
     @classmethod
-    def from_pov_vector(cls, values, order):
+    def from_pov_vector(cls, values: Sequence[float], order: int) -> Polynomial:
         """Build from POV-Ray's ``poly { order, <a0, ..., aT-1> }`` vector (see :func:`pov_terms`)."""
         order = _check_order(order)
         if order < 1:
@@ -190,7 +195,7 @@ class Polynomial:
         return cls(c, order)
 
     @classmethod
-    def from_quadric(cls, abc, def_, ghi, j):
+    def from_quadric(cls, abc: Sequence[float], def_: Sequence[float], ghi: Sequence[float], j: float) -> Polynomial:
         """Build from ``quadric { <A,B,C>, <D,E,F>, <G,H,I>, J }``.
 
         That is ``A x² + B y² + C z² + D xy + E xz + F yz + G x + H y + I z + J``.
@@ -204,7 +209,7 @@ class Polynomial:
         return cls(c, 2)
 
     @classmethod
-    def from_plane(cls, normal, d):
+    def from_plane(cls, normal: Sequence[float], d: float) -> Polynomial:
         """Build ``n̂·p − d`` from ``plane { normal, d }``; the normal is normalised as POV-Ray does.
 
         Raises
@@ -224,12 +229,14 @@ class Polynomial:
         return cls(c, 1)
 
     # ------------------------------------------------------------------ conversion back
-    def to_pov_vector(self):
+    def to_pov_vector(self) -> list[float]:
         """Return the POV ``poly`` vector of the declared order, as a list of Python floats."""
         t = pov_terms(self._order)
         return self._coeffs[t[:, 0], t[:, 1], t[:, 2]].tolist()
 
-    def to_quadric(self):
+    def to_quadric(
+        self,
+    ) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float], float]:
         """``(<A,B,C>, <D,E,F>, <G,H,I>, J)`` as tuples; raises unless the degree is at most 2."""
         if self.degree > 2:
             raise PolyprimsError(f"a quadric has degree at most 2, this polynomial has degree {self.degree}")
@@ -241,27 +248,27 @@ class Polynomial:
             c[0, 0, 0],
         )
 
-    def to_plane(self):
+    def to_plane(self) -> tuple[tuple[float, float, float], float]:
         """Return ``(normal, d)`` of a degree-1 polynomial ``n·p − d`` (the normal as stored)."""
         if self.degree > 1:
             raise PolyprimsError(f"a plane has degree 1, this polynomial has degree {self.degree}")
         c = self.padded(1)._coeffs
         return (c[1, 0, 0], c[0, 1, 0], c[0, 0, 1]), -c[0, 0, 0]
 
-    def terms(self):
+    def terms(self) -> dict[tuple[int, int, int], float]:
         """Nonzero terms as ``{(i, j, k): c}`` in POV term order."""
         t = pov_terms(self._order)
         vals = self._coeffs[t[:, 0], t[:, 1], t[:, 2]]
         keep = vals != 0
-        return {tuple(e): float(v) for e, v in zip(t[keep].tolist(), vals[keep], strict=True)}
+        return {(i, j, k): float(v) for (i, j, k), v in zip(t[keep].tolist(), vals[keep], strict=True)}
 
-    def padded(self, order):
+    def padded(self, order: int) -> Polynomial:
         """Return the same polynomial with a declared order raised to ``order``."""
         if order == self._order:
             return self
         return Polynomial(self._coeffs, order)
 
-    def tight(self):
+    def tight(self) -> Polynomial:
         """Return the same polynomial declared with its true degree as its order (at least 1).
 
         A sum keeps the larger declared order even where terms cancel; this lowers the order to what the
@@ -279,54 +286,54 @@ class Polynomial:
 
     # ------------------------------------------------------------------ properties
     @property
-    def order(self):
+    def order(self) -> int:
         """Declared order ``n``."""
         return self._order
 
     @property
-    def coeffs(self):
+    def coeffs(self) -> np.ndarray:
         """Read-only dense coefficient cube, shape (n+1, n+1, n+1)."""
         return self._coeffs
 
     @cached_property
-    def degree(self):
+    def degree(self) -> int:
         """True total degree; -1 for the zero polynomial."""
         i, j, k = np.nonzero(self._coeffs)
-        return int((i + j + k).max()) if i.size else -1
+        return int(np.max(i + j + k)) if i.size else -1
 
     @property
-    def is_zero(self):
+    def is_zero(self) -> bool:
         """True when every coefficient is zero."""
         return self.degree < 0
 
     @cached_property
-    def _sparse(self):
+    def _sparse(self) -> tuple[np.ndarray, np.ndarray]:
         """Exponents (T, 3) and values (T,) of the nonzero terms."""
         idx = np.argwhere(self._coeffs != 0)
         return idx, self._coeffs[tuple(idx.T)]
 
-    def key(self):
+    def key(self) -> bytes:
         """Bytes that identify the polynomial exactly (for caches); independent of the declared order."""
         d = max(self.degree, 0)
         return self._coeffs[: d + 1, : d + 1, : d + 1].tobytes() + bytes([d])
 
-    def __eq__(self, other):
+    def __eq__(self, other: object) -> bool:
         """Compare exactly, independently of the declared orders."""
         if not isinstance(other, Polynomial):
             return NotImplemented
         return self.key() == other.key()
 
-    def __hash__(self):
+    def __hash__(self) -> int:
         """Hash consistent with ``==``."""
         return hash(self.key())
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         """Return the order and the equation."""
         return f"Polynomial(order={self._order}, {self.equation()!r})"
 
     # ------------------------------------------------------------------ evaluation
     @cached_property
-    def _point_tables(self):
+    def _point_tables(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the monomials (M, 3) that evaluation at points needs, and the (4, M) matrix of their weights.
 
         The matrix maps the monomials' values to the value (row 0) and the gradient (rows 1..3): the nonzero
@@ -343,7 +350,9 @@ class Polynomial:
         monos = np.array(list(rows), dtype=np.int64).reshape(-1, 3)
         return monos, np.array(list(rows.values()), dtype=np.float64).reshape(-1, 4).T
 
-    def at_coordinates(self, coords, rows, *, magnitude=False, chunk=None):
+    def at_coordinates(
+        self, coords: np.ndarray, rows: Sequence[int], *, magnitude: bool = False, chunk: int | None = None
+    ) -> np.ndarray:
         """Value and gradient rows at points given as coordinate rows, the layout that is fastest in NumPy.
 
         Parameters
@@ -363,7 +372,7 @@ class Polynomial:
         """
         monos, matrix = self._point_tables
         used = np.flatnonzero(np.any(matrix[list(rows)] != 0, axis=0))
-        monos, matrix = monos[used], matrix[np.ix_(list(rows), used)]
+        monos, matrix = monos[used], matrix[np.ix_(np.asarray(rows), used)]
         n_points = coords.shape[1]
         out = np.zeros((len(rows) + magnitude, n_points))
         chunk = chunk or max(1 << 10, min(1 << 13, (1 << 17) // max(len(monos), 1)))
@@ -376,7 +385,7 @@ class Polynomial:
                     out[-1, s : s + chunk] = np.abs(matrix[0]) @ np.abs(t)
         return out
 
-    def evaluate(self, points, *, chunk=None):
+    def evaluate(self, points: ArrayLike, *, chunk: int | None = None) -> np.ndarray:
         """Values at points.
 
         Parameters
@@ -397,21 +406,23 @@ class Polynomial:
 
     __call__ = evaluate
 
-    def derivative(self, axis):
+    def derivative(self, axis: int) -> Polynomial:
         """Partial derivative along axis 0 (x), 1 (y) or 2 (z), of the same declared order."""
         c = np.moveaxis(self._coeffs, axis, 0)
         d = np.zeros_like(c)
         d[:-1] = c[1:] * np.arange(1, self._order + 1)[:, None, None]
         return Polynomial(np.moveaxis(d, 0, axis), self._order)
 
-    def gradient(self, points, *, chunk=None):
+    def gradient(self, points: ArrayLike, *, chunk: int | None = None) -> np.ndarray:
         """Return the exact gradient at points, shape (N, 3).
 
         The partial derivatives share one table of their monomials.
         """
         return self.at_coordinates(_as_points(points).T, [1, 2, 3], chunk=chunk).T
 
-    def value_and_gradient(self, points, *, magnitude=False, chunk=None):
+    def value_and_gradient(
+        self, points: ArrayLike, *, magnitude: bool = False, chunk: int | None = None
+    ) -> tuple[np.ndarray, ...]:
         """Value (N,) and gradient (N, 3) at points (N, 3), from one table of monomials.
 
         With ``magnitude=True`` also ``sum |c_t| |monomial_t|`` (N,), the scale of the rounding error of
@@ -422,7 +433,7 @@ class Polynomial:
 
     # ------------------------------------------------------------------ lines
     @cached_property
-    def _line_tables(self):
+    def _line_tables(self) -> tuple[np.ndarray, ...]:
         """Return the index tables of :meth:`restrict`.
 
         For every term and every split of its exponents between origin and direction: the positions in the
@@ -432,8 +443,9 @@ class Polynomial:
         exps, vals = self._sparse
         rows = []
         for (i, j, k), c in zip(exps.tolist(), vals.tolist(), strict=True):
-            a1, a2, a3 = np.meshgrid(np.arange(i + 1), np.arange(j + 1), np.arange(k + 1), indexing="ij")
-            a1, a2, a3 = a1.ravel(), a2.ravel(), a3.ravel()
+            a1, a2, a3 = (
+                g.ravel() for g in np.meshgrid(np.arange(i + 1), np.arange(j + 1), np.arange(k + 1), indexing="ij")
+            )
             w = c * np.array([comb(i, a) for a in range(i + 1)])[a1]
             w = w * np.array([comb(j, a) for a in range(j + 1)])[a2] * np.array([comb(k, a) for a in range(k + 1)])[a3]
             rows.append(
@@ -447,7 +459,7 @@ class Polynomial:
         weights[np.arange(len(table)), n - deg] = table[:, 4]
         return ex, ey, ez, weights
 
-    def restrict(self, origins, directions, *, chunk_bytes=64 << 20):
+    def restrict(self, origins: ArrayLike, directions: ArrayLike, *, chunk_bytes: int = 64 << 20) -> np.ndarray:
         """Univariate coefficients of ``t -> f(o + t d)`` for many lines at once.
 
         Parameters
@@ -491,12 +503,12 @@ class Polynomial:
             out[s : s + chunk] = (tabs[0][:, ex] * tabs[1][:, ey] * tabs[2][:, ez]) @ weights
         return out
 
-    def _restrict_horner(self, o, d):
+    def _restrict_horner(self, o: np.ndarray, d: np.ndarray) -> np.ndarray:
         """:meth:`restrict` for dense high-order polynomials: nested Horner in univariate polynomials of t."""
         n = self._order
         c = self._coeffs
 
-        def times_linear(poly, axis):
+        def times_linear(poly: np.ndarray, axis: int) -> np.ndarray:
             res = o[:, axis, None] * poly
             res[:, 1:] += d[:, axis, None] * poly[:, :-1]
             return res
@@ -513,7 +525,16 @@ class Polynomial:
             f = times_linear(f, 0) + g
         return f[:, ::-1].copy()
 
-    def evaluate_grid(self, xs, ys, zs, *, affine=None, out=None, max_bytes=64 << 20):
+    def evaluate_grid(
+        self,
+        xs: ArrayLike,
+        ys: ArrayLike,
+        zs: ArrayLike,
+        *,
+        affine: ArrayLike | None = None,
+        out: np.ndarray | None = None,
+        max_bytes: int = 64 << 20,
+    ) -> np.ndarray:
         """Values on the grid ``xs × ys × zs`` (after an optional affine map), far cheaper than per point.
 
         Parameters
@@ -541,7 +562,7 @@ class Polynomial:
         return GridPolynomial(self, xs, ys, zs, affine=affine).values(out=out, max_bytes=max_bytes)
 
     # ------------------------------------------------------------------ change of variables
-    def compose_affine(self, a, b):
+    def compose_affine(self, a: ArrayLike, b: ArrayLike) -> Polynomial:
         """Return the polynomial ``g(p) = f(A p + b)``: an exact change of variables.
 
         Parameters
@@ -560,7 +581,7 @@ class Polynomial:
         n = self._order
         c = self._coeffs
 
-        def times_linear(poly, row):
+        def times_linear(poly: np.ndarray, row: int) -> np.ndarray:
             res = b[row] * poly
             res[1:] += a[row, 0] * poly[:-1]
             res[:, 1:] += a[row, 1] * poly[:, :-1]
@@ -578,23 +599,23 @@ class Polynomial:
                     h[0, 0, 0] += c[i, j, k]
                 g = times_linear(g, 1) + h
             f = times_linear(f, 0) + g
-        i, j, k = np.indices(f.shape)
-        f[i + j + k > n] = 0.0
+        ii, jj, kk = np.indices(f.shape)
+        f[ii + jj + kk > n] = 0.0
         return Polynomial(f, n)
 
-    def transformed(self, matrix):
+    def transformed(self, matrix: ArrayLike) -> Polynomial:
         """``f ∘ M⁻¹`` for a 4×4 object-to-world matrix ``M`` (column vectors): the world-space polynomial."""
         m = np.asarray(matrix, dtype=np.float64).reshape(4, 4)
         inv = np.linalg.inv(m)
         return self.compose_affine(inv[:3, :3], inv[:3, 3])
 
     # ------------------------------------------------------------------ arithmetic
-    def _binary_order(self, other, order):
+    def _binary_order(self, other: Polynomial, order: int) -> int:
         if order > MAX_ORDER:
             raise PolyprimsError(f"result order {order} exceeds the maximum {MAX_ORDER}")
         return order
 
-    def __add__(self, other):
+    def __add__(self, other: Polynomial | float) -> Polynomial:
         """Return the sum (a number is a constant term)."""
         if not isinstance(other, Polynomial):
             other = Polynomial.from_terms({(0, 0, 0): float(other)}, order=1)
@@ -603,19 +624,19 @@ class Polynomial:
 
     __radd__ = __add__
 
-    def __neg__(self):
+    def __neg__(self) -> Polynomial:
         """Return the negation."""
         return Polynomial(-self._coeffs, self._order)
 
-    def __sub__(self, other):
+    def __sub__(self, other: Polynomial | float) -> Polynomial:
         """Return the difference."""
         return self + (-other)
 
-    def __rsub__(self, other):
+    def __rsub__(self, other: Polynomial | float) -> Polynomial:
         """Return ``other - self``."""
         return (-self) + other
 
-    def __mul__(self, other):
+    def __mul__(self, other: Polynomial | float) -> Polynomial:
         """Return the product (by a number or a polynomial; order: the sum of the degrees)."""
         if not isinstance(other, Polynomial):
             return Polynomial(self._coeffs * float(other), self._order)
@@ -630,7 +651,7 @@ class Polynomial:
 
     __rmul__ = __mul__
 
-    def __pow__(self, k):
+    def __pow__(self, k: int) -> Polynomial:
         """Return the ``k``-th power (``k`` a non-negative integer)."""
         if not isinstance(k, (int, np.integer)) or k < 0:
             raise PolyprimsError(f"polynomial power must be a non-negative integer, got {k!r}")
@@ -640,7 +661,7 @@ class Polynomial:
         return result
 
     # ------------------------------------------------------------------ text
-    def equation(self, *, digits=6):
+    def equation(self, *, digits: int = 6) -> str:
         """Return a readable equation such as ``'x⁴ + 2x²y² − 3 = 0'`` (highest degree first)."""
         exps, vals = self._sparse
         if not len(vals):

@@ -59,9 +59,11 @@ box around a squared sphere), and so do rows of high degree with clustered roots
 a row at degree 20..35).
 """
 
+from collections.abc import Iterator
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import bernstein, sturm
 from .exact_roots import exact_real_roots
@@ -99,7 +101,7 @@ class GroupChain(NamedTuple):
     flag: np.ndarray  #: (K,) rows the float chain cannot decide (bad chain or ambiguous end sign)
 
 
-def _prepare(coeffs, lo, hi):
+def _prepare(coeffs: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> Prepared:
     """Validate, scale and split rows; see the module docstring (step 1). Returns a :class:`Prepared`."""
     c = np.asarray(coeffs, dtype=np.float64)
     if c.ndim == 1:
@@ -130,7 +132,9 @@ def _prepare(coeffs, lo, hi):
     return Prepared(c, s, lo, hi, k, deg)
 
 
-def _exact_rows(c, deg, lo, hi, rows):
+def _exact_rows(
+    c: np.ndarray, deg: np.ndarray, lo: np.ndarray, hi: np.ndarray, rows: np.ndarray
+) -> tuple[np.ndarray, list[int], list[float], list[int]]:
     """Exact path for the given rows; returns counts and flat (row, root, mult) lists."""
     n1 = c.shape[1]
     counts, rr, xx, mm = [], [], [], []
@@ -143,13 +147,13 @@ def _exact_rows(c, deg, lo, hi, rows):
     return np.array(counts, dtype=np.int64), rr, xx, mm
 
 
-def _groups(deg):
+def _groups(deg: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
     """Yield (degree, rows) for every degree >= 2 present."""
     for d in np.unique(deg[deg >= 2]).tolist():
         yield d, np.flatnonzero(deg == d)
 
 
-def _group_chain(s, lo_s, hi_s, d, rows):
+def _group_chain(s: np.ndarray, lo_s: np.ndarray, hi_s: np.ndarray, d: int, rows: np.ndarray) -> GroupChain:
     """Chains and end counts of the rows of degree ``d`` (a :class:`GroupChain`)."""
     P = s[rows, s.shape[1] - 1 - d :]
     C, bad = sturm.build_chain(P)
@@ -162,7 +166,9 @@ def _group_chain(s, lo_s, hi_s, d, rows):
     return GroupChain(P, C, beta, a, b, Vlo, Vhi, plo, phi, bad | amb)
 
 
-def _linear(c, deg, lo, hi):
+def _linear(
+    c: np.ndarray, deg: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Degree-1 rows: root -c1/c0 (correctly rounded); returns rows, roots, rows to re-check exactly."""
     rows = np.flatnonzero(deg == 1)
     n1 = c.shape[1]
@@ -178,7 +184,7 @@ def _linear(c, deg, lo, hi):
 _COUNT_BY_CHAIN = 10
 
 
-def count_roots(coeffs, lo, hi, *, method="sturm"):
+def count_roots(coeffs: ArrayLike, lo: ArrayLike, hi: ArrayLike, *, method: str = "sturm") -> np.ndarray:
     """Return the number of distinct real roots of each polynomial in the closed interval [lo, hi].
 
     Parameters
@@ -238,7 +244,15 @@ def count_roots(coeffs, lo, hi, *, method="sturm"):
     return count
 
 
-def real_roots(coeffs, lo, hi, *, tol=None, method="sturm", return_multiplicity=False):
+def real_roots(
+    coeffs: ArrayLike,
+    lo: ArrayLike,
+    hi: ArrayLike,
+    *,
+    tol: float | None = None,
+    method: str = "sturm",
+    return_multiplicity: bool = False,
+) -> tuple[np.ndarray, ...]:
     """Distinct real roots of each polynomial in [lo, hi], sorted, in one flat array.
 
     Parameters
@@ -277,7 +291,7 @@ def real_roots(coeffs, lo, hi, *, tol=None, method="sturm", return_multiplicity=
     M = c.shape[0]
     out_row, out_x, out_m = [], [], []
 
-    def emit(r, x, m=None):
+    def emit(r: ArrayLike, x: ArrayLike, m: ArrayLike | None = None) -> None:
         out_row.append(np.asarray(r, dtype=np.int64))
         out_x.append(np.asarray(x, dtype=np.float64))
         out_m.append(np.ones(len(out_row[-1]), dtype=np.int64) if m is None else np.asarray(m, dtype=np.int64))
@@ -341,7 +355,7 @@ def real_roots(coeffs, lo, hi, *, tol=None, method="sturm", return_multiplicity=
     return xs, offsets
 
 
-def first_root(coeffs, lo, hi):
+def first_root(coeffs: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> np.ndarray:
     """Smallest root of each polynomial in [lo, hi], NaN where there is none.
 
     Parameters are those of :func:`real_roots`.  The zero polynomial gives ``lo``.
@@ -361,7 +375,7 @@ def first_root(coeffs, lo, hi):
     return out
 
 
-def bracketed_roots(coeffs, lo, hi):
+def bracketed_roots(coeffs: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Return a root of each polynomial in its bracket [lo, hi], where the end values have opposite signs.
 
     The mesher's ``solver='auto'``: the node signs at the ends of a grid edge certify a sign change, so no
@@ -402,7 +416,7 @@ def bracketed_roots(coeffs, lo, hi):
     return x
 
 
-def _fast_newton(ct, lo, hi, *, steps=3):
+def _fast_newton(ct: np.ndarray, lo: np.ndarray, hi: np.ndarray, *, steps: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """Take a few plain Newton steps from the regula-falsi point, then a check.
 
     A row is accepted when the ends bracket a root, its last Newton step is within four ulps and the

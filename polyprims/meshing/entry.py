@@ -5,12 +5,18 @@ bounds alone), then sends a bare primitive to :func:`polyprims.meshing.leaf.mesh
 (CSG trees, primitives with ``clipped_by``) to :func:`polyprims.meshing.csg.mesh_tree`.
 """
 
-from ..shapes import Poly
+from typing import Any
+
+from numpy.typing import ArrayLike
+
+from ..limits import RESOLUTION_DEFAULT
+from ..meshdata import Mesh
+from ..shapes import Poly, Shape
 from . import boxes, csg, leaf
 from .options import MeshOptions
 
 
-def mesh(shape, bounds=None, resolution=128, **options):
+def mesh(shape: Shape, bounds: ArrayLike | None = None, resolution: int = RESOLUTION_DEFAULT, **options: Any) -> Mesh:
     """Mesh a shape within bounds.
 
     Parameters
