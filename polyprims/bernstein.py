@@ -16,6 +16,15 @@ do not land on a split point), up to a depth limit; rows that still hold an
 undecided interval (multiple roots, clusters, roots on an end) go to the exact path.
 
 Everything is vectorised over (row, interval) pairs; loops run over degree and depth.
+
+References
+----------
+J. M. Lane, R. F. Riesenfeld, "Bounds on a polynomial", BIT 21 (1981) (sign variations of the Bernstein
+coefficients bound the roots in the interval: Descartes' rule of signs in the Bernstein basis).
+F. Rouillier, P. Zimmermann, "Efficient isolation of polynomial's real roots", J. Comput. Appl. Math. 162
+(2004) (subdivision with de Casteljau's algorithm).
+N. J. Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., SIAM, 2002, ch. 3 (the
+``gamma_n`` bound of sums of products used for ``err``).
 """
 
 from functools import lru_cache

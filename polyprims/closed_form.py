@@ -19,6 +19,12 @@ so the closed form is a pure speed-up, never a loss of correctness on what it re
 
 Inputs are the prepared rows of :mod:`polyprims.roots` (variable scaled so that the interval
 is within [-1, 1], coefficients normalised), which keeps the formulas in range.
+
+References
+----------
+W. H. Press et al., *Numerical Recipes*, 3rd ed., 2007, sec. 5.6 (the stable quadratic formula, Cardano).
+N. J. Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., SIAM, 2002, ch. 5 (the bound
+``2 (n+1) eps sum |a_j| |z|^j`` on the rounding error of ``p(z)``).
 """
 
 import numpy as np

@@ -17,6 +17,12 @@ at degree 20..35, while FLINT takes tens of microseconds.
 
 The answer is exact for the polynomial *as given in float64*: a double root whose coefficients
 were rounded (say (t - 0.3)^2 ...) generally becomes two real roots about 1e-8 apart, or none.
+
+References
+----------
+The FLINT team, *FLINT: Fast Library for Number Theory* (``fmpz_poly`` square-free factorisation);
+F. Johansson, "Arb: efficient arbitrary-precision midpoint-radius interval arithmetic", IEEE Trans.
+Comput. 66 (2017) (the certified complex root isolation).
 """
 
 import flint

@@ -57,6 +57,17 @@ Surfaces that make *every* line degenerate, such as a squared sphere, send all l
 them to the exact path (0.1..0.5 ms a row; 0.13 ms a row on average over grid lines through a
 box around a squared sphere), and so do rows of high degree with clustered roots (milliseconds
 a row at degree 20..35).
+
+References
+----------
+C. Sturm, "Mémoire sur la résolution des équations numériques", 1829/1835 (sign variations of the chain
+count the distinct real roots in an interval).
+J. M. Lane, R. F. Riesenfeld, "Bounds on a polynomial", BIT 21 (1981); F. Rouillier, P. Zimmermann,
+"Efficient isolation of polynomial's real roots", J. Comput. Appl. Math. 162 (2004) (Descartes' rule of
+signs in the Bernstein basis).
+N. J. Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., SIAM, 2002 (rounding error of
+Horner's rule and of sums of products, the ``gamma_n`` bounds used throughout).
+S. Graillat, Ph. Langlois, N. Louvet, "Compensated Horner scheme", 2005 (the final compensated step).
 """
 
 from collections.abc import Iterator

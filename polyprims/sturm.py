@@ -33,6 +33,14 @@ with root pairs closer than ~1e-8, a few rows per thousand disagreed with the ex
 rounded input when counted from the chain's end values alone.  Isolation catches those (its
 sign-change certification flags them for the certified tiers), so ``roots.count_roots`` isolates from
 degree 11 on; ``method="exact"`` remains the reference.
+
+References
+----------
+C. Sturm, "Mémoire sur la résolution des équations numériques", 1829/1835.
+N. J. Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., SIAM, 2002, ch. 5 (the Horner
+error bound behind ``beta``).
+W. H. Press et al., *Numerical Recipes*, 3rd ed., 2007, sec. 9.4 (``rtsafe``: Newton safeguarded by
+bisection, as in :func:`polish`).
 """
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""The mesher on the hard cases of design.md §4: singular surfaces, thin features, surfaces on nodes and box faces."""
+"""The mesher on the hard cases of docs/HARD_CASES.md: singular surfaces, thin features, nodes and box faces."""
 
 import numpy as np
 import pytest

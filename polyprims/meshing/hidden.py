@@ -1,4 +1,12 @@
-"""Hidden crossings: roots on grid edges that the node signs miss, bounded by Bernstein coefficients."""
+"""Hidden crossings: roots on grid edges that the node signs miss, bounded by Bernstein coefficients.
+
+Step 5 of :mod:`polyprims.meshing.leaf` says what is scanned and what counts as significant.
+
+References
+----------
+J. M. Lane, R. F. Riesenfeld, "Bounds on a polynomial", BIT 21 (1981) (Descartes' rule of signs in the
+Bernstein basis: a segment with at most one sign variation holds at most one root).
+"""
 
 import numpy as np
 
