@@ -131,74 +131,33 @@ def run(*, resolutions=(41, 81, 151), solvers=("auto", "sturm", "closed"), level
     resolution for the torus (the target case).
     """
     rows = []
+
+    def measure(name, poly, bounds, res, method, fn, repeat, **extra):
+        t, out = best_time(fn, repeat)
+        vertices, faces = (out.vertices, out.faces) if hasattr(out, "faces") else out
+        ve, ce = _errors(poly, vertices, faces, bounds)
+        if res is None:  # refine='auto': the resolution it ended at
+            res, step = out.stats["resolution"], float(out.stats["step"][0])
+        else:
+            step = float(grid_axes(bounds, res)[0][1] - grid_axes(bounds, res)[0][0])
+        row = dict(surface=name, resolution=res, step=step, method=method, time=t, triangles=len(faces))
+        rows.append(row | dict(vertex_error=ve, chordal_error=ce) | {k: v(out) for k, v in extra.items()})
+        log(_fmt(rows[-1]))
+
+    polyprims_figures = dict(hidden=lambda m: m.stats["hidden_crossings"], stages=lambda m: m.stats["time"])
     for name, (poly, bounds) in surfaces().items():
         for res in resolutions:
-            step = float(grid_axes(bounds, res)[0][1] - grid_axes(bounds, res)[0][0])
-            t, (v, f) = best_time(partial(baseline, poly, bounds, res), repeat)
-            ve, ce = _errors(poly, v, f, bounds)
-            rows.append(
-                dict(
-                    surface=name,
-                    resolution=res,
-                    step=step,
-                    method="baseline (numpy+skimage linear)",
-                    time=t,
-                    triangles=len(f),
-                    vertex_error=ve,
-                    chordal_error=ce,
-                )
+            measure(
+                name, poly, bounds, res, "baseline (numpy+skimage linear)", partial(baseline, poly, bounds, res), repeat
             )
-            log(_fmt(rows[-1]))
             for solver in solvers:
-                t, m = best_time(partial(mesh_leaf, poly, bounds, res, solver=solver, refine="off"), repeat)
-                ve, ce = _errors(poly, m.vertices, m.faces, bounds)
-                rows.append(
-                    dict(
-                        surface=name,
-                        resolution=res,
-                        step=step,
-                        method=f"polyprims solver={solver}",
-                        time=t,
-                        triangles=len(m.faces),
-                        vertex_error=ve,
-                        chordal_error=ce,
-                        hidden=m.stats["hidden_crossings"],
-                        stages=m.stats["time"],
-                    )
-                )
-                log(_fmt(rows[-1]))
+                fn = partial(mesh_leaf, poly, bounds, res, solver=solver, refine="off")
+                measure(name, poly, bounds, res, f"polyprims solver={solver}", fn, repeat, **polyprims_figures)
             if res <= level_set_max or name == "torus":
-                t, (v, f) = best_time(partial(level_set, poly, bounds, res), 1)
-                ve, ce = _errors(poly, v, f, bounds)
-                rows.append(
-                    dict(
-                        surface=name,
-                        resolution=res,
-                        step=step,
-                        method="manifold3d level_set (tol)",
-                        time=t,
-                        triangles=len(f),
-                        vertex_error=ve,
-                        chordal_error=ce,
-                    )
-                )
-                log(_fmt(rows[-1]))
-        t, m = best_time(partial(mesh_leaf, poly, bounds, resolutions[0]), 1)
-        ve, ce = _errors(poly, m.vertices, m.faces, bounds)
-        rows.append(
-            dict(
-                surface=name,
-                resolution=m.stats["resolution"],
-                step=float(m.stats["step"][0]),
-                method=f"polyprims refine=auto from {resolutions[0]}",
-                time=t,
-                triangles=len(m.faces),
-                vertex_error=ve,
-                chordal_error=ce,
-                hidden=m.stats["hidden_crossings"],
-            )
-        )
-        log(_fmt(rows[-1]))
+                measure(name, poly, bounds, res, "manifold3d level_set (tol)", partial(level_set, poly, bounds, res), 1)
+        fn = partial(mesh_leaf, poly, bounds, resolutions[0])
+        method = f"polyprims refine=auto from {resolutions[0]}"
+        measure(name, poly, bounds, None, method, fn, 1, hidden=lambda m: m.stats["hidden_crossings"])
     return rows
 
 
