@@ -104,7 +104,7 @@ def variations(b, axis=-1):
     1
     """
     neg = b < 0
-    return np.count_nonzero(np.diff(neg, axis=axis), axis=axis)
+    return np.diff(neg, axis=axis).sum(axis=axis, dtype=np.int16)  # (degree < 2**15)
 
 
 def halve(b):

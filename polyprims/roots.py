@@ -392,7 +392,9 @@ def bracketed_roots(coeffs: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.nd
     The mesher's ``solver='auto'``: the node signs at the ends of a grid edge certify a sign change, so no
     root count is needed. A few Newton steps from the regula-falsi point, accepted where a sign change at
     the neighbouring floats certifies the result (:func:`_fast_newton`); the rest by Newton's method
-    safeguarded by bisection (:func:`polyprims.sturm.polish`).
+    safeguarded by bisection (:func:`_bracketed_newton`). The rest are mostly nearly double roots (grid lines
+    tangent to the surface), where Newton converges linearly: :func:`polyprims.sturm.polish`, whose
+    ``rtsafe`` rule bisects whenever a step does not halve the previous one, took twice the time on them.
 
     Parameters
     ----------
@@ -417,13 +419,7 @@ def bracketed_roots(coeffs: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.nd
     x, ok = _fast_newton(coeffs, lo, hi)
     todo = np.flatnonzero(~ok)
     if todo.size:
-        c, a, b = coeffs[:, todo], lo[todo], hi[todo]
-        fa, fb = horner(c, a), horner(c, b)
-        x[todo] = np.where(np.abs(fa) <= np.abs(fb), a, b)
-        sign_change = np.flatnonzero(np.sign(fa) * np.sign(fb) < 0)
-        if sign_change.size:
-            s = sign_change
-            x[todo[s]] = sturm.polish(c.T, s, a[s], b[s], fa[s], fb[s])
+        x[todo] = _bracketed_newton(coeffs[:, todo], lo[todo], hi[todo])
     return x
 
 
@@ -432,7 +428,7 @@ def _fast_newton(ct: np.ndarray, lo: np.ndarray, hi: np.ndarray, *, steps: int =
 
     A row is accepted when the ends bracket a root, its last Newton step is within four ulps and the
     polynomial changes sign across the result (at the neighbouring floats), or when the value is exactly
-    zero; the others go to :func:`polyprims.sturm.polish`. ``ct`` is (n+1, M), one polynomial a column
+    zero; the others go to :func:`_bracketed_newton`. ``ct`` is (n+1, M), one polynomial a column
     (contiguous rows keep Horner's rule fast).
     Returns (x (M,), accepted (M,) bool).
     """
@@ -453,3 +449,51 @@ def _fast_newton(ct: np.ndarray, lo: np.ndarray, hi: np.ndarray, *, steps: int =
     certified = (np.sign(fl) * np.sign(fh) <= 0) | (np.sign(fl) * np.sign(fx) <= 0)
     ok = ((small & (x >= lo) & (x <= hi) & certified) | (fx == 0)) & (np.sign(fa) * np.sign(fb) < 0) & np.isfinite(x)
     return x, ok
+
+
+def _bracketed_newton(c: np.ndarray, a: np.ndarray, b: np.ndarray, *, iterations: int = 100) -> np.ndarray:
+    """Return a root of each column's polynomial in its bracket [a, b], by Newton's method safeguarded by bisection.
+
+    ``c`` is (n+1, M), one polynomial a column, highest degree first.
+
+    The bracket shrinks with the sign of every new value, a Newton step that leaves it is replaced by
+    bisection, and a row stops when its Newton step is within two ulps (or the bracket is one ulp
+    wide, or a value is exactly zero). Where the polynomial's own end values do not bracket a root (a
+    root within rounding of an end), the end with the smaller magnitude is returned. Vectorised.
+    """
+    n = c.shape[0] - 1
+    dc = c[:-1] * np.arange(n, 0, -1)[:, None]
+    a = np.array(a, dtype=np.float64)
+    b = np.array(b, dtype=np.float64)
+    fa, fb = horner(c, a), horner(c, b)
+    out = np.where(np.abs(fa) <= np.abs(fb), a, b)
+    active = np.flatnonzero(np.sign(fa) * np.sign(fb) < 0)
+    a, b, fa, fb, c, dc = a[active], b[active], fa[active], fb[active], c[:, active], dc[:, active]
+    x = (a * fb - b * fa) / (fb - fa)
+    x = np.where((x > a) & (x < b), x, a + 0.5 * (b - a))
+    for _ in range(iterations):
+        if not active.size:
+            break
+        fx, dfx = horner(c, x), horner(dc, x)
+        left = np.sign(fx) == np.sign(fa)
+        a, fa = np.where(left, x, a), np.where(left, fx, fa)
+        b, fb = np.where(left, b, x), np.where(left, fb, fx)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = x - fx / dfx
+        ok = np.isfinite(newton) & (newton >= a) & (newton <= b)
+        xn = np.where(ok, newton, a + 0.5 * (b - a))
+        done = (
+            (fx == 0)
+            | (ok & (np.abs(xn - x) <= 2 * np.spacing(np.abs(x) + np.spacing(1.0))))
+            | (np.nextafter(a, b) >= b)
+        )
+        xn = np.where(fx == 0, x, xn)
+        if done.any():
+            out[active[done]] = np.clip(xn[done], a[done], b[done])
+            keep = ~done
+            active, a, b, fa, fb, xn = (v[keep] for v in (active, a, b, fa, fb, xn))
+            c, dc = c[:, keep], dc[:, keep]
+        x = xn
+    if active.size:
+        out[active] = a + 0.5 * (b - a)
+    return out
