@@ -152,7 +152,7 @@ def main(argv=None):
     lines.append(
         f"Two linked tori R = 1, r = 0.3 at grid step {args.step} (resolution {resolution} over "
         f"{bounds}): {tri[0]:,} and {tri[1]:,} triangles. Meshing both leaves the first time: "
-        f"{t_first:.2f} s (of which leaves {warm.stats['time_leaves']:.2f} s). Medians of {args.repeat}, "
+        f"{t_first:.2f} s (of which leaves {warm.stats['time']['leaves']:.2f} s). Medians of {args.repeat}, "
         f"interleaved, one process, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} "
         f"at the start."
     )
