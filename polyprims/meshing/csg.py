@@ -34,12 +34,13 @@ A squared factor (``(x²+y²+z²−1)²``) is meshed by its square-free part unl
 is passed (see the mesher); the message says so, since ``{f < 0}`` is then empty.
 
 Caching. Leaf solids are cached (:mod:`polyprims.meshing.leafcache`) by polynomial coefficients, transform,
-inverse, box, resolution and mesher options, so remeshing a tree after one leaf changed meshes only that
+inverse, box, resolution and :class:`~.options.MeshOptions`, so remeshing a tree after one leaf changed meshes only that
 leaf again; the booleans are always redone (they are the cheap part).
 
 Failures never escape as manifold3d exceptions: a degenerate leaf (zero polynomial, singular transform)
 or one whose mesh manifold3d finds not manifold is treated as empty, empty results give an empty mesh,
-and each such event (and every warning of the mesher) adds a sentence to ``mesh.stats["messages"]``.
+and each such event (and every message of the mesher) adds a coded :class:`~.stats.Message` to
+``mesh.stats["messages"]`` (the codes are listed in :mod:`polyprims.meshing.stats`).
 Bad parameters and a grid over the mesher's memory budget still raise :class:`PolyprimsError`.
 """
 
@@ -53,18 +54,9 @@ from ..errors import PolyprimsError
 from ..limits import check_resolution
 from ..meshdata import Mesh, vertex_owners, vertex_sources
 from ..shapes import CSG, Poly
-from .boxes import (
-    PAD_STEPS,
-    make_box,
-    grow,
-    intersect,
-    shape_label,
-    grid_resolution,
-    is_empty_box,
-    root_bounds,
-)
-from .creases import crease_half_edges, snap_creases
 from . import leaf
+from .boxes import PAD_STEPS, grid_resolution, grow, intersect, is_empty_box, make_box, root_bounds, shape_label
+from .creases import crease_half_edges, snap_creases
 from .leafcache import default_cache
 from .normals import crease_corner_normals, output_normals
 from .options import MeshOptions
