@@ -74,16 +74,18 @@ def run_live_move(addon, bpy, result, operand, repeat):
     the same change. Every run moves the operand somewhere new, so both sides mesh the moved leaf again
     (the core caches it by its placement) and take the other one from the cache.
     """
-    remesh = addon.operators.remesh
+    from polyprims_addon.operators.object_shapes import mesh_job
+    from polyprims_addon.operators.session import SESSION
+
     result.polyprim.live = True
     bpy.context.view_layer.update()
-    assert not remesh.JOBS
+    assert not SESSION.jobs
     core_times, op_times, tris = [], [], 0
     for k in range(repeat):
-        with remesh.paused():  # the placement for the core side, without the handler meshing it first
+        with SESSION.paused():  # the placement for the core side, without the handler meshing it first
             operand.location.x = 0.6 + 0.004 * (2 * k + 1)
             bpy.context.view_layer.update()
-        shape, bounds, resolution, options = remesh.mesh_job(result)
+        shape, bounds, resolution, options = mesh_job(result)
         t0 = time.perf_counter()
         m = addon.polyprims.mesh(shape, bounds=bounds, resolution=resolution, **options)
         core_times.append(time.perf_counter() - t0)
@@ -102,8 +104,8 @@ def run(repeat, quick):
     """Measure every case; returns rows (label, triangles, core and operator medians, core and operator minima)."""
     addon = load_addon()
     import bpy
+    from polyprims_addon.operators.object_shapes import mesh_job
 
-    remesh = addon.operators.remesh
     rows = []
     for label, obj in make_cases(bpy, quick):
         if isinstance(obj, tuple):
@@ -119,7 +121,7 @@ def run(repeat, quick):
                 )
             )
             continue
-        shape, bounds, resolution, options = remesh.mesh_job(obj)
+        shape, bounds, resolution, options = mesh_job(obj)
         core_times, op_times = [], []
         for o in bpy.context.view_layer.objects:
             o.select_set(False)

@@ -7,7 +7,7 @@ Everything that touches bpy lives in this package; the repository root ``__init_
 
 import importlib
 
-_MODULES = ("properties", "remesh", "add_menu", "panel", "bounds", "boolean", "io_import", "io_export")
+_MODULES = ("properties", "jobs", "live", "remesh", "add_menu", "panel", "bounds", "boolean", "io_import", "io_export")
 
 
 def _modules():

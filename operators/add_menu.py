@@ -5,7 +5,9 @@ from bpy.props import EnumProperty, IntProperty
 from bpy_extras import object_utils
 
 from ..polyprims import presets as preset_lib
-from . import axes, remesh
+from . import axes
+from .object_shapes import MeshingError
+from .remesh import remesh_object
 from .properties import FIXED_ORDER, KIND_ITEMS
 
 ADD_KINDS = [item for item in KIND_ITEMS if item[0] != "CSG"]
@@ -114,8 +116,8 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
                 operator=self,
                 settings={"resolution": self.resolution, "preset": "" if self.preset == "NONE" else self.preset},
             )
-            remesh.remesh_object(obj, reason="add")
-        except (remesh.MeshingError, ValueError, KeyError) as exc:
+            remesh_object(obj, reason="add")
+        except (MeshingError, ValueError, KeyError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         except Exception as exc:  # never a traceback for users

@@ -11,7 +11,9 @@ and hidden; they stay editable from the outliner.
 import bpy
 from bpy.props import EnumProperty
 
-from . import remesh
+from .object_shapes import MeshingError, operand_objects
+from .remesh import remesh_object
+from .session import SESSION
 from .properties import OPERATION_ITEMS
 
 LABELS = {"UNION": "Union", "INTERSECT": "Intersection", "DIFFERENCE": "Difference", "MERGE": "Merge"}
@@ -21,7 +23,7 @@ def uses(result, obj, *, _depth=0):
     """True when ``obj`` is an operand of ``result``, directly or through nested results."""
     if _depth > 32:
         return False
-    for op in remesh.operand_objects(result):
+    for op in operand_objects(result):
         if op == obj or (op.polyprim.kind == "CSG" and uses(op, obj, _depth=_depth + 1)):
             return True
     return False
@@ -107,13 +109,13 @@ class OBJECT_OT_polyprim_boolean(bpy.types.Operator):
                     return {"CANCELLED"}
         result = None
         try:
-            with remesh.paused():
+            with SESSION.paused():
                 result = make_result(context, self.operation, selected)
-                remesh.remesh_object(result, reason="boolean")
+                remesh_object(result, reason="boolean")
         except Exception as exc:  # MeshingError, or anything else: never a traceback for users
             if result is not None:
                 discard_result(result)
-            self.report({"ERROR"}, str(exc) if isinstance(exc, remesh.MeshingError) else f"boolean failed: {exc}")
+            self.report({"ERROR"}, str(exc) if isinstance(exc, MeshingError) else f"boolean failed: {exc}")
             return {"CANCELLED"}
         for obj in context.selected_objects:
             obj.select_set(False)

@@ -23,7 +23,8 @@ from ..polyprims import pov as pov_io
 from ..polyprims import transforms
 from ..polyprims.errors import PolyprimsError
 from ..polyprims.pov.writer import sdl_vector as _vec
-from . import axes, remesh
+from . import axes
+from .object_shapes import OPS, MeshingError, leaf_shape, local_bounds_pov, operand_objects
 
 
 def sdl_name(name, taken):
@@ -59,10 +60,10 @@ def _body(shape):
 
 def leaf_text(obj):
     """SDL of a leaf in POV world axes: ``intersection { primitive box }`` sharing one ``matrix``."""
-    poly = remesh.leaf_shape(obj)
+    poly = leaf_shape(obj)
     poly.name = None
     matrix = axes.blender_to_pov_matrix(np.array(obj.matrix_world, dtype=np.float64))
-    lo, hi = remesh.local_bounds_pov(obj)
+    lo, hi = local_bounds_pov(obj)
     body = ["intersection {", "  " + _body(poly.transformed(matrix)).replace("\n", "\n  ")]
     box = f"  box {{ {_vec(lo)}, {_vec(hi)}"
     if not np.array_equal(matrix, np.eye(4)):
@@ -83,9 +84,9 @@ def export_text(objects):
         if obj in names:
             return
         if depth > 32:
-            raise remesh.MeshingError(f"{obj.name}: booleans nested more than 32 deep (a cycle?)")
+            raise MeshingError(f"{obj.name}: booleans nested more than 32 deep (a cycle?)")
         if obj.polyprim.kind == "CSG":
-            for op in remesh.operand_objects(obj):
+            for op in operand_objects(obj):
                 visit(op, depth + 1)
         names[obj] = sdl_name(obj.name, taken)
         order.append(obj)
@@ -96,10 +97,10 @@ def export_text(objects):
     for obj in order:
         pg = obj.polyprim
         if pg.kind == "CSG":
-            ops = remesh.operand_objects(obj)
+            ops = operand_objects(obj)
             if not ops:
-                raise remesh.MeshingError(f"{obj.name}: a boolean result without operands cannot be exported")
-            body = [remesh.OPS[pg.operation] + " {"] + [f"  object {{ {names[o]} }}" for o in ops]
+                raise MeshingError(f"{obj.name}: a boolean result without operands cannot be exported")
+            body = [OPS[pg.operation] + " {"] + [f"  object {{ {names[o]} }}" for o in ops]
             pigment = pigment_of(obj)
             if pigment is not None:
                 body.append(f"  pigment {{ color rgbft {_vec(pigment)} }}")
@@ -110,7 +111,7 @@ def export_text(objects):
         out.append(f"#declare {names[obj]} =")
         out.append(text)
         out.append("")
-    inside = {o for r in order if r.polyprim.kind == "CSG" for o in remesh.operand_objects(r)}
+    inside = {o for r in order if r.polyprim.kind == "CSG" for o in operand_objects(r)}
     for obj in objects:
         if obj not in inside:
             out.append(f"object {{ {names[obj]} }}")
@@ -145,7 +146,7 @@ class EXPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ExportHelper):
             text = export_text(objs)
             with open(self.filepath, "w", encoding="utf-8") as fh:
                 fh.write(text)
-        except (remesh.MeshingError, PolyprimsError) as exc:
+        except (MeshingError, PolyprimsError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         except OSError as exc:

@@ -26,7 +26,10 @@ from bpy_extras.io_utils import ImportHelper
 from ..polyprims import pov as pov_io
 from ..polyprims.errors import PolyprimsError
 from ..polyprims.shapes import CSG, Poly
-from . import axes, remesh
+from . import axes
+from .object_shapes import OPS, MeshingError, transform_bounds
+from .remesh import remesh_object
+from .session import SESSION
 from .add_menu import new_polyprim_object
 from .boolean import make_result
 
@@ -40,7 +43,7 @@ KINDS = {
     "plane": "PLANE",
     "polynomial": "POLY",
 }
-CSG_OPS = {op: name for name, op in remesh.OPS.items()}  # core operation -> Blender enum
+CSG_OPS = {op: name for name, op in OPS.items()}  # core operation -> Blender enum
 
 
 # ---------------------------------------------------------------------------------------------- boxes
@@ -107,7 +110,7 @@ def world_to_local_box(box, transform):
     """Axis-aligned box, in a leaf's object axes, around a world box."""
     if box is None:
         return None
-    return remesh.transform_bounds((tuple(box[0]), tuple(box[1])), np.linalg.inv(transform))
+    return transform_bounds((tuple(box[0]), tuple(box[1])), np.linalg.inv(transform))
 
 
 # ---------------------------------------------------------------------------------------------- plan
@@ -294,12 +297,10 @@ def build(context, plan, *, resolution, collection=None):
     materials = {}
     objects = [None] * len(plan.items)
     try:
-        with remesh.paused():
+        with SESSION.paused():
             _create(context, plan, objects, created, materials, collection, resolution)
-            new = set(created)
-            for obj in remesh.polyprim_objects():  # leaves first, then boolean results
-                if obj in new:
-                    remesh.remesh_object(obj, reason="import")
+            for obj in created:  # operands before the results that use them
+                remesh_object(obj, reason="import")
     except Exception:
         for obj in created:
             mesh = obj.data
@@ -380,7 +381,7 @@ class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
             except OSError as exc:
                 self.report({"ERROR"}, f"cannot read {path}: {exc.strerror or exc} (nothing imported)")
                 return {"CANCELLED"}
-            except remesh.MeshingError as exc:
+            except MeshingError as exc:
                 self.report({"ERROR"}, f"{path}: {exc} (nothing imported)")
                 return {"CANCELLED"}
             except Exception as exc:  # never a traceback for users

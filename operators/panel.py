@@ -5,7 +5,7 @@ from bpy.props import IntProperty
 
 from ..polyprims.polynomial import monomial as _monomial
 from ..polyprims.polynomial import pov_terms
-from . import remesh
+from .remesh import OBJECT_OT_polyprim_remesh, remesh_object
 from .properties import ACCURACY
 
 MAX_LISTED_TERMS = 60
@@ -117,7 +117,7 @@ class OBJECT_OT_polyprim_fix_hidden(bpy.types.Operator):
             else:
                 pg.resolution = min(2 * pg.resolution - 1, 1024)
             try:
-                remesh.remesh_object(obj, reason="fix")
+                remesh_object(obj, reason="fix")
             except Exception as exc:  # MeshingError or anything else: never a traceback
                 self.report({"ERROR"}, str(exc))
                 return {"CANCELLED"}
@@ -155,7 +155,7 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
         if pg.kind == "POLY":
             row.prop(pg, "order")
         row.prop(pg, "live", toggle=True, icon="FILE_REFRESH")
-        layout.operator(remesh.OBJECT_OT_polyprim_remesh.bl_idname, icon="FILE_REFRESH")
+        layout.operator(OBJECT_OT_polyprim_remesh.bl_idname, icon="FILE_REFRESH")
         if pg.kind == "CSG":
             self.draw_boolean(layout, pg)
         else:

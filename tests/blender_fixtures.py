@@ -25,7 +25,8 @@ import bpy
 import polyprims_addon as addon
 addon.register()
 from polyprims_addon import polyprims as core
-from polyprims_addon.operators import remesh, axes
+from polyprims_addon.operators import axes, jobs, live, object_shapes, remesh
+from polyprims_addon.operators.session import SESSION
 
 def ok(result):
     assert result == {{"FINISHED"}}, result

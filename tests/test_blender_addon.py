@@ -354,28 +354,28 @@ def test_background_job_and_cancel(tmp_path):
     n0 = len(obj.data.polygons)
     obj.polyprim.live = False
     obj.polyprim.resolution = 80
-    job = remesh.start_job(obj, "test")
-    remesh.wait_jobs(timeout=60)
+    job = jobs.start_job(obj, "test")
+    jobs.wait_jobs(timeout=60)
     assert obj.polyprim.remesh_count == 2 and len(obj.data.polygons) > 2 * n0
     assert job.progress() == 0.99 or job.done.is_set()
     # a cancelled job leaves the mesh as it was
     n1 = len(obj.data.polygons)
     obj.polyprim.resolution = 40
-    job = remesh.start_job(obj, "test")
-    assert remesh.cancel_job(obj.name)
+    job = jobs.start_job(obj, "test")
+    assert jobs.cancel_job(obj.name)
     job.done.wait(60)
-    remesh._poll_jobs()
+    jobs.poll_jobs()
     assert obj.polyprim.remesh_count == 2 and len(obj.data.polygons) == n1
     # a job whose object changed meanwhile is discarded (a newer one takes over)
-    job = remesh.start_job(obj, "test")
+    job = jobs.start_job(obj, "test")
     obj.polyprim.resolution = 41
-    remesh.wait_jobs(timeout=60)
+    jobs.wait_jobs(timeout=60)
     assert obj.polyprim.remesh_count == 2
     # a core error in the worker thread becomes a message, not a traceback
     obj.polyprim.coefficients = [0.0] * 35
-    remesh.start_job(obj, "test")
-    remesh.wait_jobs(timeout=60)
-    assert "zero" in remesh.JOB_ERRORS.get(obj.name, ""), remesh.JOB_ERRORS
+    jobs.start_job(obj, "test")
+    jobs.wait_jobs(timeout=60)
+    assert "zero" in SESSION.job_errors.get(obj.name, ""), SESSION.job_errors
     assert "zero" in obj.polyprim.last_message and obj.polyprim.remesh_count == 2
     """,
         tmp_path,
@@ -447,7 +447,7 @@ def test_panel_and_menus_draw_and_register_cycle(tmp_path):
     # unregister and register again
     addon.unregister()
     assert not hasattr(bpy.types.Object, "polyprim") and not hasattr(bpy.types, "OBJECT_PT_polyprim")
-    assert remesh.on_depsgraph_update not in bpy.app.handlers.depsgraph_update_post
+    assert live.on_depsgraph_update not in bpy.app.handlers.depsgraph_update_post
     addon.register()
     assert hasattr(bpy.types, "IO_FH_polyprims_pov")
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=24))
@@ -466,10 +466,10 @@ def test_modal_remesh_progress_cancel_and_errors(tmp_path):
     obj = bpy.context.active_object
     obj.polyprim.live = False
     obj.polyprim.resolution = 256            # above the background threshold
-    assert remesh.estimated_cells(obj) > remesh.HEAVY_CELLS
+    assert object_shapes.estimated_cells(obj) > jobs.HEAVY_CELLS
     # Headless there is no window, so no modal handler can exist: invoking meshes synchronously.
     ok(bpy.ops.object.polyprim_remesh("INVOKE_DEFAULT"))
-    assert obj.polyprim.remesh_count == 2 and not remesh.JOBS
+    assert obj.polyprim.remesh_count == 2 and not SESSION.jobs
 
     # The modal loop, driven by hand with a stand-in for the window manager (Blender's own needs a window).
     class WindowManager:
@@ -493,12 +493,12 @@ def test_modal_remesh_progress_cancel_and_errors(tmp_path):
     timer, esc, mouse = (SimpleNamespace(type=t) for t in ("TIMER", "ESC", "MOUSEMOVE"))
     op, context, reports = modal_run()
     obj.polyprim.resolution = 120
-    job = remesh.start_job(obj, "operator")
+    job = jobs.start_job(obj, "operator")
     assert Op.modal(op, context, mouse) == {"PASS_THROUGH"}
     assert Op.modal(op, context, timer) == {"RUNNING_MODAL"}   # the timer has not written the result yet
     assert 0 <= context.window_manager.progress[-1] <= 99
     job.done.wait(60)
-    remesh._poll_jobs()
+    jobs.poll_jobs()
     assert Op.modal(op, context, timer) == {"FINISHED"} and context.window_manager.ended and not reports
     assert obj.polyprim.remesh_count == 3
 
@@ -506,18 +506,18 @@ def test_modal_remesh_progress_cancel_and_errors(tmp_path):
     n = len(obj.data.polygons)
     op, context, reports = modal_run()
     obj.polyprim.resolution = 100
-    job = remesh.start_job(obj, "operator")
+    job = jobs.start_job(obj, "operator")
     assert Op.modal(op, context, esc) == {"CANCELLED"} and reports[0][0] == {"WARNING"}
     job.done.wait(60)
-    remesh._poll_jobs()
+    jobs.poll_jobs()
     assert obj.polyprim.remesh_count == 3 and len(obj.data.polygons) == n
 
     # an error in the worker ends the modal operator with the message
     op, context, reports = modal_run()
     obj.polyprim.coefficients = [0.0] * 35
-    job = remesh.start_job(obj, "operator")
+    job = jobs.start_job(obj, "operator")
     job.done.wait(60)
-    remesh._poll_jobs()
+    jobs.poll_jobs()
     assert Op.modal(op, context, timer) == {"CANCELLED"}
     assert reports[0][0] == {"ERROR"} and "zero" in reports[0][1], reports
     """,

@@ -29,9 +29,9 @@ def state(name):
     return obj(name).polyprim.coefficients, len(obj(name).data.polygons), extent(obj(name))
 
 def remeshes_on_update():
-    before = len(remesh.REMESH_LOG)
+    before = SESSION.remeshes
     bpy.context.view_layer.update()
-    return len(remesh.REMESH_LOG) - before
+    return SESSION.remeshes - before
 
 def select(*objs):
     for o in bpy.context.view_layer.objects:

@@ -1,0 +1,117 @@
+"""Background meshing: heavy objects are meshed in a worker thread, and a timer writes the result.
+
+The worker runs only ``polyprims.mesh`` (pure NumPy, no Blender data); everything that touches Blender
+happens on the main thread, in the timer :func:`poll_jobs`, which writes a finished job's mesh when
+its object still exists and still has the hash the job was made for. Jobs and their errors are kept
+in :data:`operators.session.SESSION`.
+"""
+
+import threading
+import time
+
+import bpy
+
+from .mesh_writer import store_mesh
+from .object_shapes import estimated_cells, mesh_job, object_hash
+from .session import SESSION
+
+#: Estimated grid cells above which meshing runs in the background (about 0.5 s of core time).
+HEAVY_CELLS = 160**3
+
+
+class Job:
+    """A meshing run in a worker thread; the main thread writes its result if still wanted."""
+
+    def __init__(self, obj, reason):
+        self.name = obj.name
+        self.reason = reason
+        self.digest = object_hash(obj)
+        self.mesh_job = mesh_job(obj)
+        self.t0 = time.perf_counter()
+        self.expected_s = max(estimated_cells(obj) / 4e6, 0.05)
+        self.result = None
+        self.error = None
+        self.core_ms = 0.0
+        self.cancelled = False
+        self.done = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self):
+        t1 = time.perf_counter()
+        try:
+            self.result = self.mesh_job.run()
+        except Exception as exc:  # reported to the user by the main thread
+            self.error = exc
+        self.core_ms = 1000 * (time.perf_counter() - t1)
+        self.done.set()
+
+    def progress(self):
+        """Fraction 0..0.99 from elapsed versus expected time (the core reports no progress itself)."""
+        return min((time.perf_counter() - self.t0) / self.expected_s, 0.99)
+
+    def apply(self):
+        """Write the result into the object when it is still current; returns a message or None."""
+        obj = bpy.data.objects.get(self.name)
+        if self.cancelled or obj is None:
+            return None
+        if self.error is not None:
+            return f"{self.name}: {self.error}"
+        if object_hash(obj) != self.digest:
+            return None  # the object changed meanwhile; a newer job takes over
+        store_mesh(obj, self.result, self.digest, t0=self.t0, core_ms=self.core_ms, reason=self.reason)
+        return None
+
+
+def start_job(obj, reason="background"):
+    """Start (or restart) meshing ``obj`` in the background; the timer writes the result."""
+    old = SESSION.jobs.get(obj.name)
+    if old is not None:
+        old.cancelled = True
+    job = Job(obj, reason)
+    SESSION.jobs[obj.name] = job
+    SESSION.job_errors.pop(obj.name, None)
+    if not bpy.app.timers.is_registered(poll_jobs):
+        bpy.app.timers.register(poll_jobs, first_interval=0.05)
+    return job
+
+
+def cancel_job(name):
+    """Cancel the background meshing of object ``name`` (its result will be discarded)."""
+    job = SESSION.jobs.pop(name, None)
+    if job is not None:
+        job.cancelled = True
+    return job is not None
+
+
+def poll_jobs():
+    """Timer: write the results of finished jobs (errors go to the object and ``SESSION.job_errors``)."""
+    for name, job in list(SESSION.jobs.items()):
+        if job.done.is_set():
+            SESSION.jobs.pop(name, None)
+            try:
+                msg = job.apply()
+            except Exception as exc:  # never let a traceback escape a timer
+                msg = f"{name}: writing the mesh failed: {exc}"
+            if msg:
+                SESSION.job_errors[name] = msg
+                obj = bpy.data.objects.get(name)
+                if obj is not None and obj.library is None:
+                    obj.polyprim.last_message = msg
+    return 0.1 if SESSION.jobs else None
+
+
+def wait_jobs(timeout=60.0):
+    """Block until all background jobs finished and were applied (for scripts and tests)."""
+    end = time.perf_counter() + timeout
+    for job in list(SESSION.jobs.values()):
+        job.done.wait(max(end - time.perf_counter(), 0))
+    poll_jobs()
+
+
+def unregister_handlers():
+    """Cancel every background job and stop the timer."""
+    for name in list(SESSION.jobs):
+        cancel_job(name)
+    if bpy.app.timers.is_registered(poll_jobs):
+        bpy.app.timers.unregister(poll_jobs)
