@@ -5,10 +5,11 @@ from bpy.props import EnumProperty, IntProperty
 from bpy_extras import object_utils
 
 from ..polyprims import presets as preset_lib
+from ..polyprims.limits import MAX_ORDER, RESOLUTION_MAX, RESOLUTION_MIN
 from . import axes
 from .object_shapes import MeshingError
+from .properties import FIXED_ORDER, KIND_ITEMS, RESOLUTION_SOFT_MAX
 from .remesh import remesh_object
-from .properties import FIXED_ORDER, KIND_ITEMS
 
 ADD_KINDS = [item for item in KIND_ITEMS if item[0] != "CSG"]
 
@@ -81,8 +82,10 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
 
     kind: EnumProperty(name="Kind", items=ADD_KINDS, default="QUARTIC")
     preset: EnumProperty(name="Preset", items=preset_items)
-    order: IntProperty(name="Order", min=2, max=35, soft_max=7, default=5, description="Order of a Poly")
-    resolution: IntProperty(name="Resolution", min=4, max=2048, soft_max=512, default=96)
+    order: IntProperty(name="Order", min=2, max=MAX_ORDER, soft_max=7, default=5, description="Order of a Poly")
+    resolution: IntProperty(
+        name="Resolution", min=RESOLUTION_MIN, max=RESOLUTION_MAX, soft_max=RESOLUTION_SOFT_MAX, default=96
+    )
 
     def draw(self, context):
         layout = self.layout

@@ -11,17 +11,18 @@ and hidden; they stay editable from the outliner.
 import bpy
 from bpy.props import EnumProperty
 
+from ..polyprims.limits import MAX_NESTING
 from .object_shapes import MeshingError, operand_objects
+from .properties import KIND_NUMBER, OPERATION_ITEMS
 from .remesh import remesh_object
 from .session import SESSION
-from .properties import OPERATION_ITEMS
 
 LABELS = {"UNION": "Union", "INTERSECT": "Intersection", "DIFFERENCE": "Difference", "MERGE": "Merge"}
 
 
 def uses(result, obj, *, _depth=0):
     """True when ``obj`` is an operand of ``result``, directly or through nested results."""
-    if _depth > 32:
+    if _depth > MAX_NESTING:
         return False
     for op in operand_objects(result):
         if op == obj or (op.polyprim.kind == "CSG" and uses(op, obj, _depth=_depth + 1)):
@@ -40,7 +41,7 @@ def make_result(context, operation, operands, *, name=None, hide=True, link_to=N
     context.view_layer.update()
     pg = result.polyprim
     pg.enabled = True
-    pg["kind"] = 5  # CSG, written raw: a boolean keeps no coefficients
+    pg["kind"] = KIND_NUMBER["CSG"]  # written raw: a boolean keeps no coefficients
     pg.operation = operation
     pg.resolution = max(o.polyprim.resolution for o in operands)
     for obj in operands:

@@ -22,6 +22,7 @@ from bpy_extras.io_utils import ExportHelper
 from ..polyprims import pov as pov_io
 from ..polyprims import transforms
 from ..polyprims.errors import PolyprimsError
+from ..polyprims.limits import MAX_NESTING
 from ..polyprims.pov.writer import sdl_vector as _vec
 from . import axes
 from .object_shapes import OPS, MeshingError, leaf_shape, local_bounds_pov, operand_objects
@@ -83,8 +84,8 @@ def export_text(objects):
     def visit(obj, depth=0):
         if obj in names:
             return
-        if depth > 32:
-            raise MeshingError(f"{obj.name}: booleans nested more than 32 deep (a cycle?)")
+        if depth > MAX_NESTING:
+            raise MeshingError(f"{obj.name}: booleans nested more than {MAX_NESTING} deep (a cycle?)")
         if obj.polyprim.kind == "CSG":
             for op in operand_objects(obj):
                 visit(op, depth + 1)

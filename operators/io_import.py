@@ -25,13 +25,15 @@ from bpy_extras.io_utils import ImportHelper
 
 from ..polyprims import pov as pov_io
 from ..polyprims.errors import PolyprimsError
+from ..polyprims.limits import RESOLUTION_MAX, RESOLUTION_MIN
 from ..polyprims.shapes import CSG, Poly
 from . import axes
-from .object_shapes import OPS, MeshingError, transform_bounds
-from .remesh import remesh_object
-from .session import SESSION
 from .add_menu import new_polyprim_object
 from .boolean import make_result
+from .object_shapes import OPS, MeshingError, transform_bounds
+from .properties import RESOLUTION_SOFT_MAX
+from .remesh import remesh_object
+from .session import SESSION
 
 POV_INCLUDE_DIRS = ("/usr/share/povray-3.7/include", "/usr/share/povray/include", "/usr/local/share/povray/include")
 DEFAULT_HALF_SIZE = 2.0
@@ -365,7 +367,12 @@ class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
     files: CollectionProperty(type=bpy.types.OperatorFileListElement, options={"HIDDEN", "SKIP_SAVE"})
     directory: StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})
     resolution: IntProperty(
-        name="Resolution", min=4, max=1024, default=64, description="Grid resolution of the imported objects"
+        name="Resolution",
+        min=RESOLUTION_MIN,
+        max=RESOLUTION_MAX,
+        soft_max=RESOLUTION_SOFT_MAX,
+        default=64,
+        description="Grid resolution of the imported objects",
     )
 
     def execute(self, context):

@@ -3,12 +3,16 @@
 import bpy
 from bpy.props import IntProperty
 
+from ..polyprims.limits import MAX_ORDER
 from ..polyprims.polynomial import monomial as _monomial
 from ..polyprims.polynomial import pov_terms
-from .remesh import OBJECT_OT_polyprim_remesh, remesh_object
 from .properties import ACCURACY
+from .remesh import OBJECT_OT_polyprim_remesh, remesh_object
 
 MAX_LISTED_TERMS = 60
+
+#: The fix for hidden crossings grows the grid up to this resolution, no further (time and memory).
+FIX_MAX_RESOLUTION = 1024
 
 
 def monomial(i, j, k):
@@ -76,9 +80,9 @@ class OBJECT_OT_polyprim_term_set(bpy.types.Operator):
     bl_label = "Set Term"
     bl_options = {"REGISTER", "UNDO"}
 
-    i: IntProperty(name="x^", min=0, max=35)
-    j: IntProperty(name="y^", min=0, max=35)
-    k: IntProperty(name="z^", min=0, max=35)
+    i: IntProperty(name="x^", min=0, max=MAX_ORDER)
+    j: IntProperty(name="y^", min=0, max=MAX_ORDER)
+    k: IntProperty(name="z^", min=0, max=MAX_ORDER)
     value: bpy.props.StringProperty(
         name="Coefficient", default="1.0", description="Exact decimal value (parsed as a float64)"
     )
@@ -115,7 +119,7 @@ class OBJECT_OT_polyprim_fix_hidden(bpy.types.Operator):
             if pg.refine != "AUTO":
                 pg.refine = "AUTO"
             else:
-                pg.resolution = min(2 * pg.resolution - 1, 1024)
+                pg.resolution = min(2 * pg.resolution - 1, FIX_MAX_RESOLUTION)
             try:
                 remesh_object(obj, reason="fix")
             except Exception as exc:  # MeshingError or anything else: never a traceback

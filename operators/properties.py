@@ -29,7 +29,8 @@ from bpy.props import (
     StringProperty,
 )
 
-from ..polyprims.polynomial import MAX_ORDER, Polynomial, pov_terms, term_count
+from ..polyprims.limits import MAX_ORDER, RESOLUTION_MAX, RESOLUTION_MIN
+from ..polyprims.polynomial import Polynomial, pov_terms, term_count
 from .bounds import place_empty
 
 KIND_ITEMS = [
@@ -37,7 +38,7 @@ KIND_ITEMS = [
     ("QUADRIC", "Quadric", "quadric: a surface of order 2", "MESH_UVSPHERE", 1),
     ("CUBIC", "Cubic", "cubic: a surface of order 3 (20 coefficients)", "MESH_ICOSPHERE", 2),
     ("QUARTIC", "Quartic", "quartic: a surface of order 4 (35 coefficients)", "MESH_TORUS", 3),
-    ("POLY", "Poly", "poly: a surface of any order from 2 to 35", "MESH_MONKEY", 4),
+    ("POLY", "Poly", f"poly: a surface of any order from 2 to {MAX_ORDER}", "MESH_MONKEY", 4),
     ("CSG", "Boolean", "a boolean (CSG) result of other polyprim objects", "MOD_BOOLEAN", 5),
 ]
 KIND_NUMBER = {item[0]: item[4] for item in KIND_ITEMS}  # the raw value of each kind (for self["kind"] = ...)
@@ -68,6 +69,10 @@ ACCURACY_ITEMS = [
     ("EXACT", "Exact", "Fine grid, Sturm root isolation, refinement where needed"),
     ("CUSTOM", "Custom", "Settings chosen by hand"),
 ]
+ACCURACY_NUMBER = {item[0]: n for n, item in enumerate(ACCURACY_ITEMS)}  # raw values, as KIND_NUMBER
+
+#: Resolutions above this need the slider's field typed in (the hard limits are the core's, polyprims.limits).
+RESOLUTION_SOFT_MAX = 512
 
 
 def plane_fixed_point(values):
@@ -155,7 +160,7 @@ def _accuracy_update(self, context):
 
 def _setting_update(self, context):
     if not self.get("_applying_accuracy", False) and self.accuracy != "CUSTOM":
-        self["accuracy"] = 3  # CUSTOM, written raw so _accuracy_update does not run
+        self["accuracy"] = ACCURACY_NUMBER["CUSTOM"]  # written raw so _accuracy_update does not run
     _tag(self)
 
 
@@ -202,7 +207,7 @@ class PolyprimSettings(bpy.types.PropertyGroup):
         max=MAX_ORDER,
         default=4,
         update=_order_update,
-        description="Order of the polynomial (Poly: 2..35)",
+        description=f"Order of the polynomial (Poly: 2..{MAX_ORDER})",
     )
     bounds_min: FloatVectorProperty(
         name="Bounds Min",
@@ -222,9 +227,9 @@ class PolyprimSettings(bpy.types.PropertyGroup):
     )
     resolution: IntProperty(
         name="Resolution",
-        min=4,
-        max=2048,
-        soft_max=512,
+        min=RESOLUTION_MIN,
+        max=RESOLUTION_MAX,
+        soft_max=RESOLUTION_SOFT_MAX,
         default=96,
         update=_setting_update,
         description="Grid nodes along the longest side of the bounds",
