@@ -1,276 +1,34 @@
 """File ▸ Import ▸ POV-Ray polynomials (.pov, .inc), also by drag and drop (a ``FileHandler``).
 
-The core parses the file (``polyprims.pov.load``); this module turns its shapes into polyprim objects:
-every ``poly``-family primitive (``poly``, ``cubic``, ``quartic``, ``quadric``, ``plane``,
-``polynomial``, and the spheres, tori and boxes the core reads as such) becomes a leaf object, and
-every CSG tree a live boolean result whose operands are kept, hidden and editable. POV axes become
-Blender axes through :mod:`operators.axes` (transforms, bounds). Objects are named after their
-``#declare`` name where the file gives one. Pigment colours become simple materials. Warnings go
-to the report area. A parse error imports nothing and reports ``file:line:col``.
-
-Bounds. A Blender polyprim always has a finite box. It comes from, in this order: a ``box``
-``intersection``-ed with the primitive (how the exporter writes the box), its ``clipped_by`` and
-``bounded_by`` shapes (taken to the primitive's own axes), its known local box (spheres, tori,
-padded by 2 %), or the finite bounds of the enclosing CSG; failing all, a default cube with a warning.
-A ``clipped_by`` that is not a box is replaced by its bounding box (with a warning): Blender meshes
-are closed, cut by the box.
+An import has two stages. The core reads the file and plans what to create
+(:func:`polyprims.importplan.plan_file`: parsing, bounds, names, exact coefficients, all in POV axes, no
+Blender data); :func:`build` then creates one polyprim object per planned item, in one place, and
+removes everything it made if any step fails, so a failed import leaves nothing behind. Every
+``poly``-family primitive (``poly``, ``cubic``, ``quartic``, ``quadric``, ``plane``, ``polynomial``,
+and the spheres, tori and boxes the core reads as such) becomes a leaf object, and every CSG tree a
+live boolean result whose operands are kept, hidden and editable. POV axes become Blender axes
+through :mod:`operators.axes` (transforms, bounds). Pigment colours become simple materials. Warnings
+go to the report area. A parse error imports nothing and reports ``file:line:col``.
 """
 
 import os
 
 import bpy
-import numpy as np
 from bpy.props import CollectionProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
-from ..polyprims import pov as pov_io
 from ..polyprims.errors import PolyprimsError
+from ..polyprims.importplan import LeafItem, plan_file
 from ..polyprims.limits import RESOLUTION_MAX, RESOLUTION_MIN
-from ..polyprims.shapes import CSG, Poly
 from . import axes
 from .add_menu import new_polyprim_object
 from .boolean import make_result
-from .object_shapes import OPS, MeshingError, transform_bounds
+from .object_shapes import OPS, MeshingError
 from .properties import RESOLUTION_SOFT_MAX
 from .remesh import remesh_object
 from .session import SESSION
 
-POV_INCLUDE_DIRS = ("/usr/share/povray-3.7/include", "/usr/share/povray/include", "/usr/local/share/povray/include")
-DEFAULT_HALF_SIZE = 2.0
-KINDS = {
-    "poly": "POLY",
-    "cubic": "CUBIC",
-    "quartic": "QUARTIC",
-    "quadric": "QUADRIC",
-    "plane": "PLANE",
-    "polynomial": "POLY",
-}
 CSG_OPS = {op: name for name, op in OPS.items()}  # core operation -> Blender enum
-
-
-# ---------------------------------------------------------------------------------------------- boxes
-def planes_box(shape):
-    """``(lo, hi)`` when ``shape`` is an intersection of axis-aligned planes bounding a box, else None.
-
-    ``shape`` is in the frame the box should be read in (its leaves' transforms are applied here).
-    """
-    if not (isinstance(shape, CSG) and shape.op == "intersection" and not shape.inverse and shape.children):
-        return None
-    lo, hi = np.full(3, -np.inf), np.full(3, np.inf)
-    for c in shape.children:
-        if not isinstance(c, Poly) or c.inverse or c.clipped_by or c.polynomial.degree != 1:
-            return None
-        w = c.world_polynomial().padded(1).coeffs
-        n = np.array([w[1, 0, 0], w[0, 1, 0], w[0, 0, 1]])
-        axis = int(np.argmax(np.abs(n)))
-        if np.sum(np.abs(n)) - abs(n[axis]) > 1e-12 * abs(n[axis]):
-            return None
-        bound = -w[0, 0, 0] / n[axis]
-        if n[axis] > 0:
-            hi[axis] = min(hi[axis], bound)
-        else:
-            lo[axis] = max(lo[axis], bound)
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
-        return None
-    return lo, hi
-
-
-def _intersect(a, b):
-    if a is None:
-        return b
-    if b is None:
-        return a
-    return np.maximum(a[0], b[0]), np.minimum(a[1], b[1])
-
-
-def _local(shape, inv):
-    return shape.transformed(inv)
-
-
-def leaf_box(leaf, *, extra=(), warnings, label):
-    """Bounds of a leaf in its own POV object axes, or None (see the module docstring for the order)."""
-    inv = np.linalg.inv(leaf.transform)
-    box = None
-    for c in list(extra) + list(leaf.clipped_by) + ([leaf.bounded_by] if leaf.bounded_by is not None else []):
-        local = _local(c, inv)
-        b = planes_box(local)
-        if b is None:
-            fb = local.finite_bounds()
-            if fb is not None:
-                b = (np.asarray(fb[0], float), np.asarray(fb[1], float))
-                if c in leaf.clipped_by:
-                    warnings.append(f"{label}: clipped_by is not a box; its bounding box becomes the bounds")
-        box = _intersect(box, b)
-    if box is None and leaf.local_bounds is not None and not leaf.inverse:
-        lo, hi = (np.asarray(v, float) for v in leaf.local_bounds)
-        pad = 0.02 * (hi - lo)
-        box = lo - pad, hi + pad
-    return box
-
-
-def world_to_local_box(box, transform):
-    """Axis-aligned box, in a leaf's object axes, around a world box."""
-    if box is None:
-        return None
-    return transform_bounds((tuple(box[0]), tuple(box[1])), np.linalg.inv(transform))
-
-
-# ---------------------------------------------------------------------------------------------- plan
-class Plan:
-    """What an import will create, computed before any Blender data is touched."""
-
-    def __init__(self, scene, *, filename, local_names=()):
-        self.warnings = list(scene.warnings)
-        self.items = []  # ("leaf", spec) or ("csg", spec), children before parents
-        self.top = []
-        self.filename = filename
-        self.local_names = set(local_names)
-        self._declared = self._signatures(scene.declared)
-        for shape in scene.objects:
-            self.top.append(self.add(shape, outer_box=None, path=[]))
-
-    @staticmethod
-    def _signatures(declared):
-        exact, loose = {}, {}
-        for name, shape in declared.items():
-            try:
-                exact.setdefault(pov_io.dumps(shape), name)
-            except PolyprimsError:
-                pass
-            loose.setdefault(Plan._loose(shape), name)
-        return exact, loose
-
-    @staticmethod
-    def _loose(shape):
-        leaves = [shape] if isinstance(shape, Poly) else shape.leaves()
-        return tuple((leaf.kind, leaf.polynomial.key(), leaf.inverse) for leaf in leaves)
-
-    def name_of(self, shape, fallback):
-        """The object name for ``shape``: its own, a matching ``#declare`` name, or ``fallback``."""
-        if shape.name:
-            return shape.name
-        exact, loose = self._declared
-        try:
-            text = pov_io.dumps(shape)
-        except PolyprimsError:
-            text = None
-        if text in exact:
-            return exact[text]
-        # The same primitive moved or scaled: named after a declaration of this file, or of an include
-        # when it is no generic primitive (so a sphere is not called after shapes.inc's Ellipsoid).
-        name = loose.get(self._loose(shape))
-        generic = getattr(shape, "source", None) is not None
-        if name is not None and (name in self.local_names or not generic):
-            return name
-        return fallback
-
-    def add(self, shape, *, outer_box, path):
-        """Plan ``shape`` (world axes); returns the index of its item."""
-        label = "/".join(path + [shape.name or type(shape).__name__.lower()])
-        fb = shape.finite_bounds()
-        own = None if fb is None else (np.asarray(fb[0], float), np.asarray(fb[1], float))
-        outer = _intersect(outer_box, own) if own is not None else outer_box
-        if isinstance(shape, Poly):
-            return self.add_leaf(shape, extra=(), outer_box=outer, label=label)
-        leafy = self.boxed_leaf(shape)
-        if leafy is not None:
-            leaf, box_shape_ = leafy
-            return self.add_leaf(leaf, extra=(box_shape_,), outer_box=outer, label=label, naming=shape)
-        if shape.clipped_by:
-            self.warnings.append(f"{label}: clipped_by on a CSG is ignored (its operands keep their bounds)")
-        if shape.inverse:
-            self.warnings.append(f"{label}: inverse on a CSG is not supported; imported without it")
-        children = [self.add(c, outer_box=outer, path=path + [shape.op]) for c in shape.children]
-        name = self.name_of(shape, shape.op.title())
-        self.items.append(
-            ("csg", {"op": CSG_OPS[shape.op], "children": children, "name": name, "pigment": shape.pigment})
-        )
-        return len(self.items) - 1
-
-    @staticmethod
-    def boxed_leaf(shape):
-        """``(leaf, box)`` when ``shape`` is ``intersection { primitive, box or planes }`` (one primitive and
-        planes closing a box in the primitive's axes; a bare box counts with its first plane as primitive),
-        else None. Such a solid is exactly one polyprim leaf with bounds.
-        """
-        if shape.op != "intersection" or shape.inverse or not shape.children:
-            return None
-
-        def is_box(c):
-            return (
-                isinstance(c, CSG)
-                and c.op == "intersection"
-                and not c.inverse
-                and not c.clipped_by
-                and c.children
-                and all(
-                    isinstance(p, Poly) and p.polynomial.degree == 1 and not p.inverse and not p.clipped_by
-                    for p in c.children
-                )
-            )
-
-        bare = [c for c in shape.children if isinstance(c, Poly)]
-        boxes = [c for c in shape.children if is_box(c)]
-        if len(bare) + len(boxes) != len(shape.children):
-            return None
-        candidates = sorted(bare, key=lambda c: c.polynomial.degree == 1)  # a non-plane primitive first
-        if not bare and len(boxes) == 1:
-            candidates = [boxes[0].children[0]]  # a bare box: its first plane, cut by the box itself
-        for leaf in candidates:
-            planes = [p for b in boxes for p in b.children] + [p for p in bare if p is not leaf]
-            if not planes or any(p.polynomial.degree != 1 or p.inverse or p.clipped_by for p in planes):
-                continue
-            box = CSG("intersection", [p.copy() for p in planes])
-            if planes_box(box.transformed(np.linalg.inv(leaf.transform))) is None:
-                continue
-            leaf = leaf.copy()
-            leaf.clipped_by = leaf.clipped_by + shape.clipped_by
-            leaf.pigment = leaf.pigment or shape.pigment
-            if not bare:
-                leaf.source = "box"
-            return leaf, box
-        return None
-
-    def add_leaf(self, leaf, *, extra, outer_box, label, naming=None):
-        """Plan one leaf object (bounds, kind, exact coefficients, Blender matrix); returns its index."""
-        box = leaf_box(leaf, extra=extra, warnings=self.warnings, label=label)
-        if box is None and outer_box is not None:
-            box = world_to_local_box(outer_box, leaf.transform)
-        if box is None:
-            h = DEFAULT_HALF_SIZE
-            box = (np.full(3, -h), np.full(3, h))
-            self.warnings.append(
-                f"{label}: no finite bounds in the file; meshed in a cube of half size {h:g} "
-                f"(edit Bounds in the object's POV Polynomial panel)"
-            )
-        kind = KINDS[leaf.kind]
-        if kind == "PLANE":
-            normal, d = leaf.polynomial.to_plane()
-            coefficients, order = [*normal, -d], 1
-        elif kind == "QUADRIC":
-            coefficients, order = leaf.polynomial.padded(2).to_pov_vector(), 2
-        else:
-            coefficients, order = leaf.polynomial.to_pov_vector(), leaf.polynomial.order
-            if kind == "POLY" and order < 2:
-                coefficients, order = leaf.polynomial.padded(2).to_pov_vector(), 2
-        name = self.name_of(naming or leaf, (leaf.source or leaf.kind).title())
-        self.items.append(
-            (
-                "leaf",
-                {
-                    "kind": kind,
-                    "order": order,
-                    "coefficients": coefficients,
-                    "name": name,
-                    "bounds": (tuple(float(v) for v in box[0]), tuple(float(v) for v in box[1])),
-                    "matrix": axes.pov_to_blender_matrix(leaf.transform),
-                    "inverse": leaf.inverse,
-                    "sturm": leaf.sturm,
-                    "pigment": leaf.pigment,
-                },
-            )
-        )
-        return len(self.items) - 1
 
 
 # ---------------------------------------------------------------------------------------------- create
@@ -293,7 +51,11 @@ def material_for(pigment, cache):
 
 
 def build(context, plan, *, resolution, collection=None):
-    """Create the planned objects (hidden operands, visible top level) and mesh them; returns the top objects."""
+    """Create the planned objects (hidden operands, visible top level) and mesh them; return the top objects.
+
+    The second stage of an import: the only place that creates Blender data for it. When anything
+    fails, every object (and mesh) made so far is removed again and the exception propagates.
+    """
     collection = collection or context.collection
     created = []
     materials = {}
@@ -317,41 +79,36 @@ def _create(context, plan, objects, created, materials, collection, resolution):
     """Create the objects of ``plan`` in order (operands before results), appending them to ``created``."""
     import mathutils
 
-    for index, (what, spec) in enumerate(plan.items):
-        if what == "leaf":
+    for index, item in enumerate(plan.items):
+        if isinstance(item, LeafItem):
             obj = new_polyprim_object(
                 context,
-                spec["name"],
-                kind=spec["kind"],
-                coefficients=spec["coefficients"],
-                order=spec["order"],
-                bounds_pov=spec["bounds"],
+                item.name,
+                kind=item.kind.upper(),
+                coefficients=item.coefficients,
+                order=item.order,
+                bounds_pov=item.bounds,
                 link=False,
-                settings={"resolution": resolution, "inverse": spec["inverse"], "sturm": spec["sturm"]},
+                settings={"resolution": resolution, "inverse": item.inverse, "sturm": item.sturm},
             )
             collection.objects.link(obj)
-            obj.matrix_world = mathutils.Matrix(spec["matrix"].tolist())
+            obj.matrix_world = mathutils.Matrix(axes.pov_to_blender_matrix(item.transform).tolist())
             created.append(obj)
         else:
-            operands = [objects[c] for c in spec["children"]]
+            operands = [objects[c] for c in item.children]
             context.view_layer.update()
-            obj = make_result(context, spec["op"], operands, name=spec["name"], link_to=collection)
+            obj = make_result(context, CSG_OPS[item.op], operands, name=item.name, link_to=collection)
             obj.polyprim.resolution = resolution
             created.append(obj)
-        if spec["pigment"] is not None:
-            obj.data.materials.append(material_for(spec["pigment"], materials))
+        if item.pigment is not None:
+            obj.data.materials.append(material_for(item.pigment, materials))
         objects[index] = obj
     context.view_layer.update()
 
 
 def import_pov(context, filepath, *, resolution=64, include_path=()):
-    """Import a POV file; returns ``(top_objects, warnings)``. Raises PolyprimsError/OSError, creating nothing."""
-    dirs = [os.path.dirname(os.path.abspath(filepath)), *include_path]
-    dirs += [d for d in POV_INCLUDE_DIRS if os.path.isdir(d)]
-    scene = pov_io.load(filepath, include_path=dirs)
-    here = os.path.abspath(filepath)
-    local_names = [name for name, path in scene.declared_in.items() if os.path.abspath(path) == here]
-    plan = Plan(scene, filename=filepath, local_names=local_names)
+    """Import a POV file; return ``(top_objects, warnings)``. Raises PolyprimsError/OSError, creating nothing."""
+    plan = plan_file(filepath, include_path=include_path)
     return build(context, plan, resolution=resolution), plan.warnings
 
 
