@@ -20,6 +20,8 @@ DEFAULT_INCLUDE_DIRS = (
     "/usr/share/povray-3.7/include",
     "/usr/share/povray-3.8/include",
     "/usr/local/share/povray-3.7/include",
+    "/usr/share/povray/include",
+    "/usr/local/share/povray/include",
 )
 
 _OPENERS = {"if", "ifdef", "ifndef", "while", "for", "switch", "macro"}
