@@ -1,15 +1,17 @@
 """File ▸ Export ▸ POV-Ray polynomials: the selected polyprim objects as POV SDL that re-imports identically.
 
-Every exported object is ``#declare``'d under its (SDL-safe) name, dependencies first, and each
-selected top-level object is then placed with ``object { Name }``:
+The export builds a core :class:`~polyprims.Scene` (:func:`export_scene`) and the core's writer
+(``polyprims.dumps``) writes it. Every exported object is declared under its (SDL-safe) name,
+dependencies first, and each selected top-level object is then placed by name (``object { Name }``):
 
-- a leaf is ``intersection { <its primitive> matrix <...> <its bounds box> }``, the solid Blender
-  shows (``{f < 0}`` cut by the box), with its transform converted to POV axes by
+- a leaf is ``intersection { <its primitive> matrix <...> box { <its bounds> matrix <...> } }``, the
+  solid Blender shows (``{f < 0}`` cut by the box), with its transform converted to POV axes by
   :mod:`operators.axes`, ``inverse``, ``sturm`` and the material colour as pigment;
-- a boolean result is ``union``/``intersection``/``difference``/``merge`` of ``object { Operand }``.
+- a boolean result is ``union``/``intersection``/``difference``/``merge`` of its operands' declared
+  shapes, which the writer refers to as ``object { Operand }``.
 
-Coefficients and matrices are written by the core's writer with round-trip ``repr`` floats, so
-importing the file back gives the same coefficients bit for bit, the same names and the same trees.
+Coefficients and matrices are written with round-trip ``repr`` floats, so importing the file back gives
+the same coefficients bit for bit, the same names and the same trees.
 """
 
 import re
@@ -19,18 +21,17 @@ import numpy as np
 from bpy.props import BoolProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
-from ..polyprims import pov as pov_io
-from ..polyprims import transforms
 from ..polyprims.errors import PolyprimsError
-from ..polyprims.limits import MAX_NESTING
-from ..polyprims.pov.writer import sdl_vector as _vec
+from ..polyprims.pov import Scene, dumps
+from ..polyprims.shapes import CSG
 from . import axes
-from .object_shapes import OPS, MeshingError, leaf_shape, local_bounds_pov, operand_objects
+from .object_shapes import OPS, MeshingError, box_shape, check_nesting, leaf_shape, local_bounds_pov, operand_objects
 
 
 def sdl_name(name, taken):
-    """An SDL identifier for ``name``: word characters only, not starting with a digit, not all lowercase
-    (POV-Ray's keywords are lowercase), unique among ``taken`` (which it is added to).
+    """Return an SDL identifier for ``name``, unique among ``taken`` (which it is added to).
+
+    Word characters only, not starting with a digit and not all lowercase (POV-Ray's keywords are).
     """
     base = re.sub(r"\W", "_", name, flags=re.ASCII) or "Object"
     if base[0].isdigit() or base == base.lower():
@@ -44,7 +45,7 @@ def sdl_name(name, taken):
 
 
 def pigment_of(obj):
-    """``(r, g, b, filter, transmit)`` of the object's first material, or None."""
+    """Return ``(r, g, b, filter, transmit)`` of the object's first material, or None."""
     mat = obj.active_material
     if mat is None:
         return None
@@ -52,72 +53,50 @@ def pigment_of(obj):
     return (float(r), float(g), float(b), 0.0, float(1.0 - a))
 
 
-def _body(shape):
-    """SDL of one shape from the core writer, without its file header."""
-    lines = pov_io.dumps(shape).splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith("#version")) + 1
-    return "\n".join(line for line in lines[start:] if line.strip())
-
-
-def leaf_text(obj):
-    """SDL of a leaf in POV world axes: ``intersection { primitive box }`` sharing one ``matrix``."""
+def leaf_solid(obj):
+    """Return the solid a leaf shows, in POV world axes: ``intersection { primitive, box }`` sharing one placement."""
     poly = leaf_shape(obj)
     poly.name = None
     matrix = axes.blender_to_pov_matrix(np.array(obj.matrix_world, dtype=np.float64))
-    lo, hi = local_bounds_pov(obj)
-    body = ["intersection {", "  " + _body(poly.transformed(matrix)).replace("\n", "\n  ")]
-    box = f"  box {{ {_vec(lo)}, {_vec(hi)}"
-    if not np.array_equal(matrix, np.eye(4)):
-        box += " matrix " + _vec(transforms.to_pov_matrix(matrix))
-    body.append(box + " }")
-    pigment = pigment_of(obj)
-    if pigment is not None:
-        body.append(f"  pigment {{ color rgbft {_vec(pigment)} }}")
-    body.append("}")
-    return "\n".join(body)
+    box = box_shape(local_bounds_pov(obj))
+    return CSG("intersection", [poly.transformed(matrix), box.transformed(matrix)], pigment=pigment_of(obj))
 
 
-def export_text(objects):
-    """POV SDL for ``objects`` (polyprim objects; boolean operands are declared automatically)."""
-    names, taken, order = {}, set(), []
+def export_scene(objects):
+    """Return the core :class:`~polyprims.Scene` of ``objects`` (polyprim objects; operands are declared too).
+
+    Every object is declared under its SDL name, operands before the results that use them; a boolean
+    result is the CSG of its operands' declared shapes (the same objects, so the writer refers to them by
+    name), and the top-level objects are the selected ones that are no operand of another.
+    """
+    shapes, taken = {}, set()
+    declared = {}
 
     def visit(obj, depth=0):
-        if obj in names:
+        if obj in shapes:
             return
-        if depth > MAX_NESTING:
-            raise MeshingError(f"{obj.name}: booleans nested more than {MAX_NESTING} deep (a cycle?)")
+        check_nesting(obj, depth)
         if obj.polyprim.kind == "CSG":
-            for op in operand_objects(obj):
-                visit(op, depth + 1)
-        names[obj] = sdl_name(obj.name, taken)
-        order.append(obj)
-
-    for obj in objects:
-        visit(obj)
-    out = ["// POV-Ray polynomials exported from Blender by polyprims", "#version 3.7;", ""]
-    for obj in order:
-        pg = obj.polyprim
-        if pg.kind == "CSG":
             ops = operand_objects(obj)
             if not ops:
                 raise MeshingError(f"{obj.name}: a boolean result without operands cannot be exported")
-            body = [OPS[pg.operation] + " {"] + [f"  object {{ {names[o]} }}" for o in ops]
-            pigment = pigment_of(obj)
-            if pigment is not None:
-                body.append(f"  pigment {{ color rgbft {_vec(pigment)} }}")
-            body.append("}")
-            text = "\n".join(body)
+            for op in ops:
+                visit(op, depth + 1)
+            shape = CSG(OPS[obj.polyprim.operation], [shapes[o] for o in ops], pigment=pigment_of(obj))
         else:
-            text = leaf_text(obj)
-        out.append(f"#declare {names[obj]} =")
-        out.append(text)
-        out.append("")
-    inside = {o for r in order if r.polyprim.kind == "CSG" for o in operand_objects(r)}
+            shape = leaf_solid(obj)
+        shapes[obj] = shape
+        declared[sdl_name(obj.name, taken)] = shape
+
     for obj in objects:
-        if obj not in inside:
-            out.append(f"object {{ {names[obj]} }}")
-    out.append("")
-    return "\n".join(out)
+        visit(obj)
+    inside = {o for r in shapes if r.polyprim.kind == "CSG" for o in operand_objects(r)}
+    return Scene(objects=[shapes[o] for o in objects if o not in inside], declared=declared)
+
+
+def export_text(objects):
+    """Return POV SDL for ``objects`` (polyprim objects; boolean operands are declared automatically)."""
+    return dumps(export_scene(objects))
 
 
 class EXPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ExportHelper):

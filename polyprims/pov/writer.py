@@ -8,6 +8,7 @@ Trees are first made POV-safe (:func:`polyprims.pov.semantics.povray_safe`), so 
 meaning of ``inverse`` and ``difference`` gives the same solid.
 """
 
+import copy as _copy
 import re
 
 import numpy as np
@@ -17,7 +18,7 @@ from ..errors import PolyprimsError
 from ..polynomial import term_count
 from ..shapes import CSG, Poly, Shape
 from .scene import Scene
-from .semantics import povray_safe
+from .semantics import has_clips, povray_safe
 
 __all__ = ["dumps", "sdl_vector"]
 
@@ -32,7 +33,7 @@ def _f(v):
 
 
 def sdl_vector(values):
-    """``<a, b, ...>`` with round-trip floats; :class:`PolyprimsError` for a NaN or an infinity."""
+    """Return ``<a, b, ...>`` with round-trip floats; :class:`PolyprimsError` for a NaN or an infinity."""
     return "<" + ", ".join(_f(v) for v in values) + ">"
 
 
@@ -59,9 +60,13 @@ def _poly_head(shape):
 
 
 def _box_of(shape):
-    """``(lo, hi)`` if ``shape`` is an untransformed axis-aligned box (six planes, as ``box {}`` gives), else None."""
+    """Return ``(lo, hi, transform)`` if ``shape`` is an axis-aligned box placed by one matrix, else None.
+
+    That is six planes, as ``box {}`` gives, that share one transform and carry no modifiers.
+    """
     if not (isinstance(shape, CSG) and shape.op == "intersection" and len(shape.children) == 6):
         return None
+    transform = shape.children[0].transform
     lo, hi = np.full(3, np.nan), np.full(3, np.nan)
     for c in shape.children:
         if not (
@@ -70,7 +75,7 @@ def _box_of(shape):
             and not c.inverse
             and not c.clipped_by
             and c.bounded_by is None
-            and np.array_equal(c.transform, np.eye(4))
+            and np.array_equal(c.transform, transform)
         ):
             return None
         normal, d = c.polynomial.to_plane()
@@ -83,31 +88,68 @@ def _box_of(shape):
             lo[axis] = -d
     if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(hi <= lo):
         return None
-    return lo, hi
+    return lo, hi, transform
+
+
+class _Reference(Shape):
+    """``object { Name }``: a shape declared earlier in the scene, written again by its name."""
+
+
+def _reference(shape, declared):
+    """Return ``object { Name }`` for a shape declared earlier (``declared``: id -> (name, shape)), else None."""
+    entry = declared.get(id(shape))
+    return _Reference(name=entry[0]) if entry is not None and entry[1] is shape else None
+
+
+def _by_reference(shape, declared):
+    """Return ``shape`` with its CSG operands that are earlier declarations (by identity) as references.
+
+    An operand with ``clipped_by`` anywhere in it is written in full: POV-Ray's ``inverse`` and
+    ``difference`` treat clipped shapes differently, and :func:`polyprims.pov.semantics.povray_safe`
+    must see the clipping to bridge that.
+    """
+    if not isinstance(shape, CSG):
+        return shape
+    children = [
+        (None if has_clips(c) else _reference(c, declared)) or _by_reference(c, declared) for c in shape.children
+    ]
+    if all(a is b for a, b in zip(children, shape.children, strict=True)):
+        return shape
+    new = _copy.copy(shape)
+    new.children = children
+    return new
+
+
+def _head(shape, pad, box):
+    """Return the opening lines of ``shape``: its keyword and what belongs to it before the modifiers."""
+    if isinstance(shape, _Reference):
+        return [pad + f"object {{ {shape.name}"]
+    if box is not None:
+        lines = [pad + f"box {{ {sdl_vector(box[0])}, {sdl_vector(box[1])}"]
+        transform = box[2]
+    elif isinstance(shape, Poly):
+        if shape.kind in ("poly", "cubic", "quartic") and len(shape.pov_values()) != term_count(shape.order):
+            raise PolyprimsError("poly coefficient count does not match its order")
+        lines = [pad + _poly_head(shape)]
+        if shape.sturm:
+            lines.append(pad + "  sturm")
+        transform = shape.transform
+    elif isinstance(shape, CSG):
+        lines = [pad + shape.op + " {"]
+        for child in shape.children:
+            lines.extend(_shape(child, len(pad) + 2))
+        transform = shape.transform
+    else:
+        raise PolyprimsError(f"cannot write {type(shape).__name__} to POV-Ray SDL")
+    if not np.array_equal(transform, np.eye(4)):
+        lines.append(pad + "  " + _matrix(transform))
+    return lines
 
 
 def _shape(shape, indent):
     pad = " " * indent
-    lines = []
     box = _box_of(shape)
-    if box is not None:
-        lines.append(pad + f"box {{ {sdl_vector(box[0])}, {sdl_vector(box[1])}")
-    elif isinstance(shape, Poly):
-        if shape.kind in ("poly", "cubic", "quartic") and len(shape.pov_values()) != term_count(shape.order):
-            raise PolyprimsError("poly coefficient count does not match its order")
-        lines.append(pad + _poly_head(shape))
-        if shape.sturm:
-            lines.append(pad + "  sturm")
-        if not np.array_equal(shape.transform, np.eye(4)):
-            lines.append(pad + "  " + _matrix(shape.transform))
-    elif isinstance(shape, CSG):
-        lines.append(pad + shape.op + " {")
-        for child in shape.children:
-            lines.extend(_shape(child, indent + 2))
-        if not np.array_equal(shape.transform, np.eye(4)):
-            lines.append(pad + "  " + _matrix(shape.transform))
-    else:
-        raise PolyprimsError(f"cannot write {type(shape).__name__} to POV-Ray SDL")
+    lines = _head(shape, pad, box)
     if shape.inverse:
         lines.append(pad + "  inverse")
     if shape.clipped_by:
@@ -132,6 +174,8 @@ def _shape(shape, indent):
             ]
     if shape.pigment is not None:
         lines.append(pad + f"  pigment {{ color rgbft {sdl_vector(shape.pigment)} }}")
+    if len(lines) == 1 and isinstance(shape, _Reference):
+        return [lines[0] + " }"]
     lines.append(pad + "}")
     return lines
 
@@ -143,7 +187,9 @@ def dumps(obj):
     ----------
     obj : Shape, list of Shape, or Scene
         For a Scene, every declared object is written as ``#declare NAME = ...`` and then every
-        top-level object.
+        top-level object. Where a top-level object, or an operand of a CSG, is the very object (by
+        identity) of an earlier declaration, it is written as ``object { NAME }``; a parsed scene has
+        no such sharing (``object { NAME }`` reads as a copy), a scene built in code may.
 
     Returns
     -------
@@ -157,14 +203,16 @@ def dumps(obj):
     """
     lines = ["// written by polyprims", "#version 3.7;", ""]
     if isinstance(obj, Scene):
+        declared = {}
         for name, shape in obj.declared.items():
             if not _IDENT.match(name):
                 raise PolyprimsError(f"declared name {name!r} is not an SDL identifier")
-            body = _shape(povray_safe(shape), 0)
+            body = _shape(povray_safe(_by_reference(shape, declared)), 0)
             lines.append(f"#declare {name} =")
             lines.extend(body)
             lines.append("")
-        shapes = obj.objects
+            declared[id(shape)] = (name, shape)
+        shapes = [_reference(shape, declared) or _by_reference(shape, declared) for shape in obj.objects]
     elif isinstance(obj, Shape):
         shapes = [obj]
     else:
