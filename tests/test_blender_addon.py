@@ -1,33 +1,36 @@
 """The add-on in headless Blender: add every kind and preset, edit, live remesh, bounds Empty, save/reload.
 
-Each test runs in a fresh bpy process (see ``blender_fixtures``) and drives the real operators.
+Each test runs its body in a fresh bpy process (see ``blender_fixtures``) and drives the real operators.
 Geometry is checked against the analytic surface: vertices not on the bounds box must satisfy
 ``|f| / |∇f| < grid step`` after mapping Blender axes back to POV axes, and meshes must be closed
 with positive volume (the axis swap must flip the winding).
 """
 
-import pytest
+import numpy as np
+from blender_fixtures import blender_arrays, needs_bpy, ok, run_addon, select, volume
 
-pytest.importorskip("bpy")
+pytestmark = needs_bpy
 
-from blender_fixtures import run_addon  # noqa: E402
 
-CHECKS = """
 def refused(op, **kwargs):
-    # an operator that reports an error: bpy.ops raises RuntimeError("Error: ...") from scripts
+    """Return the error of an operator that reports one: bpy.ops raises RuntimeError("Error: ...") from scripts."""
     try:
         result = op(**kwargs)
     except RuntimeError as exc:
         return str(exc)
     raise AssertionError(f"operator was not refused: {result}")
 
+
 def closed(f):
     e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
     _, counts = np.unique(e, axis=0, return_counts=True)
     return bool(np.all(counts == 2))
 
+
 def surface_error(obj):
-    # max |f| / |grad f| over vertices of faces on the surface (not on the bounds box), in POV axes
+    """Return max |f| / |grad f| over vertices of faces on the surface (not on the bounds box), in POV axes."""
+    from polyprims_addon.operators import axes
+
     v, f, src = blender_arrays(obj)
     on = np.unique(f[src >= 0])
     pts = axes.blender_to_pov_points(v[on])
@@ -36,18 +39,28 @@ def surface_error(obj):
     keep = g > 1e-6 * max(g.max(), 1e-300)
     return float(np.max(np.abs(p(pts[keep])) / g[keep])) if keep.any() else 0.0
 
+
 def step(obj):
     ext = np.subtract(obj.polyprim.bounds_max, obj.polyprim.bounds_min)
     return float(ext.max()) / (obj.polyprim.resolution - 1)
-"""
+
+
+def corner_normals(me):
+    """Return the mesh's corner normals, (corners, 3)."""
+    n = np.zeros(len(me.loops) * 3)
+    me.corner_normals.foreach_get("vector", n)
+    return n.reshape(-1, 3)
 
 
 def test_add_every_kind_and_preset(tmp_path):
-    run_addon(
-        """
+    run_addon(tmp_path, body_add_every_kind_and_preset)
+
+
+def body_add_every_kind_and_preset():
+    import bpy
     from polyprims_addon.polyprims import presets
     from polyprims_addon.polyprims.polynomial import term_count
-    clear_scene()
+
     names = [("KIND", k) for k in ("PLANE", "QUADRIC", "CUBIC", "QUARTIC", "POLY")]
     names += [("PRESET", p) for p in presets.presets()]
     for what, name in names:
@@ -72,24 +85,24 @@ def test_add_every_kind_and_preset(tmp_path):
         assert err < 0.5 * step(obj), (name, err, step(obj))
         assert obj.data.polygons[0].use_smooth and obj.data.has_custom_normals, name
     assert len(bpy.data.objects) == len(names)
-    """,
-        tmp_path,
-        helpers=CHECKS,
-    )
 
 
 def test_sphere_volume_axes_and_normals(tmp_path):
-    run_addon(
-        """
-    clear_scene()
+    run_addon(tmp_path, body_sphere_volume_axes_and_normals)
+
+
+def body_sphere_volume_axes_and_normals():
+    import bpy
+    from polyprims_addon.operators import axes
+    from polyprims_addon.polyprims.polynomial import Polynomial
+
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=64))
     obj = bpy.context.active_object
     v, f, src = blender_arrays(obj)
     assert abs(volume(v, f) - 4 / 3 * np.pi) < 0.02, volume(v, f)
     # An off-centre ellipsoid in POV axes: (x-0.2)^2 + 4 (y-0.3)^2 + (z+0.1)^2 - 0.25; POV y is Blender z.
-    from polyprims_addon.polyprims.polynomial import Polynomial
     x, y, z = (Polynomial.from_terms({e: 1.0}) for e in ((1, 0, 0), (0, 1, 0), (0, 0, 1)))
-    p = (x - 0.2)**2 + (y - 0.3)**2 * 4.0 + (z + 0.1)**2 - 0.25
+    p = (x - 0.2) ** 2 + (y - 0.3) ** 2 * 4.0 + (z + 0.1) ** 2 - 0.25
     p = Polynomial(p.coeffs, 2)
     obj.polyprim.set_polynomial("QUADRIC", p.to_pov_vector())
     bpy.context.view_layer.update()
@@ -100,30 +113,29 @@ def test_sphere_volume_axes_and_normals(tmp_path):
     assert np.allclose(v.max(axis=0) - v.min(axis=0), [1.0, 1.0, 0.5], atol=0.03)
     # custom normals are the core's gradient normals, converted to Blender axes
     me = obj.data
-    n = np.zeros(len(me.loops) * 3); me.corner_normals.foreach_get("vector", n)
-    n = n.reshape(-1, 3)
-    li = np.zeros(len(me.loops), dtype=np.int32); me.loops.foreach_get("vertex_index", li)
+    n = corner_normals(me)
+    li = np.zeros(len(me.loops), dtype=np.int32)
+    me.loops.foreach_get("vertex_index", li)
     pts = axes.blender_to_pov_points(v[li])
-    g = p.gradient(pts); g /= np.linalg.norm(g, axis=1, keepdims=True)
+    g = p.gradient(pts)
+    g /= np.linalg.norm(g, axis=1, keepdims=True)
     assert np.percentile(np.einsum("ij,ij->i", axes.pov_to_blender_points(g), n), 5) > 0.999
-    """,
-        tmp_path,
-        helpers=CHECKS,
-    )
 
 
 def test_cut_faces_are_shaded_flat_and_the_surface_smooth(tmp_path):
-    run_addon(
-        """
-    clear_scene()
+    run_addon(tmp_path, body_cut_faces_are_shaded_flat_and_the_surface_smooth)
+
+
+def body_cut_faces_are_shaded_flat_and_the_surface_smooth():
+    import bpy
+
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=48))
     obj = bpy.context.active_object
-    obj.polyprim.bounds_max = (1.2, 1.2, 0.5)          # Blender z: the POV y of the sphere
+    obj.polyprim.bounds_max = (1.2, 1.2, 0.5)  # Blender z: the POV y of the sphere
     bpy.context.view_layer.update()
     me = obj.data
     v, f, src = blender_arrays(obj)
-    n = np.zeros(len(me.loops) * 3); me.corner_normals.foreach_get("vector", n)
-    n = n.reshape(-1, 3, 3)                                 # (faces, corners, xyz): triangles only
+    n = corner_normals(me).reshape(-1, 3, 3)  # (faces, corners, xyz): triangles only
     cap = src == -1
     assert cap.any() and (~cap).any()
     # every corner of a cut face on the plane z = 0.5, crease corners included, has the plane's normal
@@ -136,32 +148,35 @@ def test_cut_faces_are_shaded_flat_and_the_surface_smooth(tmp_path):
     # corners into one normal unless sharp edges separate them (a sawtooth along the rim otherwise).
     edge_verts = np.zeros(len(me.edges) * 2, np.int32)
     me.attributes[".edge_verts"].data.foreach_get("value", edge_verts)
-    sharp = np.zeros(len(me.edges), bool); me.attributes["sharp_edge"].data.foreach_get("value", sharp)
-    keys = lambda e: np.sort(e, axis=1) @ np.array([len(v), 1])
+    sharp = np.zeros(len(me.edges), bool)
+    me.attributes["sharp_edge"].data.foreach_get("value", sharp)
+
+    def keys(e):
+        return np.sort(e, axis=1) @ np.array([len(v), 1])
+
     halves = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
     half_src = np.concatenate([src, src, src])
     order = np.argsort(keys(halves), kind="stable")
     k = keys(halves)[order]
-    assert np.all(k[0::2] == k[1::2])                        # closed: every edge has two faces
+    assert np.all(k[0::2] == k[1::2])  # closed: every edge has two faces
     rim = k[0::2][half_src[order][0::2] != half_src[order][1::2]]
     marked = keys(edge_verts.reshape(-1, 2))[sharp]
     assert len(rim) > 20 and np.array_equal(np.sort(marked), np.sort(rim))
-    """,
-        tmp_path,
-        helpers=CHECKS,
-    )
 
 
 def test_coefficients_exact_save_reload_duplicate(tmp_path):
-    blend = tmp_path / "scene.blend"
-    run_addon(
-        f"""
+    run_addon(tmp_path, body_coefficients_exact_save_reload_duplicate, blend=tmp_path / "scene.blend")
+
+
+def body_coefficients_exact_save_reload_duplicate(blend):
     import math
-    clear_scene()
+
+    import bpy
+
     ok(bpy.ops.mesh.primitive_polyprim_add(kind="QUARTIC", preset="NONE", resolution=32))
     obj = bpy.context.active_object
     vals = list(obj.polyprim.coefficients)
-    vals[-1] = 0.1 + 1e-17 * 3          # not representable in float32
+    vals[-1] = 0.1 + 1e-17 * 3  # not representable in float32
     vals[-2] = 1 / 3
     vals[-3] = math.pi * 1e-12
     obj.polyprim.coefficients = vals
@@ -170,16 +185,18 @@ def test_coefficients_exact_save_reload_duplicate(tmp_path):
     obj.polyprim.sturm = True
     obj.polyprim.bounds_min = (-1.6, -1.6, -0.5)
     bpy.context.view_layer.update()
-    dup = obj.copy(); dup.data = obj.data.copy(); bpy.context.collection.objects.link(dup)
+    dup = obj.copy()
+    dup.data = obj.data.copy()
+    bpy.context.collection.objects.link(dup)
     assert list(dup.polyprim.coefficients) == vals
     saved_mesh, saved_name = blender_arrays(obj), obj.name
-    bpy.ops.wm.save_as_mainfile(filepath={str(blend)!r})
-    bpy.ops.wm.open_mainfile(filepath={str(blend)!r})
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    bpy.ops.wm.open_mainfile(filepath=blend)
     assert len(bpy.data.objects) == 2
     loaded = blender_arrays(bpy.data.objects[saved_name])
-    assert all(np.array_equal(a, b) for a, b in zip(saved_mesh, loaded))
+    assert all(np.array_equal(a, b) for a, b in zip(saved_mesh, loaded, strict=True))
     bpy.context.view_layer.update()
-    assert bpy.data.objects[saved_name].polyprim.remesh_count == 2   # loading remeshes nothing
+    assert bpy.data.objects[saved_name].polyprim.remesh_count == 2  # loading remeshes nothing
     for o in bpy.data.objects:
         pg = o.polyprim
         assert [a.hex() for a in pg.coefficients] == [a.hex() for a in vals]
@@ -191,16 +208,15 @@ def test_coefficients_exact_save_reload_duplicate(tmp_path):
     a.polyprim.set_term(0, 0, 0, 0.5)
     bpy.context.view_layer.update()
     assert (a.polyprim.remesh_count, b.polyprim.remesh_count) == (before[0] + 1, before[1])
-    """,
-        tmp_path,
-        helpers=CHECKS,
-    )
 
 
 def test_edit_terms_live_toggle_and_only_changed_objects(tmp_path):
-    run_addon(
-        """
-    clear_scene()
+    run_addon(tmp_path, body_edit_terms_live_toggle_and_only_changed_objects)
+
+
+def body_edit_terms_live_toggle_and_only_changed_objects():
+    import bpy
+
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=40))
     sphere = bpy.context.active_object
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=40))
@@ -239,9 +255,7 @@ def test_edit_terms_live_toggle_and_only_changed_objects(tmp_path):
     torus.polyprim.resolution = 30
     bpy.context.view_layer.update()
     assert torus.polyprim.remesh_count == 1
-    for o in bpy.context.selected_objects:
-        o.select_set(False)
-    torus.select_set(True); bpy.context.view_layer.objects.active = torus
+    select(torus)
     ok(bpy.ops.object.polyprim_remesh())
     assert torus.polyprim.remesh_count == 2
     assert sphere.polyprim.remesh_count == 5
@@ -265,18 +279,17 @@ def test_edit_terms_live_toggle_and_only_changed_objects(tmp_path):
     assert len(pg.coefficients) == 84 and pg.polynomial().terms() == torus_terms
     pg.kind = "CUBIC"
     assert pg.order == 3 and pg.polynomial().terms() == {e: c for e, c in torus_terms.items() if sum(e) <= 3}
-    pg.kind = "CSG"   # refused: booleans come from the boolean operator
+    pg.kind = "CSG"  # refused: booleans come from the boolean operator
     assert pg.kind == "CUBIC" and "polyprim_boolean" in pg.last_message
-    """,
-        tmp_path,
-        helpers=CHECKS,
-    )
 
 
 def test_bounds_empty_and_errors(tmp_path):
-    run_addon(
-        """
-    clear_scene()
+    run_addon(tmp_path, body_bounds_empty_and_errors)
+
+
+def body_bounds_empty_and_errors():
+    import bpy
+
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=40))
     obj = bpy.context.active_object
     ok(bpy.ops.object.polyprim_bounds_empty())
@@ -299,9 +312,7 @@ def test_bounds_empty_and_errors(tmp_path):
     n_before = len(obj.data.polygons)
     obj.polyprim.live = False
     obj.polyprim.bounds_min = (0, 0, 2)
-    for o in bpy.context.selected_objects:
-        o.select_set(False)
-    obj.select_set(True); bpy.context.view_layer.objects.active = obj
+    select(obj)
     msg = refused(bpy.ops.object.polyprim_remesh)
     assert "bounds max must exceed bounds min" in msg, msg
     assert len(obj.data.polygons) == n_before
@@ -316,39 +327,39 @@ def test_bounds_empty_and_errors(tmp_path):
     plane.polyprim.coefficients = [0, 0, 0, 1]
     msg = refused(bpy.ops.object.polyprim_remesh)
     assert "degenerate plane normal" in msg, msg
-    """,
-        tmp_path,
-        helpers=CHECKS,
-    )
 
 
 def test_linked_objects_keep_exact_coefficients(tmp_path):
-    lib = tmp_path / "library.blend"
-    run_addon(
-        f"""
-    clear_scene()
+    run_addon(tmp_path, body_linked_objects_keep_exact_coefficients, lib=tmp_path / "library.blend")
+
+
+def body_linked_objects_keep_exact_coefficients(lib):
+    import bpy
+
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="KUMMER", resolution=24))
     obj = bpy.context.active_object
     vals = obj.polyprim.coefficients
-    bpy.ops.wm.save_as_mainfile(filepath={str(lib)!r})
+    bpy.ops.wm.save_as_mainfile(filepath=lib)
     bpy.ops.wm.read_homefile(use_empty=True)
-    with bpy.data.libraries.load({str(lib)!r}, link=True) as (src, dst):
+    with bpy.data.libraries.load(lib, link=True) as (_src, dst):
         dst.objects = ["Kummer Quartic"]
     linked = dst.objects[0]
     bpy.context.scene.collection.objects.link(linked)
-    bpy.context.view_layer.update()          # the live handler must leave linked data alone
+    bpy.context.view_layer.update()  # the live handler must leave linked data alone
     assert linked.library is not None
     assert [v.hex() for v in linked.polyprim.coefficients] == [v.hex() for v in vals]
     assert len(linked.data.polygons) > 0
-    """,
-        tmp_path,
-    )
 
 
 def test_background_job_and_cancel(tmp_path):
-    run_addon(
-        """
-    clear_scene()
+    run_addon(tmp_path, body_background_job_and_cancel)
+
+
+def body_background_job_and_cancel():
+    import bpy
+    from polyprims_addon.operators import jobs
+    from polyprims_addon.operators.session import SESSION
+
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=32))
     obj = bpy.context.active_object
     n0 = len(obj.data.polygons)
@@ -377,39 +388,44 @@ def test_background_job_and_cancel(tmp_path):
     jobs.wait_jobs(timeout=60)
     assert "zero" in SESSION.job_errors.get(obj.name, ""), SESSION.job_errors
     assert "zero" in obj.polyprim.last_message and obj.polyprim.remesh_count == 2
-    """,
-        tmp_path,
-    )
+
+
+class Layout:
+    """Records what a draw() asks for and checks that its property and operator names exist."""
+
+    def __init__(self, log):
+        self.log = log
+
+    def __getattr__(self, name):
+        import bpy
+
+        def call(*args, **kwargs):
+            if name == "prop":
+                data, prop = args[0], args[1]
+                assert prop in data.bl_rna.properties, prop
+            if name == "operator":
+                mod, op = args[0].split(".")
+                assert hasattr(getattr(bpy.ops, mod), op), args[0]
+                getattr(getattr(bpy.ops, mod), op).get_rna_type()
+            if name == "menu":
+                assert hasattr(bpy.types, args[0]), args[0]
+            self.log.append((name, args[1:] if name == "prop" else args))
+            return Layout(self.log)
+
+        return call
 
 
 def test_panel_and_menus_draw_and_register_cycle(tmp_path):
-    run_addon(
-        """
-    from polyprims_addon.operators import panel, add_menu
+    run_addon(tmp_path, body_panel_and_menus_draw_and_register_cycle)
 
-    class Layout:
-        # records what a draw() asks for and checks property and operator names exist
-        def __init__(self, log):
-            self.log = log
-        def __getattr__(self, name):
-            def call(*args, **kwargs):
-                if name == "prop":
-                    data, prop = args[0], args[1]
-                    assert prop in data.bl_rna.properties, prop
-                if name == "operator":
-                    mod, op = args[0].split(".")
-                    assert hasattr(getattr(bpy.ops, mod), op), args[0]
-                    getattr(getattr(bpy.ops, mod), op).get_rna_type()
-                if name == "menu":
-                    assert hasattr(bpy.types, args[0]), args[0]
-                self.log.append((name, args[1:] if name == "prop" else args))
-                return Layout(self.log)
-            return call
 
-    class Ctx:
-        pass
+def body_panel_and_menus_draw_and_register_cycle():
+    from types import SimpleNamespace
 
-    clear_scene()
+    import bpy
+    import polyprims_addon as addon
+    from polyprims_addon.operators import add_menu, live, panel
+
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="HEART", resolution=24))
     heart = bpy.context.active_object
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=24, location=(3, 0, 0)))
@@ -417,24 +433,23 @@ def test_panel_and_menus_draw_and_register_cycle(tmp_path):
     heart.select_set(True)
     ok(bpy.ops.object.polyprim_boolean(operation="UNION"))
     result = bpy.context.active_object
-    heart.polyprim.stat_detached = 3   # shows the warning and the one-click fix
+    heart.polyprim.stat_detached = 3  # shows the warning and the one-click fix
     for obj in (heart, ball, result):
         log = []
-        ctx = Ctx(); ctx.object = obj
+        ctx = SimpleNamespace(object=obj)
         methods = {k: v for k, v in vars(panel.OBJECT_PT_polyprim).items() if k.startswith("draw")}
-        p = type("PanelStandIn", (), methods)(); p.layout = Layout(log)
+        p = type("PanelStandIn", (), methods)()
+        p.layout = Layout(log)
         assert panel.OBJECT_PT_polyprim.poll(ctx)
         p.draw(ctx)
         ops = [a[0] for n, a in log if n == "operator"]
-        labels = " ".join(str(kw) for n, kw in log if n == "label")
         if obj is heart:
             assert "object.polyprim_fix_hidden" in ops and "object.polyprim_term_remove" in ops, ops
         if obj is result:
             assert "object.polyprim_boolean_apply" in ops
     for menu in (add_menu.VIEW3D_MT_polyprim_add, add_menu.VIEW3D_MT_polyprim_presets):
         log = []
-        p = Ctx(); p.layout = Layout(log)
-        menu.draw(p, None)
+        menu.draw(SimpleNamespace(layout=Layout(log)), None)
         assert len(log) >= 5
     # the fix operator itself
     bpy.context.view_layer.objects.active = heart
@@ -443,7 +458,7 @@ def test_panel_and_menus_draw_and_register_cycle(tmp_path):
     ok(bpy.ops.object.polyprim_fix_hidden())
     pg = heart.polyprim
     assert pg.refine == "AUTO" and pg.remesh_count > before and pg.stat_detached >= 0
-    assert pg.stat_detached == 0 or pg.resolution > 24   # it refines, then grows the grid while crossings remain
+    assert pg.stat_detached == 0 or pg.resolution > 24  # it refines, then grows the grid while crossings remain
     # unregister and register again
     addon.unregister()
     assert not hasattr(bpy.types.Object, "polyprim") and not hasattr(bpy.types, "OBJECT_PT_polyprim")
@@ -451,43 +466,53 @@ def test_panel_and_menus_draw_and_register_cycle(tmp_path):
     addon.register()
     assert hasattr(bpy.types, "IO_FH_polyprims_pov")
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=24))
-    """,
-        tmp_path,
-    )
+
+
+class WindowManager:
+    """Stands in for Blender's window manager in the modal loop (Blender's own needs a window)."""
+
+    def __init__(self):
+        self.progress, self.ended = [], False
+
+    def progress_update(self, value):
+        self.progress.append(value)
+
+    def event_timer_remove(self, timer):
+        pass
+
+    def progress_end(self):
+        self.ended = True
 
 
 def test_modal_remesh_progress_cancel_and_errors(tmp_path):
-    run_addon(
-        """
+    run_addon(tmp_path, body_modal_remesh_progress_cancel_and_errors)
+
+
+def body_modal_remesh_progress_cancel_and_errors():
     from types import SimpleNamespace
+
+    import bpy
+    from polyprims_addon.operators import jobs, object_shapes, remesh
+    from polyprims_addon.operators.session import SESSION
+
     Op = remesh.OBJECT_OT_polyprim_remesh
-    clear_scene()
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=32))
     obj = bpy.context.active_object
     obj.polyprim.live = False
-    obj.polyprim.resolution = 256            # above the background threshold
+    obj.polyprim.resolution = 256  # above the background threshold
     assert object_shapes.estimated_cells(obj) > jobs.HEAVY_CELLS
     # Headless there is no window, so no modal handler can exist: invoking meshes synchronously.
     ok(bpy.ops.object.polyprim_remesh("INVOKE_DEFAULT"))
     assert obj.polyprim.remesh_count == 2 and not SESSION.jobs
 
-    # The modal loop, driven by hand with a stand-in for the window manager (Blender's own needs a window).
-    class WindowManager:
-        def __init__(self):
-            self.progress, self.ended = [], False
-        def progress_update(self, value):
-            self.progress.append(value)
-        def event_timer_remove(self, timer):
-            pass
-        def progress_end(self):
-            self.ended = True
-
+    # The modal loop, driven by hand with a stand-in for the window manager.
     def modal_run():
         reports = []
         op = SimpleNamespace(_names=(obj.name,), _timer=None, report=lambda kind, msg: reports.append((kind, msg)))
         op._end = lambda context: Op._end(op, context)
-        context = SimpleNamespace(window_manager=WindowManager(),
-                                  workspace=SimpleNamespace(status_text_set=lambda text: None))
+        context = SimpleNamespace(
+            window_manager=WindowManager(), workspace=SimpleNamespace(status_text_set=lambda text: None)
+        )
         return op, context, reports
 
     timer, esc, mouse = (SimpleNamespace(type=t) for t in ("TIMER", "ESC", "MOUSEMOVE"))
@@ -495,7 +520,7 @@ def test_modal_remesh_progress_cancel_and_errors(tmp_path):
     obj.polyprim.resolution = 120
     job = jobs.start_job(obj, "operator")
     assert Op.modal(op, context, mouse) == {"PASS_THROUGH"}
-    assert Op.modal(op, context, timer) == {"RUNNING_MODAL"}   # the timer has not written the result yet
+    assert Op.modal(op, context, timer) == {"RUNNING_MODAL"}  # the timer has not written the result yet
     assert 0 <= context.window_manager.progress[-1] <= 99
     job.done.wait(60)
     jobs.poll_jobs()
@@ -520,6 +545,3 @@ def test_modal_remesh_progress_cancel_and_errors(tmp_path):
     jobs.poll_jobs()
     assert Op.modal(op, context, timer) == {"CANCELLED"}
     assert reports[0][0] == {"ERROR"} and "zero" in reports[0][1], reports
-    """,
-        tmp_path,
-    )

@@ -7,52 +7,56 @@ real ``ed.undo`` / ``ed.redo`` operators. Object references do not survive a mem
 are looked up by name after every step.
 """
 
-import pytest
+from blender_fixtures import blender_arrays, needs_bpy, ok, run_addon, select
 
-pytest.importorskip("bpy")
+pytestmark = needs_bpy
 
-from blender_fixtures import run_addon  # noqa: E402
 
-HELPERS = """
 def push(message):
+    import bpy
+
     ok(bpy.ops.ed.undo_push(message=message))
 
+
 def obj(name):
+    import bpy
+
     return bpy.data.objects[name]
+
 
 def extent(o):
     v, _f, _src = blender_arrays(o)
     return float(v[:, 0].max())
 
+
 def state(name):
-    # exact coefficients, face count and extent of the mesh
+    """Return the exact coefficients, face count and extent of the mesh."""
     return obj(name).polyprim.coefficients, len(obj(name).data.polygons), extent(obj(name))
 
+
 def remeshes_on_update():
+    import bpy
+    from polyprims_addon.operators.session import SESSION
+
     before = SESSION.remeshes
     bpy.context.view_layer.update()
     return SESSION.remeshes - before
 
-def select(*objs):
-    for o in bpy.context.view_layer.objects:
-        o.select_set(False)
-    for o in objs:
-        o.select_set(True)
-    bpy.context.view_layer.objects.active = objs[0]
-"""
-
 
 def test_undo_redo_of_a_coefficient_edit_restores_equation_and_mesh(tmp_path):
-    run_addon(
-        """
-    clear_scene()
+    run_addon(tmp_path, body_undo_redo_of_a_coefficient_edit_restores_equation_and_mesh)
+
+
+def body_undo_redo_of_a_coefficient_edit_restores_equation_and_mesh():
+    import bpy
+
     push("start")
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=32))
     name = bpy.context.active_object.name
     push("add sphere")
     before = state(name)
     assert abs(before[2] - 1) < 0.01, before
-    ok(bpy.ops.object.polyprim_term_set(i=0, j=0, k=0, value="-0.25"))   # radius 1 -> 0.5
+    ok(bpy.ops.object.polyprim_term_set(i=0, j=0, k=0, value="-0.25"))  # radius 1 -> 0.5
     bpy.context.view_layer.update()
     push("edit constant term")
     edited = state(name)
@@ -60,9 +64,9 @@ def test_undo_redo_of_a_coefficient_edit_restores_equation_and_mesh(tmp_path):
 
     ok(bpy.ops.ed.undo())
     undone = state(name)
-    assert undone == before, (undone, before)   # bit-identical coefficients, the same mesh
+    assert undone == before, (undone, before)  # bit-identical coefficients, the same mesh
     assert obj(name).polyprim.remesh_count == 1
-    assert remeshes_on_update() == 0   # the restored mesh matches the restored equation: nothing to redo
+    assert remeshes_on_update() == 0  # the restored mesh matches the restored equation: nothing to redo
 
     ok(bpy.ops.ed.redo())
     assert state(name) == edited
@@ -71,7 +75,7 @@ def test_undo_redo_of_a_coefficient_edit_restores_equation_and_mesh(tmp_path):
     # live editing still works after undo and redo (the depsgraph handler survives the memfile reload)
     ok(bpy.ops.ed.undo())
     select(obj(name))
-    ok(bpy.ops.object.polyprim_term_set(i=0, j=0, k=0, value="-0.0625"))    # radius 0.25
+    ok(bpy.ops.object.polyprim_term_set(i=0, j=0, k=0, value="-0.0625"))  # radius 0.25
     bpy.context.view_layer.update()
     assert abs(extent(obj(name)) - 0.25) < 0.01, extent(obj(name))
     assert obj(name).polyprim.remesh_count == 2
@@ -79,16 +83,15 @@ def test_undo_redo_of_a_coefficient_edit_restores_equation_and_mesh(tmp_path):
     # undoing the add removes the object
     ok(bpy.ops.ed.undo())
     assert name not in bpy.data.objects, list(bpy.data.objects)
-    """,
-        tmp_path,
-        helpers=HELPERS,
-    )
 
 
 def test_undo_redo_of_a_boolean_and_of_an_operand_move(tmp_path):
-    run_addon(
-        """
-    clear_scene()
+    run_addon(tmp_path, body_undo_redo_of_a_boolean_and_of_an_operand_move)
+
+
+def body_undo_redo_of_a_boolean_and_of_an_operand_move():
+    import bpy
+
     push("start")
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=32))
     a = bpy.context.active_object.name
@@ -103,7 +106,7 @@ def test_undo_redo_of_a_boolean_and_of_an_operand_move(tmp_path):
     lens = len(obj(result).data.polygons)
     assert lens > 0
 
-    obj(b).location.x = 0.6   # a deeper lens: the live result updates
+    obj(b).location.x = 0.6  # a deeper lens: the live result updates
     bpy.context.view_layer.update()
     push("move operand")
     deeper = len(obj(result).data.polygons)
@@ -117,15 +120,11 @@ def test_undo_redo_of_a_boolean_and_of_an_operand_move(tmp_path):
     assert len(obj(result).data.polygons) == deeper and remeshes_on_update() == 0
 
     ok(bpy.ops.ed.undo())
-    ok(bpy.ops.ed.undo())   # before the boolean: no result, operands shown again
+    ok(bpy.ops.ed.undo())  # before the boolean: no result, operands shown again
     assert result not in bpy.data.objects
     assert not obj(a).hide_get() and not obj(b).hide_get()
-    ok(bpy.ops.ed.redo())   # the boolean is back, with its operands, and still live
+    ok(bpy.ops.ed.redo())  # the boolean is back, with its operands, and still live
     assert obj(result).polyprim.operands[1].object == obj(b) and obj(a).hide_get()
     obj(b).location.x = 0.9
     bpy.context.view_layer.update()
     assert obj(result).polyprim.remesh_count == 2 and lens < len(obj(result).data.polygons) < deeper
-    """,
-        tmp_path,
-        helpers=HELPERS,
-    )
