@@ -29,11 +29,6 @@ ROOT = Path(__file__).resolve().parent.parent
 POV_CAMERA = ((0.0, 3.4, -7.6), (0.0, 0.1, 0.3), 58.0)
 
 
-def pov_to_blender(v):
-    """POV (x, y, z), left-handed and y up, to Blender (x, z, y), right-handed and z up (design notes §1)."""
-    return (v[0], v[2], v[1])
-
-
 class Stages:
     """Collects (stage, seconds, note) rows and prints them as a table."""
 
@@ -70,6 +65,18 @@ def register_addon():
     return addon
 
 
+def pov_to_blender(point):
+    """Convert a POV point to Blender axes with the add-on's own conversion (``operators/axes.py``).
+
+    POV-Ray is left-handed with y up, Blender right-handed with z up; the add-on maps POV (x, y, z) to
+    Blender (x, z, y) in that one module. Needs :func:`register_addon` first.
+    """
+    from mathutils import Vector
+    from polyprims_addon.operators import axes
+
+    return Vector(axes.pov_to_blender_points(point).tolist())
+
+
 def import_examples(bpy, files, *, resolution):
     """Run the add-on's import operator on each file; returns the objects it created."""
     if not hasattr(bpy.types, "IMPORT_SCENE_OT_polyprims_pov"):
@@ -98,7 +105,7 @@ def setup_scene(bpy, *, width, height, samples):
     cam = bpy.data.objects.new("Camera", cam_data)
     scene.collection.objects.link(cam)
     cam.location = pov_to_blender(location)
-    direction = Vector(pov_to_blender(look_at)) - cam.location
+    direction = pov_to_blender(look_at) - cam.location
     cam.rotation_euler = direction.to_track_quat("-Z", "Y").to_euler()
     scene.camera = cam
 

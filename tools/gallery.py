@@ -56,7 +56,7 @@ NEUTRAL = (0.42, 0.42, 0.42, 1.0)
 
 
 def principled_material(bpy, name, colour, *, roughness=0.35):
-    """A node material with a Principled BSDF of base colour ``colour`` (linear RGB)."""
+    """Make a node material with a Principled BSDF of base colour ``colour`` (linear RGB)."""
     mat = bpy.data.materials.new(name)
     if mat.node_tree is None:  # Blender < 5 makes materials without nodes
         mat.use_nodes = True
@@ -90,7 +90,7 @@ def boolean(bpy, first, second, operation):
 
 
 def add_item(bpy, preset, options, *, resolution, remesh):
-    """The object of one gallery item: a preset, optionally inverted or cut to a ball, or the sphere minus torus."""
+    """Add the object of one gallery item: a preset, optionally inverted or cut to a ball, or the sphere minus torus."""
     if preset is None:
         sphere = add_preset(bpy, "SPHERE", resolution=resolution)
         torus = add_preset(bpy, "TORUS", resolution=resolution)
@@ -108,7 +108,7 @@ def add_item(bpy, preset, options, *, resolution, remesh):
 
 
 def world_points(obj):
-    """The object's vertices in world coordinates, as one flat list (what ``camera_fit_coords`` takes)."""
+    """Return the object's vertices in world coordinates, as one flat list (what ``camera_fit_coords`` takes)."""
     import numpy as np
 
     me = obj.data
@@ -151,7 +151,7 @@ def neutral_world_and_floor(bpy):
 
 
 def markdown(items, presets_module):
-    """The README table: picture, surface and its equation (``Polynomial.equation()``) per row."""
+    """Return the README table: picture, surface and its equation (``Polynomial.equation()``) per row."""
     lines = ["| | Surface | Equation (POV axes, inside where negative) |", "|---|---|---|"]
     for name, preset, _colour, caption, options in items:
         img = f'<img src="docs/gallery/{name}.png" width="240" alt="{caption}">'
@@ -201,7 +201,7 @@ def main(argv=None) -> int:
     )
 
     made = []
-    for name, preset, colour, caption, options in items:
+    for name, preset, colour, _caption, options in items:
         t0 = time.perf_counter()
         obj = add_item(bpy, preset, options, resolution=args.resolution, remesh=remesh)
         obj.data.materials.clear()
