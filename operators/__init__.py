@@ -11,7 +11,10 @@ _MODULES = ("properties", "jobs", "live", "remesh", "add_menu", "panel", "bounds
 
 
 def _modules():
-    """The submodules, in registration order (imported here so that importing the package needs no bpy)."""
+    """Import the submodules and return them in registration order.
+
+    They are imported here, not at the top, so that importing the package needs no bpy.
+    """
     return [importlib.import_module(f"{__name__}.{name}") for name in _MODULES]
 
 

@@ -28,7 +28,7 @@ def preset_items(self, context):
 
 
 def vector_for(kind, polynomial):
-    """The stored POV vector of ``polynomial`` for ``kind`` (order 1 for a plane)."""
+    """Return the stored POV vector of ``polynomial`` for ``kind`` and its order (1 for a plane)."""
     order = FIXED_ORDER.get(kind, polynomial.order)
     return polynomial.padded(order).to_pov_vector(), order
 
@@ -74,7 +74,7 @@ def new_polyprim_object(
 
 
 class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectHelper):
-    """Add a POV-Ray polynomial primitive (plane, quadric, cubic, quartic, poly or a named surface)"""
+    """Add a POV-Ray polynomial primitive (plane, quadric, cubic, quartic, poly or a named surface)."""
 
     bl_idname = "mesh.primitive_polyprim_add"
     bl_label = "Add POV Polynomial"
@@ -88,6 +88,7 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
     )
 
     def draw(self, context):
+        """Draw the redo panel: the preset, or the kind (and order of a Poly), then placement."""
         layout = self.layout
         layout.prop(self, "preset")
         if self.preset == "NONE":
@@ -100,6 +101,7 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
         layout.prop(self, "rotation")
 
     def execute(self, context):
+        """Create the object from the preset or the kind's default polynomial and mesh it."""
         try:
             if self.preset != "NONE":
                 preset = preset_lib.get(self.preset)
@@ -130,24 +132,26 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
 
 
 class VIEW3D_MT_polyprim_presets(bpy.types.Menu):
-    """Named polynomial surfaces"""
+    """Named polynomial surfaces."""
 
     bl_idname = "VIEW3D_MT_polyprim_presets"
     bl_label = "Presets"
 
     def draw(self, context):
+        """List the presets."""
         for preset in preset_lib.presets().values():
             op = self.layout.operator(MESH_OT_primitive_polyprim_add.bl_idname, text=preset.label)
             op.preset = preset.name
 
 
 class VIEW3D_MT_polyprim_add(bpy.types.Menu):
-    """Add a POV-Ray polynomial primitive"""
+    """Add a POV-Ray polynomial primitive."""
 
     bl_idname = "VIEW3D_MT_polyprim_add"
     bl_label = "POV Polynomial"
 
     def draw(self, context):
+        """List the kinds, then the presets submenu."""
         layout = self.layout
         for kind, label, _desc, icon, _n in ADD_KINDS:
             op = layout.operator(MESH_OT_primitive_polyprim_add.bl_idname, text=label, icon=icon)

@@ -21,7 +21,7 @@ LABELS = {"UNION": "Union", "INTERSECT": "Intersection", "DIFFERENCE": "Differen
 
 
 def uses(result, obj, *, _depth=0):
-    """True when ``obj`` is an operand of ``result``, directly or through nested results."""
+    """Tell whether ``obj`` is an operand of ``result``, directly or through nested results."""
     if _depth > MAX_NESTING:
         return False
     for op in operand_objects(result):
@@ -87,7 +87,7 @@ def discard_result(result):
 
 
 class OBJECT_OT_polyprim_boolean(bpy.types.Operator):
-    """Combine the selected polyprim objects into a live boolean result (the active one first)"""
+    """Combine the selected polyprim objects into a live boolean result (the active one first)."""
 
     bl_idname = "object.polyprim_boolean"
     bl_label = "Polyprim Boolean"
@@ -96,6 +96,7 @@ class OBJECT_OT_polyprim_boolean(bpy.types.Operator):
     operation: EnumProperty(name="Operation", items=OPERATION_ITEMS, default="UNION")
 
     def execute(self, context):
+        """Make the result of the selection (refusing cycles), mesh it, or leave everything as it was."""
         selected = [o for o in context.selected_objects if o.polyprim.enabled]
         active = context.active_object
         if active is not None and active.polyprim.enabled:
@@ -126,7 +127,7 @@ class OBJECT_OT_polyprim_boolean(bpy.types.Operator):
 
 
 class OBJECT_OT_polyprim_boolean_apply(bpy.types.Operator):
-    """Make the active polyprim (boolean result or primitive) a plain mesh: no more live updates"""
+    """Make the active polyprim (boolean result or primitive) a plain mesh: no more live updates."""
 
     bl_idname = "object.polyprim_boolean_apply"
     bl_label = "Apply Polyprim"
@@ -134,9 +135,11 @@ class OBJECT_OT_polyprim_boolean_apply(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """Tell whether the active object is a polyprim."""
         return context.object is not None and context.object.polyprim.enabled
 
     def execute(self, context):
+        """Release the operands (kept in place) and turn the polyprim off, unless it is an operand itself."""
         obj = context.object
         for other in bpy.data.objects:
             if other.polyprim.enabled and other.polyprim.kind == "CSG" and other != obj and uses(other, obj):

@@ -50,7 +50,7 @@ def sync_empties():
 
 
 class OBJECT_OT_polyprim_bounds_empty(bpy.types.Operator):
-    """Add a box Empty that sets this polyprim's bounds when moved or scaled in the viewport"""
+    """Add a box Empty that sets this polyprim's bounds when moved or scaled in the viewport."""
 
     bl_idname = "object.polyprim_bounds_empty"
     bl_label = "Bounds Box in Viewport"
@@ -58,10 +58,12 @@ class OBJECT_OT_polyprim_bounds_empty(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """Tell whether the active object is a polyprim primitive (booleans have no bounds of their own)."""
         obj = context.object
         return obj is not None and obj.polyprim.enabled and obj.polyprim.kind != "CSG"
 
     def execute(self, context):
+        """Create the Empty (or find it again) and fit it to the bounds."""
         obj = context.object
         pg = obj.polyprim
         empty = pg.bounds_empty

@@ -100,7 +100,7 @@ def export_text(objects):
 
 
 class EXPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ExportHelper):
-    """Export polyprim objects (primitives, transforms and boolean trees) to POV-Ray SDL"""
+    """Export polyprim objects (primitives, transforms and boolean trees) to POV-Ray SDL."""
 
     bl_idname = "export_scene.polyprims_pov"
     bl_label = "Export POV-Ray Polynomials"
@@ -115,6 +115,7 @@ class EXPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ExportHelper):
     )
 
     def execute(self, context):
+        """Write the selected (or all visible) polyprim objects to ``filepath``."""
         if self.use_selection:
             objs = [o for o in context.selected_objects if o.polyprim.enabled]
         else:

@@ -33,7 +33,7 @@ CSG_OPS = {op: name for name, op in OPS.items()}  # core operation -> Blender en
 
 # ---------------------------------------------------------------------------------------------- create
 def material_for(pigment, cache):
-    """A simple material of a POV pigment ``(r, g, b, filter, transmit)`` (one per distinct colour)."""
+    """Return a simple material for a POV pigment ``(r, g, b, filter, transmit)`` (one per distinct colour)."""
     key = tuple(round(float(v), 6) for v in pigment)
     if key in cache:
         return cache[key]
@@ -113,7 +113,7 @@ def import_pov(context, filepath, *, resolution=64, include_path=()):
 
 
 class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
-    """Import POV-Ray polynomial primitives (poly, cubic, quartic, quadric, plane, polynomial) and their CSG"""
+    """Import POV-Ray polynomial primitives (poly, cubic, quartic, quadric, plane, polynomial) and their CSG."""
 
     bl_idname = "import_scene.polyprims_pov"
     bl_label = "Import POV-Ray Polynomials"
@@ -133,6 +133,7 @@ class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
     )
 
     def execute(self, context):
+        """Import every chosen file; a file that fails imports nothing and stops with its message."""
         paths = [os.path.join(self.directory, f.name) for f in self.files if f.name] if self.files else []
         paths = paths or [self.filepath]
         total = 0
@@ -167,6 +168,7 @@ class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
         return {"FINISHED"}
 
     def invoke(self, context, event):
+        """Import a dropped file at once, else open the file browser."""
         if self.filepath and not self.files:  # drag and drop gives the path
             return self.execute(context)
         return ImportHelper.invoke(self, context, event)
@@ -182,6 +184,7 @@ class IO_FH_polyprims_pov(bpy.types.FileHandler):
 
     @classmethod
     def poll_drop(cls, context):
+        """Accept drops on the 3D viewport and the outliner."""
         return context.area is not None and context.area.type in {"VIEW_3D", "OUTLINER"}
 
 

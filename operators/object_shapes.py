@@ -29,7 +29,7 @@ OPS = {"UNION": "union", "INTERSECT": "intersection", "DIFFERENCE": "difference"
 
 
 def pov_values(pg):
-    """The ``values`` argument of ``polyprims.Poly.from_pov`` for the object's kind (exact copies)."""
+    """Return the ``values`` argument of ``polyprims.Poly.from_pov`` for the object's kind (exact copies)."""
     c = pg.coefficients
     if pg.kind == "PLANE":
         return [c[0], c[1], c[2], -c[3]]
@@ -40,7 +40,7 @@ def pov_values(pg):
 
 
 def leaf_shape(obj):
-    """The core ``Poly`` of a leaf object, in its own POV object axes (no transform)."""
+    """Return the core ``Poly`` of a leaf object, in its own POV object axes (no transform)."""
     pg = obj.polyprim
     kind = pg.kind.lower()
     try:
@@ -54,7 +54,7 @@ def leaf_shape(obj):
 
 
 def local_bounds_pov(obj):
-    """The object's bounds box in POV object axes, ``((x0, y0, z0), (x1, y1, z1))``."""
+    """Return the object's bounds box in POV object axes, ``((x0, y0, z0), (x1, y1, z1))``."""
     pg = obj.polyprim
     lo, hi = np.array(pg.bounds_min, float), np.array(pg.bounds_max, float)
     if np.any(hi <= lo):
@@ -67,7 +67,7 @@ def local_bounds_pov(obj):
 
 @functools.lru_cache(maxsize=256)
 def box_shape(bounds):
-    """The box ``bounds`` (POV axes, a pair of 3-tuples) as a shape with finite bounds: six planes.
+    """Return the box ``bounds`` (POV axes, a pair of 3-tuples) as a shape: six planes, finite bounds.
 
     Used as ``bounded_by`` of operand leaves, which in the core limits the box a leaf is meshed in, and
     as the box of an exported leaf. Cached (the core never changes a shape it is given, and transforming
@@ -82,13 +82,13 @@ def box_shape(bounds):
 
 
 def relative_matrix(obj, frame):
-    """POV 4x4 matrix taking ``obj``'s local POV axes to ``frame``'s local POV axes."""
+    """Return the POV 4x4 matrix taking ``obj``'s local POV axes to ``frame``'s local POV axes."""
     rel = np.array(frame.matrix_world.inverted() @ obj.matrix_world, dtype=np.float64)
     return axes.blender_to_pov_matrix(rel)
 
 
 def operand_objects(obj):
-    """The operand objects of a boolean result that still exist, in order."""
+    """Return the operand objects of a boolean result that still exist, in order."""
     return [item.object for item in obj.polyprim.operands if item.object is not None]
 
 
@@ -99,7 +99,7 @@ def check_nesting(obj, depth):
 
 
 def solid_shape(obj, frame, *, _depth=0):
-    """The solid an object shows, as a core shape in ``frame``'s local POV axes.
+    """Return the solid an object shows, as a core shape in ``frame``'s local POV axes.
 
     A leaf shows ``{f < 0}`` cut to its bounds box: it becomes the ``Poly`` with that box as
     ``bounded_by``, which makes the core mesh it as a solid closed within the box (the core grows
@@ -149,13 +149,13 @@ def boolean_shape(obj, *, _depth=0):
 
 
 def transform_bounds(bounds, matrix):
-    """Axis-aligned box around the 8 corners of ``bounds`` mapped by the 4x4 ``matrix``, as two tuples."""
+    """Return the axis-aligned box around the 8 corners of ``bounds`` mapped by the 4x4 ``matrix``, as two tuples."""
     lo, hi = core_transforms.transform_bounds(bounds, np.asarray(matrix, dtype=np.float64))
     return tuple(lo), tuple(hi)
 
 
 def combine_bounds(operation, boxes):
-    """The box that holds the result of ``operation`` on solids inside ``boxes``, or None when it is empty."""
+    """Return the box that holds ``operation`` of solids inside ``boxes``, or None when it is empty."""
     lo = np.array([b[0] for b in boxes], float)
     hi = np.array([b[1] for b in boxes], float)
     if operation == "INTERSECT":
@@ -183,7 +183,7 @@ class MeshJob(NamedTuple):
 
 
 def mesh_job(obj):
-    """The :class:`MeshJob` of ``obj``.
+    """Return the :class:`MeshJob` of ``obj``.
 
     For a leaf the shape is its bare ``Poly`` meshed in its bounds (the mesher closes the solid at
     the box); for a boolean result the shape is the CSG of its operands' solids (see :func:`solid_shape`).
@@ -200,12 +200,12 @@ def mesh_job(obj):
 
 
 def mesh_options(pg):
-    """Mesher options for ``polyprims.mesh`` from the settings."""
+    """Return the mesher options for ``polyprims.mesh`` from the settings."""
     return {"solver": "sturm" if pg.sturm else "auto", "refine": "off" if pg.refine == "OFF" else "auto"}
 
 
 def object_hash(obj, *, _depth=0):
-    """Hex digest of everything the mesh of ``obj`` depends on (for a leaf: not its own transform)."""
+    """Return a hex digest of everything the mesh of ``obj`` depends on (for a leaf: not its own transform)."""
     pg = obj.polyprim
     if pg.kind != "CSG":
         return pg.settings_key()
@@ -220,7 +220,7 @@ def object_hash(obj, *, _depth=0):
 
 
 def estimated_cells(obj):
-    """Rough cost of meshing ``obj``: grid cells times the number of leaves."""
+    """Return the rough cost of meshing ``obj``: grid cells times the number of leaves."""
     pg = obj.polyprim
     if pg.kind == "CSG":
         ops = operand_objects(obj)

@@ -21,7 +21,7 @@ def monomial(i, j, k):
 
 
 def _active_polyprim(context, *, report=None):
-    """The active object when it is a polyprim, else None (after an error through ``report`` when given)."""
+    """Return the active object when it is a polyprim, else None (after an error through ``report`` when given)."""
     obj = context.object
     if obj is not None and obj.polyprim.enabled:
         return obj
@@ -31,7 +31,7 @@ def _active_polyprim(context, *, report=None):
 
 
 class OBJECT_OT_polyprim_term_pick(bpy.types.Operator):
-    """Choose this term for editing"""
+    """Choose this term for editing."""
 
     bl_idname = "object.polyprim_term_pick"
     bl_label = "Pick Term"
@@ -42,6 +42,7 @@ class OBJECT_OT_polyprim_term_pick(bpy.types.Operator):
     k: IntProperty()
 
     def execute(self, context):
+        """Make the term the one the term editor shows."""
         obj = _active_polyprim(context)
         if obj is None:
             return {"CANCELLED"}
@@ -51,7 +52,7 @@ class OBJECT_OT_polyprim_term_pick(bpy.types.Operator):
 
 
 class OBJECT_OT_polyprim_term_remove(bpy.types.Operator):
-    """Remove a term (set its coefficient to zero)"""
+    """Remove a term (set its coefficient to zero)."""
 
     bl_idname = "object.polyprim_term_remove"
     bl_label = "Remove Term"
@@ -62,6 +63,7 @@ class OBJECT_OT_polyprim_term_remove(bpy.types.Operator):
     k: IntProperty()
 
     def execute(self, context):
+        """Set the term's coefficient to zero."""
         obj = _active_polyprim(context, report=self.report)
         if obj is None:
             return {"CANCELLED"}
@@ -74,7 +76,7 @@ class OBJECT_OT_polyprim_term_remove(bpy.types.Operator):
 
 
 class OBJECT_OT_polyprim_term_set(bpy.types.Operator):
-    """Add or change a term: set the coefficient of x^i y^j z^k (a Poly grows its order when needed)"""
+    """Add or change a term: set the coefficient of x^i y^j z^k (a Poly grows its order when needed)."""
 
     bl_idname = "object.polyprim_term_set"
     bl_label = "Set Term"
@@ -88,6 +90,7 @@ class OBJECT_OT_polyprim_term_set(bpy.types.Operator):
     )
 
     def execute(self, context):
+        """Set the term's coefficient (a Poly grows its order, other kinds report)."""
         obj = _active_polyprim(context, report=self.report)
         if obj is None:
             return {"CANCELLED"}
@@ -104,13 +107,14 @@ class OBJECT_OT_polyprim_term_set(bpy.types.Operator):
 
 
 class OBJECT_OT_polyprim_fix_hidden(bpy.types.Operator):
-    """Mesh again so that no surface crossing stays hidden between grid nodes (refine, then a finer grid)"""
+    """Mesh again so that no surface crossing stays hidden between grid nodes (refine, then a finer grid)."""
 
     bl_idname = "object.polyprim_fix_hidden"
     bl_label = "Fix Hidden Crossings"
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
+        """Refine, then double the grid, up to three times, until no detached crossing is left."""
         obj = _active_polyprim(context, report=self.report)
         if obj is None:
             return {"CANCELLED"}
@@ -145,9 +149,11 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
 
     @classmethod
     def poll(cls, context):
+        """Tell whether the active object is a polyprim."""
         return _active_polyprim(context) is not None
 
     def draw(self, context):
+        """Draw kind, remesh button, equation, terms, bounds, settings and the last figures."""
         layout = self.layout
         obj = context.object
         pg = obj.polyprim
@@ -175,7 +181,7 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
         self.draw_stats(layout, pg)
 
     def draw_equation(self, layout, pg):
-        """The equation, wrapped over several labels."""
+        """Draw the equation, wrapped over several labels."""
         box = layout.box()
         box.label(text="Equation (POV axes: y up)")
         try:
@@ -195,7 +201,7 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
         box.label(text="Terms")
         coeffs = pg.coefficients
         listed = 0
-        for (i, j, k), c in zip(pov_terms(pg.order).tolist(), coeffs):
+        for (i, j, k), c in zip(pov_terms(pg.order).tolist(), coeffs, strict=False):
             if c == 0.0:
                 continue
             listed += 1

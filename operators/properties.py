@@ -114,7 +114,7 @@ def _remap(values, old_order, new_order):
     old = pov_terms(old_order)
     new = {tuple(e): t for t, e in enumerate(pov_terms(new_order).tolist())}
     out = [0.0] * term_count(new_order)
-    for (i, j, k), v in zip(old.tolist(), values):
+    for (i, j, k), v in zip(old.tolist(), values, strict=False):
         t = new.get((i, j, k))
         if t is not None:
             out[t] = float(v)
@@ -333,7 +333,7 @@ class PolyprimSettings(bpy.types.PropertyGroup):
         _tag(self)
 
     def polynomial(self):
-        """The :class:`Polynomial` in POV object axes (for a plane: the raw ``n·p − d``, not normalised)."""
+        """Return the :class:`Polynomial` in POV object axes (for a plane: the raw ``n·p − d``, not normalised)."""
         return Polynomial.from_pov_vector(self.coefficients, self.order)
 
     def set_term(self, i, j, k, value):

@@ -46,7 +46,7 @@ def _targets(context):
 
 
 class OBJECT_OT_polyprim_remesh(bpy.types.Operator):
-    """Remesh the selected polyprim objects now (heavy ones in the background: Esc cancels)"""
+    """Remesh the selected polyprim objects now (heavy ones in the background: Esc cancels)."""
 
     bl_idname = "object.polyprim_remesh"
     bl_label = "Remesh Polyprim"
@@ -57,9 +57,11 @@ class OBJECT_OT_polyprim_remesh(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """Tell whether a polyprim object is selected or active."""
         return bool(_targets(context))
 
     def execute(self, context):
+        """Mesh the targets now, leaves before booleans; stop at the first error."""
         objs = _targets(context)
         if not objs:
             self.report({"ERROR"}, "select a polyprim object to remesh")
@@ -76,6 +78,7 @@ class OBJECT_OT_polyprim_remesh(bpy.types.Operator):
         return {"FINISHED"}
 
     def invoke(self, context, event):
+        """Mesh heavy targets in the background with progress (Esc cancels); light ones, or headless, now."""
         objs = _targets(context)
         if not objs or sum(estimated_cells(o) for o in objs) <= HEAVY_CELLS or context.window is None:
             return self.execute(context)
@@ -98,6 +101,7 @@ class OBJECT_OT_polyprim_remesh(bpy.types.Operator):
         context.workspace.status_text_set(None)
 
     def modal(self, context, event):
+        """Update the progress on the timer, cancel on Esc, report when the jobs are done."""
         if event.type == "ESC":
             for name in self._names:
                 cancel_job(name)
