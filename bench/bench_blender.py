@@ -70,9 +70,10 @@ def make_cases(bpy, quick):
 
 
 def run_live_move(addon, bpy, result, operand, repeat):
-    """A live boolean after one operand moved: the depsgraph handler's update against ``polyprims.mesh`` for
-    the same change. Every run moves the operand somewhere new, so both sides mesh the moved leaf again
-    (the core caches it by its placement) and take the other one from the cache.
+    """Time a live boolean after one operand moved: the depsgraph handler's update against ``polyprims.mesh``.
+
+    Both sides mesh the same change. Every run moves the operand somewhere new, so both mesh the moved leaf
+    again (the core caches it by its placement) and take the other one from the cache.
     """
     from polyprims_addon.operators.object_shapes import mesh_job
     from polyprims_addon.operators.session import SESSION
