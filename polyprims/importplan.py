@@ -36,16 +36,6 @@ __all__ = ["CsgItem", "LeafItem", "Plan", "leaf_box", "plan_file", "planes_box"]
 #: Half size of the cube a primitive with no finite bounds is meshed in.
 DEFAULT_HALF_SIZE = 2.0
 
-#: The stored kind of each primitive kind of the core (a ``polynomial`` is stored as a ``poly``).
-KINDS = {
-    "poly": "poly",
-    "cubic": "cubic",
-    "quartic": "quartic",
-    "quadric": "quadric",
-    "plane": "plane",
-    "polynomial": "poly",
-}
-
 
 @dataclass(frozen=True, eq=False)
 class LeafItem:
@@ -216,7 +206,7 @@ def boxed_leaf(shape):
 
 def stored_vector(leaf):
     """Return ``(kind, order, coefficients)`` of a leaf as a polyprim object stores them (see :class:`LeafItem`)."""
-    kind = KINDS[leaf.kind]
+    kind = "poly" if leaf.kind == "polynomial" else leaf.kind  # the sparse form is stored as a poly
     poly = leaf.polynomial
     if kind == "plane":
         normal, d = poly.to_plane()
