@@ -7,11 +7,14 @@ Everything that touches bpy lives in this package; the repository root ``__init_
 
 import importlib
 
-_MODULES = ("properties", "remesh", "add_menu", "panel", "bounds", "boolean", "io_import", "io_export")
+_MODULES = ("properties", "jobs", "live", "remesh", "add_menu", "panel", "bounds", "boolean", "io_import", "io_export")
 
 
 def _modules():
-    """The submodules, in registration order (imported here so that importing the package needs no bpy)."""
+    """Import the submodules and return them in registration order.
+
+    They are imported here, not at the top, so that importing the package needs no bpy.
+    """
     return [importlib.import_module(f"{__name__}.{name}") for name in _MODULES]
 
 

@@ -5,8 +5,11 @@ from bpy.props import EnumProperty, IntProperty
 from bpy_extras import object_utils
 
 from ..polyprims import presets as preset_lib
-from . import axes, remesh
-from .properties import FIXED_ORDER, KIND_ITEMS
+from ..polyprims.limits import MAX_ORDER, RESOLUTION_MAX, RESOLUTION_MIN
+from . import axes
+from .object_shapes import MeshingError
+from .properties import FIXED_ORDER, KIND_ITEMS, RESOLUTION_SOFT_MAX
+from .remesh import remesh_object
 
 ADD_KINDS = [item for item in KIND_ITEMS if item[0] != "CSG"]
 
@@ -25,7 +28,7 @@ def preset_items(self, context):
 
 
 def vector_for(kind, polynomial):
-    """The stored POV vector of ``polynomial`` for ``kind`` (order 1 for a plane)."""
+    """Return the stored POV vector of ``polynomial`` for ``kind`` and its order (1 for a plane)."""
     order = FIXED_ORDER.get(kind, polynomial.order)
     return polynomial.padded(order).to_pov_vector(), order
 
@@ -71,7 +74,7 @@ def new_polyprim_object(
 
 
 class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectHelper):
-    """Add a POV-Ray polynomial primitive (plane, quadric, cubic, quartic, poly or a named surface)"""
+    """Add a POV-Ray polynomial primitive (plane, quadric, cubic, quartic, poly or a named surface)."""
 
     bl_idname = "mesh.primitive_polyprim_add"
     bl_label = "Add POV Polynomial"
@@ -79,10 +82,13 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
 
     kind: EnumProperty(name="Kind", items=ADD_KINDS, default="QUARTIC")
     preset: EnumProperty(name="Preset", items=preset_items)
-    order: IntProperty(name="Order", min=2, max=35, soft_max=7, default=5, description="Order of a Poly")
-    resolution: IntProperty(name="Resolution", min=4, max=2048, soft_max=512, default=96)
+    order: IntProperty(name="Order", min=2, max=MAX_ORDER, soft_max=7, default=5, description="Order of a Poly")
+    resolution: IntProperty(
+        name="Resolution", min=RESOLUTION_MIN, max=RESOLUTION_MAX, soft_max=RESOLUTION_SOFT_MAX, default=96
+    )
 
     def draw(self, context):
+        """Draw the redo panel: the preset, or the kind (and order of a Poly), then placement."""
         layout = self.layout
         layout.prop(self, "preset")
         if self.preset == "NONE":
@@ -95,6 +101,7 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
         layout.prop(self, "rotation")
 
     def execute(self, context):
+        """Create the object from the preset or the kind's default polynomial and mesh it."""
         try:
             if self.preset != "NONE":
                 preset = preset_lib.get(self.preset)
@@ -114,8 +121,8 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
                 operator=self,
                 settings={"resolution": self.resolution, "preset": "" if self.preset == "NONE" else self.preset},
             )
-            remesh.remesh_object(obj, reason="add")
-        except (remesh.MeshingError, ValueError, KeyError) as exc:
+            remesh_object(obj, reason="add")
+        except (MeshingError, ValueError, KeyError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         except Exception as exc:  # never a traceback for users
@@ -125,24 +132,26 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
 
 
 class VIEW3D_MT_polyprim_presets(bpy.types.Menu):
-    """Named polynomial surfaces"""
+    """Named polynomial surfaces."""
 
     bl_idname = "VIEW3D_MT_polyprim_presets"
     bl_label = "Presets"
 
     def draw(self, context):
+        """List the presets."""
         for preset in preset_lib.presets().values():
             op = self.layout.operator(MESH_OT_primitive_polyprim_add.bl_idname, text=preset.label)
             op.preset = preset.name
 
 
 class VIEW3D_MT_polyprim_add(bpy.types.Menu):
-    """Add a POV-Ray polynomial primitive"""
+    """Add a POV-Ray polynomial primitive."""
 
     bl_idname = "VIEW3D_MT_polyprim_add"
     bl_label = "POV Polynomial"
 
     def draw(self, context):
+        """List the kinds, then the presets submenu."""
         layout = self.layout
         for kind, label, _desc, icon, _n in ADD_KINDS:
             op = layout.operator(MESH_OT_primitive_polyprim_add.bl_idname, text=label, icon=icon)

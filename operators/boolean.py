@@ -11,17 +11,20 @@ and hidden; they stay editable from the outliner.
 import bpy
 from bpy.props import EnumProperty
 
-from . import remesh
-from .properties import OPERATION_ITEMS
+from ..polyprims.limits import MAX_NESTING
+from .object_shapes import MeshingError, operand_objects
+from .properties import KIND_NUMBER, OPERATION_ITEMS
+from .remesh import remesh_object
+from .session import SESSION
 
 LABELS = {"UNION": "Union", "INTERSECT": "Intersection", "DIFFERENCE": "Difference", "MERGE": "Merge"}
 
 
 def uses(result, obj, *, _depth=0):
-    """True when ``obj`` is an operand of ``result``, directly or through nested results."""
-    if _depth > 32:
+    """Tell whether ``obj`` is an operand of ``result``, directly or through nested results."""
+    if _depth > MAX_NESTING:
         return False
-    for op in remesh.operand_objects(result):
+    for op in operand_objects(result):
         if op == obj or (op.polyprim.kind == "CSG" and uses(op, obj, _depth=_depth + 1)):
             return True
     return False
@@ -38,7 +41,7 @@ def make_result(context, operation, operands, *, name=None, hide=True, link_to=N
     context.view_layer.update()
     pg = result.polyprim
     pg.enabled = True
-    pg["kind"] = 5  # CSG, written raw: a boolean keeps no coefficients
+    pg["kind"] = KIND_NUMBER["CSG"]  # written raw: a boolean keeps no coefficients
     pg.operation = operation
     pg.resolution = max(o.polyprim.resolution for o in operands)
     for obj in operands:
@@ -84,7 +87,7 @@ def discard_result(result):
 
 
 class OBJECT_OT_polyprim_boolean(bpy.types.Operator):
-    """Combine the selected polyprim objects into a live boolean result (the active one first)"""
+    """Combine the selected polyprim objects into a live boolean result (the active one first)."""
 
     bl_idname = "object.polyprim_boolean"
     bl_label = "Polyprim Boolean"
@@ -93,6 +96,7 @@ class OBJECT_OT_polyprim_boolean(bpy.types.Operator):
     operation: EnumProperty(name="Operation", items=OPERATION_ITEMS, default="UNION")
 
     def execute(self, context):
+        """Make the result of the selection (refusing cycles), mesh it, or leave everything as it was."""
         selected = [o for o in context.selected_objects if o.polyprim.enabled]
         active = context.active_object
         if active is not None and active.polyprim.enabled:
@@ -107,13 +111,13 @@ class OBJECT_OT_polyprim_boolean(bpy.types.Operator):
                     return {"CANCELLED"}
         result = None
         try:
-            with remesh.paused():
+            with SESSION.paused():
                 result = make_result(context, self.operation, selected)
-                remesh.remesh_object(result, reason="boolean")
+                remesh_object(result, reason="boolean")
         except Exception as exc:  # MeshingError, or anything else: never a traceback for users
             if result is not None:
                 discard_result(result)
-            self.report({"ERROR"}, str(exc) if isinstance(exc, remesh.MeshingError) else f"boolean failed: {exc}")
+            self.report({"ERROR"}, str(exc) if isinstance(exc, MeshingError) else f"boolean failed: {exc}")
             return {"CANCELLED"}
         for obj in context.selected_objects:
             obj.select_set(False)
@@ -123,7 +127,7 @@ class OBJECT_OT_polyprim_boolean(bpy.types.Operator):
 
 
 class OBJECT_OT_polyprim_boolean_apply(bpy.types.Operator):
-    """Make the active polyprim (boolean result or primitive) a plain mesh: no more live updates"""
+    """Make the active polyprim (boolean result or primitive) a plain mesh: no more live updates."""
 
     bl_idname = "object.polyprim_boolean_apply"
     bl_label = "Apply Polyprim"
@@ -131,9 +135,11 @@ class OBJECT_OT_polyprim_boolean_apply(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """Tell whether the active object is a polyprim."""
         return context.object is not None and context.object.polyprim.enabled
 
     def execute(self, context):
+        """Release the operands (kept in place) and turn the polyprim off, unless it is an operand itself."""
         obj = context.object
         for other in bpy.data.objects:
             if other.polyprim.enabled and other.polyprim.kind == "CSG" and other != obj and uses(other, obj):
