@@ -45,11 +45,13 @@ primitive apart (:class:`~.records.LeafParts`), meshes one grid after another th
    rounding of ``f`` alone moves the root by more than 1e-12 of the box (next to singular points) are counted
    in ``stats['ill_conditioned_vertices']`` instead.
 
-Squared factors (:mod:`.squarefree`): when python-flint is available the object polynomial is factored
-square-free over the rationals (its float64 coefficients are exact rationals). If ``f = c * prod g_i ** m_i`` with some
-``m_i > 1`` the mesher meshes ``sign(c) * prod g_i`` instead, so that surfaces without a sign change
-(``(x²+y²+z²−1)²``) are still shown; a message (code ``square-free``) says so, since for CSG the true solid
-``{f < 0}`` differs by the regions enclosed only by the even-multiplicity factors.
+Squared factors (:mod:`.squarefree`): if ``f = c * prod g_i ** m_i`` with some ``m_i > 1``, exactly
+(python-flint factors the exact rationals of the float64 coefficients), in the decimals the coefficients
+were written with, or within float64 rounding (a checked approximate factorisation), the mesher meshes
+``sign(c) * prod g_i`` instead, so that surfaces without a sign change (``(x²+y²+z²−1)²``) are still shown;
+a message (code ``square-free``, ``square-free-decimal`` or ``square-free-rounding``) says so, since for
+CSG the true solid ``{f < 0}`` differs by the regions enclosed only by the even-multiplicity factors, and
+``stats['square_free_polynomial']`` is the polynomial meshed.
 
 References
 ----------
@@ -73,7 +75,7 @@ from .normals import normals_and_errors
 from .options import MeshOptions
 from .records import GridResult, HiddenScan, LeafParts, VertexErrors
 from .refine import MAX_LOCAL_DEPTH, refine_locally
-from .squarefree import square_free_part
+from .squarefree import square_free_stage
 from .stats import Message, Stats, merge_messages
 from .vertices import place_vertices
 from .weld import flip_slivers, weld
@@ -117,9 +119,9 @@ def mesh_leaf(poly, bounds, resolution, *, options=None, _depth=0, **keywords):
         raise PolyprimsError("the polynomial is zero everywhere: its surface is all of space, nothing to mesh")
     resolution = check_resolution(resolution)
     box = check_bounds(bounds)
-    square_free = None
+    square_free = undecided = None
     if options.square_free:
-        polynomial, square_free = square_free_part(parts.polynomial)
+        polynomial, square_free, undecided = square_free_stage(parts.polynomial)
         parts = parts._replace(polynomial=polynomial)
     method = "sturm" if (options.solver == "auto" and parts.sturm) else options.solver
     times = {"square_free": perf_counter() - t_start}
@@ -155,7 +157,8 @@ def mesh_leaf(poly, bounds, resolution, *, options=None, _depth=0, **keywords):
         hidden_tangencies=result.scan.tangencies,
         refinements=refinements,
         square_free=square_free,
-        messages=merge_messages(([square_free] if square_free else []) + messages),
+        square_free_polynomial=parts.polynomial if square_free else None,
+        messages=merge_messages([m for m in (square_free, undecided) if m] + messages),
     )
     return mesh
 

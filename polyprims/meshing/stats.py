@@ -8,25 +8,34 @@ repeated messages appear once, with a count.
 Message codes
 -------------
 
-==================== ==================================================================================
-code                 meaning
-==================== ==================================================================================
-``square-free``      the polynomial has repeated factors; its square-free part was meshed (for CSG the
-                     solid ``{f < 0}`` differs by what only even-multiplicity factors enclose)
-``hidden-detached``  grid edges hold roots that the node signs miss and that matter (thin parts or gaps
-                     the grid does not resolve): ``hidden_detached`` counts them
-``refine-stopped``   automatic refinement stopped: the next grid would exceed ``max_nodes``,
-                     ``max_bytes`` or the largest resolution
-``refined-locally``  the box around the hidden crossings was remeshed finer and spliced in
-``leaf-degenerate``  a CSG operand has no solid (a zero polynomial, a singular transform): treated as empty
-``leaf-rejected``    manifold3d rejected an operand's mesh (not manifold): treated as empty
-``leaf-coincident``  an operand is the same solid as an earlier one (coincident surfaces)
-``leaf-empty``       an operand is empty within its box
-``no-children``      a CSG node without children: empty
-``bounds-miss``      the bounds do not meet the shape's finite bounds: empty result
-``boolean-failed``   manifold3d raised or failed on the booleans: empty result
-``result-empty``     the result is empty (disjoint, cancelling or empty operands)
-==================== ==================================================================================
+========================= ==========================================================================================
+code                      meaning
+========================= ==========================================================================================
+``square-free``           the polynomial has repeated factors; its square-free part was meshed (for CSG the solid
+                          ``{f < 0}`` differs by what only even-multiplicity factors enclose)
+``square-free-decimal``   the same, for repeated factors in the decimals the coefficients are written with
+                          (``(x²+y²+z²−0.7)²`` typed with −1.4 and 0.49)
+``square-free-rounding``  the same, for a polynomial within float64 rounding of one with repeated factors (a square
+                          multiplied out in float64; checked coefficient by coefficient)
+``near-square-undecided`` the polynomial looks like one with repeated factors within rounding, but is too large to
+                          decide: meshed as it is
+``hidden-detached``       grid edges hold roots that the node signs miss and that matter (thin parts or gaps the
+                          grid does not resolve): ``hidden_detached`` counts them
+``refine-stopped``        automatic refinement stopped: the next grid would exceed ``max_nodes``, ``max_bytes`` or
+                          the largest resolution
+``refined-locally``       the box around the hidden crossings was remeshed finer and spliced in
+``leaf-degenerate``       a CSG operand has no solid (a zero polynomial, a singular transform): treated as empty
+``leaf-rejected``         manifold3d rejected an operand's mesh (not manifold): treated as empty
+``leaf-coincident``       an operand is the same solid as an earlier one (coincident surfaces)
+``leaf-empty``            an operand is empty within its box
+``no-children``           a CSG node without children: empty
+``bounds-miss``           the bounds do not meet the shape's finite bounds: empty result
+``boolean-failed``        manifold3d raised or failed on the booleans: empty result
+``result-empty``          the result is empty (disjoint, cancelling or empty operands)
+``crease-off``            crease vertices left off one of their surfaces (``crease_vertices_off``; tangent surfaces,
+                          ``crease_vertices_tangent``) or triangles next to them left turned over or thin
+                          (``crease_bad_triangles``): how many, how far, and where
+========================= ==========================================================================================
 
 Fields
 ------
@@ -63,11 +72,24 @@ hidden_crossings, hidden_detached, hidden_tangencies : int or None
 refinements : int
     Grid doublings and local refinements (a tree sums its leaves).
 square_free : Message or None
-    The ``square-free`` message when the square-free part was meshed (a tree: that of its first such leaf).
+    The message when the square-free part was meshed (code ``square-free``, ``square-free-decimal`` or
+    ``square-free-rounding``; a tree: that of its first such leaf).
+square_free_polynomial : Polynomial or None
+    The object-space polynomial meshed instead (the square-free part), or None (a tree: that of the leaf
+    ``square_free`` comes from).
 leaves, leaves_meshed, leaves_cached : int
     Primitives in the tree, how many were meshed and how many came from the leaf cache (a leaf: 1, 1, 0).
-crease_vertices_snapped : int
-    Crease vertices moved onto both exact surfaces (0 for a leaf).
+crease_vertices, crease_vertices_snapped, crease_vertices_off, crease_vertices_tangent : int
+    The crease stage of a tree (:func:`polyprims.meshing.creases.snap_creases`). Crease vertices are the
+    vertices where faces of two or more surfaces meet (primitives, clipping primitives, box faces); those
+    moved onto all of them (within 2^-45 of the box), those left off one of them (``crease-off`` says how far
+    and where) and, of those, the ones where two of the surfaces are tangent (the crease is not determined).
+    A leaf has no crease stage and reports 0: the vertices where its surface meets a box face are placed on
+    both by construction (their error is in ``max_vertex_error``).
+crease_flips, crease_collapses, crease_bad_triangles : int
+    Edges flipped and collapsed by the crease stage to keep the triangles around moved vertices facing out
+    and thicker than manifold3d's tolerance, and triangles there left turned over or thin (``crease-off``);
+    0 for a leaf.
 genus : int or None
     manifold3d's genus of a CSG result (``1 - χ/2`` over all parts); None for an open result and for a
     leaf (:meth:`polyprims.meshdata.Mesh.genus` computes it).
@@ -88,10 +110,15 @@ Examples
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 
+from ..polynomial import Polynomial
+
 __all__ = ["Message", "Stats", "merge_messages", "CODES"]
 
 CODES = (
     "square-free",
+    "square-free-decimal",
+    "square-free-rounding",
+    "near-square-undecided",
     "hidden-detached",
     "refine-stopped",
     "refined-locally",
@@ -103,6 +130,7 @@ CODES = (
     "bounds-miss",
     "boolean-failed",
     "result-empty",
+    "crease-off",
 )
 """Every message code (the table in the module docstring says what each means)."""
 
@@ -173,10 +201,17 @@ class Stats(Mapping):
     hidden_tangencies: int | None = 0
     refinements: int = 0
     square_free: Message | None = None
+    square_free_polynomial: Polynomial | None = None
     leaves: int = 1
     leaves_meshed: int = 1
     leaves_cached: int = 0
+    crease_vertices: int = 0
     crease_vertices_snapped: int = 0
+    crease_vertices_off: int = 0
+    crease_vertices_tangent: int = 0
+    crease_flips: int = 0
+    crease_collapses: int = 0
+    crease_bad_triangles: int = 0
     genus: int | None = None
     status: str = "NoError"
     messages: list = field(default_factory=list)
