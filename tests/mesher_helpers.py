@@ -57,3 +57,27 @@ def surface_error(poly, m):
     else:
         value, grad = poly.evaluate(pts), poly.gradient(pts)
     return np.max(np.abs(value) / np.linalg.norm(grad, axis=1))
+
+
+def thin_triangles(m):
+    """Triangles of zero area or thinner than manifold3d's tolerance, as a boolean mask (F,).
+
+    Near-zero means: the triangle's smallest height is at most manifold3d's tolerance for the mesh (1e-12 of
+    its largest coordinate). manifold3d collapses such triangles, so a boolean would change the mesh; and it
+    is the scale of the vertices' own float64 rounding and accuracy (1e-12 of the box), below which a
+    triangle's normal and orientation are rounding noise.
+    """
+    tri = m.vertices[m.faces]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    longest = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2).max(axis=1)
+    tolerance = m.to_manifold().get_tolerance()
+    assert tolerance == pytest.approx(1e-12 * np.abs(m.vertices).max(), rel=1e-6)
+    return (area2 == 0) | (area2 <= tolerance * longest)
+
+
+def check_no_thin_triangles(m):
+    """No zero-area or near-zero triangle (:func:`thin_triangles`); manifold3d keeps every triangle."""
+    assert not m.degenerate_faces().any()
+    assert not thin_triangles(m).any()
+    man = m.to_manifold()
+    assert man.status().name == "NoError" and man.num_tri() == len(m.faces)

@@ -5,8 +5,11 @@ import pytest
 
 from polyprims import presets
 from polyprims.meshing.leaf import mesh_leaf
+from polyprims.meshing.squarefree import square_free_part
+from polyprims.polynomial import pov_terms
+from polyprims.shapes import Poly
 
-from mesher_helpers import ONE, X, Y, Z, tight, torus
+from mesher_helpers import ONE, X, Y, Z, check_no_thin_triangles, tight, torus
 from mesher_helpers import check_valid as check_mesh
 
 
@@ -57,14 +60,15 @@ def test_singular_points_on_nodes_do_not_pinch():
     check_valid(m)
     assert m.components() == 5 and m.genus() == 0
     # Whether welding at those nodes would pinch depends on the triangulation scikit-image returns,
-    # which differs between the 3.11 and 3.13 environments; test_weld_nudges_apart_what_would_pinch
-    # checks the nudging itself.
+    # which differs between the 3.11 and 3.13 environments; the test_weld_* tests below
+    # check the merging per sheet and the nudging themselves.
 
 
-def test_weld_nudges_apart_what_would_pinch():
+def test_weld_merges_per_sheet_what_would_pinch():
     from polyprims.meshing.weld import weld
 
-    # Two closed tetrahedra whose apexes (vertices 0 and 4) sit on the same grid node (key 0).
+    # Two closed tetrahedra whose apexes (vertices 0 and 4) sit on the same grid node (key 0): merged per
+    # sheet (they share no triangle), so each keeps its own vertex, both exactly at the node; no nudge.
     tet = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
     verts = np.array(
         [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0], [-1, 0, 0], [0, -1, 0], [0, 0, -1]], dtype=float
@@ -74,11 +78,33 @@ def test_weld_nudges_apart_what_would_pinch():
     nudge = np.zeros((8, 3))
     nudge[0], nudge[4] = [0.1, 0.1, 0.1], [-0.1, -0.1, -0.1]
     v, f, _, nudged = weld(verts, faces, keys, np.zeros(8, np.int8), nudge, 1)
-    assert nudged == 2 and len(v) == 8 and len(f) == 8
-    assert not np.array_equal(v[f[0, 0]], v[f[4, 0]])
+    assert nudged == 0 and len(v) == 8 and len(f) == 8
+    assert f[0, 0] != f[4, 0] and np.array_equal(v[f[0, 0]], v[f[4, 0]])
     # Without a pinch the shared node is merged: one tetrahedron's apex twice is one vertex.
     v1, f1, _, nudged1 = weld(verts[:4], tet, keys[:4], np.zeros(4, np.int8), nudge[:4], 1)
     assert nudged1 == 0 and len(v1) == 4
+
+
+def test_weld_nudges_apart_what_pinches_per_sheet_too():
+    from polyprims.meshing.weld import weld
+
+    # Nodes A (vertices 0, 1) and B (2, 3); each pair shares a triangle, so each node is one sheet, but
+    # merging both would use the edge A -> B twice: the four vertices are moved ``reach`` along their edges.
+    faces = np.array([[0, 2, 4], [2, 0, 5], [1, 3, 6], [3, 1, 7], [0, 1, 8], [3, 2, 9]])
+    keys = np.array([0, 0, 1, 1, 14, 15, 16, 17, 18, 19])
+    verts = np.array(
+        [[0, 0, 0]] * 2
+        + [[1, 0, 0]] * 2
+        + [[0.5, 1, 0], [0.5, -1, 0], [0.5, 0, 1], [0.5, 0, -1]]
+        + [[0, 1, 1], [1, 1, 1]]
+    )
+    nudge = np.zeros((10, 3))
+    nudge[[0, 2]], nudge[[1, 3]] = [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]
+    v, f, flags, nudged = weld(verts, faces, keys, np.zeros(10, np.int8), nudge, 2, reach=1e-9)
+    assert nudged == 4 and len(v) == 10 and np.array_equal(flags[:4] & 4, [4] * 4)
+    np.testing.assert_allclose(np.linalg.norm(v[:4] - verts[:4], axis=1), 1e-9, rtol=1e-6)
+    edges = f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    assert len(np.unique(edges, axis=0)) == len(edges)
 
 
 def test_thin_torus_auto_refines_to_one_part_of_genus_one():
@@ -141,3 +167,147 @@ def test_surface_on_a_box_face_and_tangent_to_node_planes():
     check_valid(m)
     assert (m.components(), m.genus()) == (1, 1)
     assert m.stats["hidden_tangencies"] > 0 and m.stats["hidden_detached"] == 0
+
+
+# ---------------------------------------------------------------------------------------------- rounding level
+def _distance_to_factors(points, factors):
+    """Distance estimate |g| / |grad g| of points (N, 3) to the nearest of the exact factors' surfaces."""
+    out = np.full(len(points), np.inf)
+    for g in factors:
+        value, grad = (
+            g.evaluate(points),
+            (g.world_polynomial().gradient(points) if isinstance(g, Poly) else g.gradient(points)),
+        )
+        out = np.minimum(out, np.abs(value) / np.linalg.norm(grad, axis=1))
+    return out
+
+
+def _surface_vertices(m):
+    on = np.zeros(len(m.vertices), bool)
+    on[m.faces[m.face_source >= 0].ravel()] = True
+    on[m.faces[m.face_source < 0].ravel()] = False
+    return m.vertices[on]
+
+
+def _quartic(terms):
+    """POV's quartic vector (35 values) of sparse terms {(i, j, k): c}."""
+    return [terms.get(tuple(e), 0.0) for e in pov_terms(4).tolist()]
+
+
+def _torus(big, small, centre=(0.0, 0.0, 0.0)):
+    x, y, z = X - ONE * centre[0], Y - ONE * centre[1], Z - ONE * centre[2]
+    return tight((x**2 + y**2 + z**2 + ONE * (big**2 - small**2)) ** 2 - (x**2 + z**2) * (4 * big**2))
+
+
+def _sphere(r, centre=(0.0, 0.0, 0.0)):
+    x, y, z = X - ONE * centre[0], Y - ONE * centre[1], Z - ONE * centre[2]
+    return tight(x**2 + y**2 + z**2 - ONE * (r * r))
+
+
+def test_a_square_written_in_decimals_is_meshed_square_free():
+    # (x² + y² + z² − 0.7)² as a POV file carries it: −1.4 and 0.49 are not the binary squares of anything
+    terms = {(4, 0, 0): 1, (0, 4, 0): 1, (0, 0, 4): 1, (2, 2, 0): 2, (2, 0, 2): 2, (0, 2, 2): 2}
+    terms.update({(2, 0, 0): -1.4, (0, 2, 0): -1.4, (0, 0, 2): -1.4, (0, 0, 0): 0.49})
+    poly = Poly.from_pov("quartic", _quartic(terms))
+    assert square_free_part(poly.polynomial)[1] == "decimal"  # the float rationals have no repeated factor
+    m = mesh_leaf(poly, ((-1.0,) * 3, (1.0,) * 3), 61)
+    check_valid(m)
+    check_no_thin_triangles(m)  # the sphere r² = 0.7 passes through grid nodes at this step (1/30)
+    assert m.stats["square_free"].code == "square-free-decimal" and (m.components(), m.genus()) == (1, 0)
+    assert m.volume() == pytest.approx(4 / 3 * np.pi * 0.7**1.5, rel=2e-3)
+    assert _distance_to_factors(_surface_vertices(m), [_sphere(0.7**0.5)]).max() <= 1e-12
+
+
+ROUNDED = {
+    # name: (f multiplied out in float64, its exact factors, bounds, (parts, genus), volume of the factors' solid)
+    "torus squared": (
+        _torus(1.2, 0.4) ** 2,
+        [_torus(1.2, 0.4)],
+        ((-1.8, -0.6, -1.8), (1.8, 0.6, 1.8)),
+        (1, 1),
+        2 * np.pi**2 * 1.2 * 0.16,
+    ),
+    "torus squared, expanded off the origin": (
+        _torus(1.2, 0.4, (0.3, -0.2, 0.1)) ** 2,
+        [_torus(1.2, 0.4, (0.3, -0.2, 0.1))],
+        ((-1.6, -0.8, -1.8), (2.2, 0.4, 2.0)),
+        (1, 1),
+        2 * np.pi**2 * 1.2 * 0.16,
+    ),
+    "sphere cubed": (
+        _sphere(0.8, (0.1, 0.2, 0.3)) ** 3,
+        [_sphere(0.8, (0.1, 0.2, 0.3))],
+        ((-1.0,) * 3, (1.2,) * 3),
+        (1, 0),
+        4 / 3 * np.pi * 0.512,
+    ),
+    "sphere squared times a torus": (
+        _sphere(0.5) ** 2 * _torus(1.2, 0.4),
+        [_sphere(0.5), _torus(1.2, 0.4)],
+        ((-1.8, -0.6, -1.8), (1.8, 0.6, 1.8)),
+        (2, 1),
+        None,  # sign(c) * g * h: inside the torus or inside the ball, not both (they are disjoint)
+    ),
+}
+
+
+@pytest.mark.parametrize("name", list(ROUNDED))
+def test_squares_known_only_to_rounding_are_meshed_square_free(name):
+    f, factors, bounds, topology, volume = ROUNDED[name]
+    f = tight(f)
+    part, how, mults = square_free_part(f)
+    assert how == "rounding" and part.degree == sum(g.degree for g in factors)
+    m = mesh_leaf(f, bounds, 61)
+    check_valid(m)
+    check_no_thin_triangles(m)
+    assert m.stats["square_free"].code == "square-free-rounding"
+    assert (m.components(), m.genus()) == topology
+    if volume is not None:
+        assert m.volume() == pytest.approx(volume, rel=5e-3)
+    size = np.max(np.subtract(bounds[1], bounds[0]))
+    # within about 1e-7 is all a double root determines; the square-free part does far better
+    assert _distance_to_factors(_surface_vertices(m), factors).max() <= 1e-10 * size
+
+
+def test_a_rounded_square_moved_by_a_transform():
+    f = tight(_torus(1.2, 0.4) ** 2)
+    poly = Poly(f).rotated([30, 20, 10]).translated([0.2, 0.1, 0.0])
+    m = mesh_leaf(poly, ((-2.0,) * 3, (2.0,) * 3), 61)
+    check_valid(m)
+    check_no_thin_triangles(m)
+    assert m.stats["square_free"] and (m.components(), m.genus()) == (1, 1)
+    torus = Poly(_torus(1.2, 0.4)).rotated([30, 20, 10]).translated([0.2, 0.1, 0.0])
+    assert _distance_to_factors(_surface_vertices(m), [torus]).max() <= 1e-10 * 4.0
+
+
+@pytest.mark.parametrize("relative", [1e-14, 1e-13])
+def test_a_thin_shell_just_above_rounding_keeps_its_own_solid(relative):
+    # g² − ε with ε a little above the rounding bound of the constant term (2 N u g0² = 16 u g0² ≈ 1.8e-15 g0²
+    # here): not a square within rounding, so the thin shell |g| < sqrt(ε) is the solid, as POV-Ray sees it
+    g = _sphere(0.8)
+    shell = tight(g**2 - ONE * (relative * 0.64**2))
+    assert square_free_part(shell) == (None, None, [])
+    m = mesh_leaf(shell, ((-1.0,) * 3, (1.0,) * 3), 41, refine="off")
+    assert m.stats["square_free"] is None and not any(msg.code.startswith("square-free") for msg in m.stats["messages"])
+    inside = shell.evaluate(np.array([[0.8, 0.0, 0.0], [0.0, 0.0, 0.0], [0.9, 0.0, 0.0]])) < 0
+    assert inside.tolist() == [True, False, False]  # the true solid: a shell about 1e-7 thick
+
+
+THROUGH_NODES = {
+    # the issue's torus: 292 zero-area triangles before (vertices a few ulps from nodes they lie on)
+    "torus at 151 nodes": (torus(1.0, 0.3), ((-1.5,) * 3, (1.5,) * 3), 151),
+    "sphere r² = 0.7 at step 1/30": (_sphere(0.7**0.5), ((-1.0,) * 3, (1.0,) * 3), 61),
+    "unit sphere at step 0.1": (_sphere(1.0), ((-1.2,) * 3, (1.2,) * 3), 25),
+    "Cayley's nodes on grid nodes": (presets.get("CAYLEY").polynomial, ((-2.0,) * 3, (2.0,) * 3), 61),
+    "Whitney's double line on grid nodes": (tight(X**2 - Y**2 * Z), ((-1.0,) * 3, (1.0,) * 3), 41),
+}
+
+
+@pytest.mark.parametrize("name", list(THROUGH_NODES))
+def test_surfaces_through_grid_nodes_leave_no_thin_triangles(name):
+    poly, bounds, res = THROUGH_NODES[name]
+    m = mesh_leaf(poly, bounds, res, refine="off")
+    check_valid(m)
+    check_no_thin_triangles(m)
+    size = np.max(np.subtract(bounds[1], bounds[0]))
+    assert m.stats["max_vertex_error"] <= 1e-12 * size

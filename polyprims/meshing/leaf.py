@@ -21,10 +21,14 @@ primitive apart (:class:`~.records.LeafParts`), meshes one grid after another th
    (:func:`polyprims.roots.bracketed_roots`), which needs only the sign change, unless the shape asks for
    ``sturm``. Vertices on edges into the padding lie exactly on the box faces (the caps).
 4. *Weld and clean* (:mod:`.weld`). Vertices that land on the same node (caps at box edges and corners, a
-   surface through a node) are merged and the triangles that collapse are dropped. Where merging would make
-   the mesh non-manifold (a singular point exactly on a node), that node's vertices are kept apart, each moved
-   about 1e-12 of its edge off the node; triangles left with three collinear corners are removed by edge
-   flips.
+   surface through a node; a root within 2^-40 of its edge from a node counts as on it) are merged and the
+   triangles that collapse are dropped, so no triangle is left with an edge of a few ulps. Where merging
+   would make the mesh non-manifold (a singular point exactly on a node), that node's vertices are merged
+   per sheet (one vertex per sheet, all exactly at the node); a sheet that still pinches has its vertices
+   kept apart, each moved 2^-30 of the box along its edge and back onto the surface by Newton steps where
+   the surface is regular there; triangles left with three collinear corners are removed by edge flips. No
+   triangle is thinner than manifold3d's tolerance (1e-12 of the largest coordinate), which would collapse
+   it.
 5. *Hidden crossings* (:mod:`.hidden`, refinement in :mod:`.refine`). Grid edges whose ends have the same
    class can still hold roots (thin sheets, thin tubes, tangencies). The sign variations of Bernstein
    coefficients bound the roots of every grid line cheaply (whole line, then segments of 16 edges, then de
@@ -78,7 +82,7 @@ from .refine import MAX_LOCAL_DEPTH, refine_locally
 from .squarefree import square_free_stage
 from .stats import Message, Stats, merge_messages
 from .vertices import place_vertices
-from .weld import flip_slivers, weld
+from .weld import flip_slivers, project_nudged, weld
 
 __all__ = ["mesh_leaf", "mesh_grid", "leaf_parts"]
 
@@ -273,10 +277,13 @@ def mesh_grid(parts, axes, method, times, *, scan_hidden=True):
     lap("vertices")
     n_nodes = int(np.prod([len(a) for a in axes]))
     flags = on_surface.astype(np.int8) | (keys < n_nodes).astype(np.int8) << 1
-    vertices, faces, flags, nudged = weld(vertices, faces.astype(np.int64), keys, flags, nudge, n_nodes)
+    box = np.array([[a[0] for a in axes], [a[-1] for a in axes]])
+    reach = 2.0**-30 * float(np.max(box[1] - box[0]))
+    vertices, faces, flags, nudged = weld(vertices, faces.astype(np.int64), keys, flags, nudge, n_nodes, reach=reach)
+    if nudged:
+        project_nudged(vertices, (flags & 4).astype(bool), parts, reach)
     on_surface, at_node = (flags & 1).astype(bool), (flags & 2).astype(bool)
     faces, flipped = flip_slivers(vertices, faces, at_node)
-    box = np.array([[a[0] for a in axes], [a[-1] for a in axes]])
     mesh = Mesh(vertices, faces, np.zeros_like(vertices), box_face_source(vertices, faces, box))
     errors = normals_and_errors(mesh, parts, on_surface, float(np.max(box[1] - box[0])))
     lap("weld_normals")

@@ -4,6 +4,10 @@ import numpy as np
 
 from .. import roots as _roots
 
+AT_NODE = 2.0**-40
+"""Fraction of its edge within which a root counts as lying on the node at the edge's end (about 1e-12 of the
+step: the vertex moved onto the node is at most that far off the surface)."""
+
 
 def place_vertices(verts, axes, gp, lines, method):
     """Exact float64 vertex positions from marching-cubes midpoints (``verts`` in padded index units).
@@ -46,8 +50,11 @@ def place_vertices(verts, axes, gp, lines, method):
         ia = i[mine]
         x0, x1 = axes[a][ia], axes[a][ia + 1]
         x = np.clip(world[mine], x0, x1)
-        at_lo = (s[mine] <= lo[mine]) | (x == x0)
-        at_hi = ~at_lo & ((s[mine] >= hi[mine]) | (x == x1))
+        # A root within AT_NODE of its edge from a node is that node (a surface through grid nodes): the
+        # vertices there weld instead of leaving triangles with an edge of a few ulps.
+        near = AT_NODE * (x1 - x0)
+        at_lo = (s[mine] <= lo[mine]) | (x - x0 <= near)
+        at_hi = ~at_lo & ((s[mine] >= hi[mine]) | (x1 - x <= near))
         x[at_lo] = x0[at_lo]
         x[at_hi] = x1[at_hi]
         vertices[sel[mine], a] = x

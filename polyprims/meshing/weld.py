@@ -1,4 +1,4 @@
-"""Welding: vertices on the same grid node merged, pinches kept apart by a nudge, zero-area slivers flipped."""
+"""Welding: vertices on one grid node merged (per sheet where that pinches), pinches nudged apart, slivers flipped."""
 
 import numpy as np
 
@@ -9,41 +9,92 @@ _NUDGE = 2.0**-40
 at the node would pinch."""
 
 
-def weld(vertices, faces, keys, flags, nudge, n_nodes):
+def weld(vertices, faces, keys, flags, nudge, n_nodes, *, reach=None):
     """Merge vertices with equal keys and drop the triangles that collapse.
 
     Merging at a node is exact and usually harmless (caps at box edges, a plane through nodes). Where
     it would make the mesh non-manifold (a singular point on a node: two sheets sharing a vertex or an
-    edge), the vertices of that node are kept apart instead, each moved ``_NUDGE`` of its edge off the
-    node towards the edge's other end (a vertex error of about 1e-12 of the step).
-    Returns (vertices, faces, flags, number of nudged vertices).
+    edge), the node's vertices are merged per sheet instead: vertices that share a triangle (which
+    collapses) go together, so each sheet keeps one vertex exactly at the node and no triangle spans
+    two sheets. Only a sheet that would still pinch has its vertices kept apart, each moved ``reach``
+    (world units; default ``_NUDGE`` of its edge) off the node towards the edge's other end. The mesher
+    passes ``2^-30`` of the box: the triangles between those vertices then stay well above manifold3d's
+    tolerance, and next to a singular point, where ``f`` grows quadratically, ``f`` there is still within
+    float64 rounding of zero (such vertices count as ill-conditioned, not as errors).
+    Returns (vertices, faces, flags, number of nudged vertices); nudged vertices get the flag 4.
     """
     vertices = vertices.copy()
     keys = keys.copy()
     nudged = 0
-    for _ in range(3):
+    per_sheet = False
+    for _ in range(4):
         v, f, fl, bad, rep = _merge(vertices, faces, keys, flags, n_nodes)
         if not bad.size:
             break
-        split = np.isin(rep, bad) & np.any(nudge != 0, axis=1)
+        members = np.isin(rep, bad)
+        if not per_sheet:
+            per_sheet = True
+            keys[members] = -1 - _sheets(faces, rep, members)[members]  # negative keys: shared, one per sheet
+            continue
+        split = members & np.any(nudge != 0, axis=1)
         if not split.any():
             break
         step = nudge[split]
+        if reach is None:
+            step = _NUDGE * step
+        else:
+            step = step * (reach / np.linalg.norm(step, axis=1))[:, None]
         floor = 4 * np.spacing(np.abs(vertices[split])) * np.sign(step)
-        step = np.where(np.abs(_NUDGE * step) >= np.abs(floor), _NUDGE * step, floor)
-        vertices[split] += step
+        vertices[split] += np.where(np.abs(step) >= np.abs(floor), step, floor)
         keys[split] = n_nodes + len(keys) + np.arange(int(split.sum()))  # unique, not on a node any more
         nudge = np.where(split[:, None], 0.0, nudge)
+        flags = np.where(split, flags | 4, flags).astype(flags.dtype)
         nudged += int(split.sum())
     return v, f, fl, nudged
+
+
+def project_nudged(vertices, nudged, parts, reach, *, iterations=6):
+    """Move nudged vertices (V,) bool back onto the surface, in place, by Newton steps along the gradient.
+
+    A nudged vertex lies ``reach`` from its node along a grid edge; where the surface of ``parts`` (a
+    :class:`~.records.LeafParts`) is regular there, it returns to the surface about ``reach`` from the node
+    within its sheet. Next to a singular point (where ``f`` is float64 rounding at that distance) the steps
+    do not converge and the vertex stays.
+    """
+    sel = np.flatnonzero(nudged)
+    a, b = parts.affine[:, :3], parts.affine[:, 3]
+    p = vertices[sel].copy()
+    for _ in range(iterations):
+        f, g = parts.polynomial.value_and_gradient(p @ a.T + b)
+        g = g @ a
+        gg = np.einsum("ij,ij->i", g, g)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p -= np.where(gg > 0, f / gg, 0.0)[:, None] * g
+    f, g = parts.polynomial.value_and_gradient(p @ a.T + b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        on = np.abs(f) <= 2.0**-10 * reach * np.linalg.norm(g @ a, axis=1)
+    good = on & np.isfinite(p).all(axis=1) & (np.linalg.norm(p - vertices[sel], axis=1) <= 2 * reach)
+    vertices[sel[good]] = p[good]
+
+
+def _sheets(faces, rep, members):
+    """Label (V,) grouping the ``members`` (V,) bool of merge groups by the triangles they share.
+
+    Two members of one group (same ``rep``) in one triangle are joined; labels of non-members are
+    meaningless.
+    """
+    f = faces[members[faces].sum(axis=1) >= 2]
+    pairs = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    pairs = pairs[members[pairs].all(axis=1) & (rep[pairs[:, 0]] == rep[pairs[:, 1]])]
+    return connected_components(len(rep), pairs)[1]
 
 
 def _merge(vertices, faces, keys, flags, n_nodes):
     """One welding pass; also returns the merged groups (by representative vertex) that are not manifold.
 
-    Only vertices on nodes (keys below ``n_nodes``) share keys, so only they are grouped (a small sort);
-    every other vertex keeps its own id. Returns (vertices, faces, flags, bad representatives,
-    rep (V,): each input vertex's representative input vertex).
+    Only vertices on nodes (keys below ``n_nodes``, negative ones for nodes merged per sheet) share keys,
+    so only they are grouped (a small sort); every other vertex keeps its own id. Returns (vertices, faces,
+    flags, bad representatives, rep (V,): each input vertex's representative input vertex).
     """
     nv = len(keys)
     rep = np.arange(nv)
