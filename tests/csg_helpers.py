@@ -90,3 +90,82 @@ def parity_inside(mesh, points, *, rays=3, seed=0, chunk=256):
             count[s : s + chunk] = np.bincount(pi[hit], minlength=len(p))
         votes += count % 2
     return 2 * votes > rays
+
+
+def _distance(poly, points):
+    """Return |f| / |grad f| of a world-space Poly at points (N, 3), from its world polynomial.
+
+    That is independent of the transform-per-point path the mesher and the CSG layer use.
+    """
+    return np.abs(poly.evaluate(points)) / np.linalg.norm(poly.world_polynomial().gradient(points), axis=1)
+
+
+def face_surfaces(m):
+    """Per face a surface id: its source (>= 0), or for faces on a box -1 - p with ``planes[p] = (axis, value)``.
+
+    A box face's plane is the axis along which its corners' coordinates spread least, at their median.
+    """
+    sid = m.face_source.astype(np.int64).copy()
+    cap = np.flatnonzero(sid < 0)
+    tri = m.vertices[m.faces[cap]]
+    axis = np.argmin(tri.max(axis=1) - tri.min(axis=1), axis=1)
+    value = np.median(tri[np.arange(len(cap)), :, axis], axis=1)
+    planes, index = np.unique(np.stack([axis, value], axis=1), axis=0, return_inverse=True)
+    sid[cap] = -1 - index.ravel()
+    return sid, planes
+
+
+def crease_distances(m, *, shown=None):
+    """Every vertex on two or more surfaces, with its largest distance to them and its number of surfaces.
+
+    ``shown`` maps source indices to the Poly to measure instead (the exact factor of a squared one).
+    Returns (vertices (K,), distance (K,), surfaces (K,)).
+    """
+    sid, planes = face_surfaces(m)
+    pairs = np.unique(np.stack([m.faces.ravel(), np.repeat(sid, 3)], axis=1), axis=0)
+    count = np.bincount(pairs[:, 0], minlength=len(m.vertices))
+    pairs = pairs[count[pairs[:, 0]] >= 2]
+    dist = np.zeros(len(pairs))
+    for s in np.unique(pairs[:, 1]):
+        rows = np.flatnonzero(pairs[:, 1] == s)
+        p = m.vertices[pairs[rows, 0]]
+        if s >= 0:
+            dist[rows] = _distance((shown or {}).get(int(s), m.sources[s]), p)
+        else:
+            axis, value = planes[-1 - s]
+            dist[rows] = np.abs(p[:, int(axis)] - value)
+    verts = np.flatnonzero(count >= 2)
+    worst = np.zeros(len(m.vertices))
+    np.maximum.at(worst, pairs[:, 0], dist)
+    return verts, worst[verts], count[verts]
+
+
+def rim_distances(m, clip):
+    """Return the rim vertices of a clipped result and their largest distances to the clip and their faces' surfaces."""
+    rim = np.unique(boundary_edges(m.faces))
+    out = _distance(clip, m.vertices[rim])
+    for k, source in enumerate(m.sources):
+        on = np.zeros(len(m.vertices), bool)
+        on[m.faces[m.face_source == k].ravel()] = True
+        sel = np.flatnonzero(on[rim])
+        out[sel] = np.maximum(out[sel], _distance(source, m.vertices[rim[sel]]))
+    return rim, out
+
+
+def turned_over(m):
+    """Mark the surface triangles facing against their surface's gradient (more than 60 degrees off it).
+
+    Per source the majority's orientation counts as outward (a subtracted operand faces the other way).
+    Slivers standing on edge across the surface (where it is tangent to a grid plane, or along a crease at
+    a shallow angle) are not turned over: their normals are about perpendicular to the gradient.
+    """
+    tri = m.vertices[m.faces]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    centre = tri.mean(axis=1)
+    out = np.zeros(len(m.faces), bool)
+    for k, source in enumerate(m.sources):
+        sel = np.flatnonzero(m.face_source == k)
+        g = source.world_polynomial().gradient(centre[sel])
+        cos = np.einsum("ij,ij->i", normal[sel], g) / (np.linalg.norm(normal[sel], axis=1) * np.linalg.norm(g, axis=1))
+        out[sel] = cos * np.sign(np.sign(cos).sum()) < -0.5
+    return out

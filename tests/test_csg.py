@@ -10,7 +10,8 @@ from polyprims.meshing.leafcache import LeafCache
 from polyprims.polynomial import Polynomial
 from polyprims.shapes import CSG, Poly
 
-from csg_helpers import boundary_edges, box, plane, sphere, torus
+from csg_helpers import boundary_edges, box, crease_distances, plane, rim_distances, sphere, torus, turned_over
+from mesher_helpers import check_no_thin_triangles
 
 BIG = ((-2.0, -2.0, -2.0), (2.0, 2.0, 2.0))
 RES = 64
@@ -454,3 +455,173 @@ def test_a_leaf_manifold3d_rejects_is_reported_and_skipped(monkeypatch):
 def test_resource_errors_of_the_mesher_are_not_swallowed():
     with pytest.raises(PolyprimsError, match="max_bytes"):
         csg.mesh_tree(CSG("union", [sphere()]), BIG, 64, cache=False, max_bytes=1000)
+
+
+# ---------------------------------------------------------------------------------------------- rounding level
+POV_TORUS = Poly.from_pov(  # the issue's quartic: POV-Ray's torus { 1, 0.9 ... } written out, R² = 1.82, r² = ...
+    "quartic",
+    [
+        1,
+        0,
+        0,
+        0,
+        2,
+        0,
+        0,
+        2,
+        0,
+        -2.18,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        1,
+        0,
+        0,
+        2,
+        0,
+        1.82,
+        0,
+        0,
+        0,
+        0,
+        1,
+        0,
+        -2.18,
+        0,
+        0.6561,
+    ],
+)
+POV_SPHERE = Poly.from_pov("quadric", [1, 1, 1, 0, 0, 0, 0, 0, 0, -1.1])
+
+CREASE_TREES = {
+    # name: (shape, bounds, resolution); 96 of the first one's crease vertices were 2e-4 off a surface before
+    "issue: torus quartic ∩ sphere quadric": (CSG("intersection", [POV_TORUS, POV_SPHERE]), None, 128),
+    "the same, operands swapped": (CSG("intersection", [POV_SPHERE, POV_TORUS]), None, 128),
+    "difference cut by the bounds": (
+        CSG("difference", [POV_TORUS, POV_SPHERE]),
+        ((-1.5, -0.25, -1.5), (1.5,) * 3),
+        100,
+    ),
+    "union with caps on two box faces": (
+        CSG("union", [torus(), sphere(0.5, centre=(1, 0, 0))]),
+        ((-1.6, -0.25, -1.6), (1.6, 1.6, 0.3)),
+        64,
+    ),
+    "three spheres (triple points)": (
+        CSG("intersection", [sphere(1.0), sphere(1.0, centre=(0.8, 0, 0)), sphere(1.0, centre=(0.4, 0.7, 0))]),
+        None,
+        64,
+    ),
+    "box minus sphere (planes, edges, corners)": (
+        CSG("difference", [box((-1, -1, -1), (1, 1, 1)), sphere(1.2)]),
+        ((-1.5,) * 3, (1.5,) * 3),
+        64,
+    ),
+    "inverse operand": (CSG("intersection", [sphere(1.0), sphere(0.6, centre=(0.7, 0, 0)).inverted()]), None, 64),
+    "three deep, rotated": (
+        CSG(
+            "difference",
+            [
+                CSG("union", [sphere(1.0), sphere(0.8, centre=(0.9, 0.2, 0))]),
+                CSG("intersection", [torus(0.9, 0.3).rotated([90, 0, 0]), sphere(1.4)]),
+            ],
+        ),
+        None,
+        80,
+    ),
+    "shallow angle (centres 1e-4 apart)": (
+        CSG("difference", [sphere(1.0), sphere(1.0, centre=(1e-4, 0, 0))]),
+        ((-1.5,) * 3, (1.5,) * 3),
+        48,
+    ),
+    "torus through grid nodes at 151, unioned": (
+        CSG("union", [torus(), sphere(0.4, centre=(1.0, 0.3, 0.0))]),
+        ((-1.5,) * 3, (1.5,) * 3),
+        151,
+    ),
+}
+
+
+@pytest.mark.parametrize("name", list(CREASE_TREES))
+def test_every_crease_vertex_lies_on_all_its_surfaces(name):
+    shape, bounds, resolution = CREASE_TREES[name]
+    m = run(shape, bounds, resolution)
+    size = float(np.max(np.diff(np.array(m.stats["bounds"]), axis=0)))
+    verts, distance, surfaces = crease_distances(m)
+    assert len(verts) == m.stats["crease_vertices"] > 0
+    assert distance.max() <= 1e-12 * size, f"{np.sum(distance > 1e-12 * size)} of {len(verts)} off"
+    assert m.stats["crease_vertices_off"] == 0 and not any(msg.code == "crease-off" for msg in m.stats["messages"])
+    if name.startswith(("three", "box", "union with caps")):
+        assert (surfaces >= 3).any()  # where creases meet, on all three
+    # the moves turned no triangle over, left none thinner than manifold3d's tolerance, kept the mesh closed
+    assert not turned_over(m).any()
+    check_no_thin_triangles(m)
+    assert m.is_closed()
+
+
+def test_the_issue_creases_needed_edge_flips():
+    m = run(*CREASE_TREES["issue: torus quartic ∩ sphere quadric"])
+    assert m.stats["crease_flips"] > 0  # the slivers that once sent 96 vertices back
+    assert m.stats["crease_vertices_snapped"] == m.stats["crease_vertices"]
+
+
+def test_clipped_rims_lie_on_the_clipping_surface():
+    clip = sphere(1.1)
+    m = run(Poly(torus().polynomial, "quartic", clipped_by=[clip]), ((-1.5,) * 3, (1.5,) * 3), 64)
+    rim, distance = rim_distances(m, clip)
+    assert len(rim) > 50 and distance.max() <= 1e-12 * 3.0
+    # inside a union: the rim, and the crease with the other operand
+    shape = CSG("union", [Poly(torus().polynomial, "quartic", clipped_by=[clip]), sphere(0.45, centre=(0.8, 0, 0.6))])
+    m = run(shape, ((-1.5,) * 3, (1.5,) * 3), 64)
+    rim, distance = rim_distances(m, clip)
+    assert len(rim) > 50 and distance.max() <= 1e-12 * 3.0
+    verts, distance, _ = crease_distances(m)
+    assert len(verts) > 20 and distance.max() <= 1e-12 * 3.0
+
+
+def test_tangent_surfaces_are_counted_and_located():
+    # two unit spheres 1e-9 apart: their normals agree within about 1e-9 rad along the crease, which the
+    # faceted meshes cross far from where the exact surfaces do; what cannot be placed is counted and located
+    m = run(CSG("union", [sphere(1.0), sphere(1.0, centre=(1e-9, 5e-10, 0))]), ((-1.5,) * 3, (1.5,) * 3), 48)
+    off, tangent = m.stats["crease_vertices_off"], m.stats["crease_vertices_tangent"]
+    verts, distance, _ = crease_distances(m)
+    assert 0 < off == tangent == int(np.sum(distance > 1e-12 * 3.0))
+    message = next(msg.text for msg in m.stats["messages"] if msg.code == "crease-off")
+    assert f"{off} of {m.stats['crease_vertices']} crease vertices" in message and "tangent" in message
+    assert "e.g. at (" in message
+    check_no_thin_triangles(m)
+    assert m.is_closed()
+
+
+def test_a_square_known_only_to_rounding_in_a_tree():
+    # the torus R = 1.2, r = 0.4 squared in float64: meshed by its square-free part, creases on the factor
+    x, y, z, one = (Polynomial.from_terms({e: 1.0}) for e in ((1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 0, 0)))
+    factor = (x**2 + y**2 + z**2 + one * (1.44 - 0.16)) ** 2 - (x**2 + z**2) * 5.76
+    squared = Poly(factor * factor, "poly")
+    m = run(CSG("intersection", [squared, sphere(1.3)]), ((-2.0,) * 3, (2.0,) * 3), 64)
+    assert any(
+        msg.code == "square-free-rounding" and msg.where == "root.intersection[0] (poly)" for msg in m.stats["messages"]
+    )
+    exact = Poly(factor, "quartic")
+    verts, distance, _ = crease_distances(m, shown={0: exact})
+    assert len(verts) > 50 and distance.max() <= 1e-10 * 4.0
+    check_solid(m, genus=1, volume=2 * np.pi**2 * 1.2 * 0.16 * 0.5, rtol=0.2)  # roughly half the torus
+    check_no_thin_triangles(m)
+
+
+def test_vertices_the_faceted_cut_left_beyond_the_crease_are_collapsed():
+    # unit spheres 1e-7 apart: the faceted meshes cross where the exact surfaces do not, leaving vertices on
+    # the far side of the exact crease; edge collapses remove them, and every crease vertex is on both
+    m = run(CSG("union", [sphere(1.0), sphere(1.0, centre=(1e-7, 0, 0))]), ((-1.5,) * 3, (1.5,) * 3), 48)
+    assert m.stats["crease_collapses"] > 0 and m.stats["crease_vertices_off"] == 0
+    verts, distance, _ = crease_distances(m)
+    assert len(verts) == m.stats["crease_vertices"] > 100 and distance.max() <= 1e-12 * 3.0
+    assert not turned_over(m).any() and m.is_closed()
+    check_no_thin_triangles(m)

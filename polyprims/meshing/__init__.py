@@ -5,7 +5,7 @@ The modules follow the pipeline (see ``docs/ARCHITECTURE.md``):
 - :mod:`.entry`: :func:`mesh`, the public call; a bare primitive goes to the leaf driver, a tree to the tree layer;
 - :mod:`.leaf`: the leaf driver (:func:`~.leaf.mesh_leaf`), which calls the stages below on one grid and refines;
 - :mod:`.grid`: node coordinates, the memory a grid needs, cap faces;
-- :mod:`.squarefree`: the square-free part of a polynomial with repeated factors;
+- :mod:`.squarefree`: the square-free part of a polynomial with repeated factors (exact, decimal, or within rounding);
 - :mod:`.vertices`: vertices moved onto the exact surface along their grid edges;
 - :mod:`.weld`: vertices on one node merged, pinches kept apart, slivers flipped;
 - :mod:`.normals`: exact normals and the vertex error figures;

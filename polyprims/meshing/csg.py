@@ -23,10 +23,14 @@ one per leaf) and its triangle index there, so each output face knows its leaf, 
 
 Normals are the exact gradients of each vertex's primitive (the vertices lie on the primitives'
 surfaces to the mesher's float64 accuracy), flipped on subtracted operands; area-weighted face normals
-on box faces and where the gradient vanishes. Where primitives meet, crease vertices are moved onto both
-exact surfaces, the corners of the other side get their own primitive's normal (a cut face its plane's),
-and the result lists those corners and the crease edges (``Mesh.crease_corner_index``,
-``Mesh.crease_edge_index``) for renderers that need them sharp.
+on box faces and where the gradient vanishes. Where primitives meet, crease vertices are moved onto every
+surface they join (:func:`~.creases.snap_creases`: both primitives on a crease, all three where two creases
+meet, box faces exactly, clipping primitives along a cut's rim), with local edge flips and collapses where a
+move would turn a sliver over; ``stats`` counts them and a ``crease-off`` message says how many could not be
+placed, and where (tangent surfaces). The corners of the other side get their own primitive's normal (a cut
+face its plane's), and the result lists those corners and the crease edges (``Mesh.crease_corner_index``,
+``Mesh.crease_edge_index``) for renderers that need them sharp. A leaf meshed by its square-free part is
+snapped to, and shaded by, the polynomial its mesh shows.
 
 Limits. A clipped shape inside a union is the solid ``A ∩ S`` whose cut faces are dropped at the end, so
 another operand's surface inside ``A ∩ S`` is not shown through the opening (POV-Ray would show it).
@@ -56,7 +60,7 @@ from ..meshdata import Mesh, vertex_owners, vertex_sources
 from ..shapes import CSG, Poly
 from . import leaf
 from .boxes import PAD_STEPS, grid_resolution, grow, intersect, is_empty_box, make_box, root_bounds, shape_label
-from .creases import crease_half_edges, snap_creases
+from .creases import UNKNOWN, crease_half_edges, snap_creases
 from .leafcache import default_cache
 from .normals import crease_corner_normals, output_normals
 from .options import MeshOptions
@@ -74,6 +78,7 @@ class _Use:
     clip: bool  # inside a clipped_by: its faces are dropped from the output
     source: int  # index into the output sources, -1 for boxes and clipping leaves
     label: str
+    box: object = None  # (2, 3): the box its cap faces lie on (a leaf's box, or the box itself)
 
 
 @dataclass
@@ -149,7 +154,7 @@ class _Walk:
 
     def box_solid(self, box):
         man, oid = _box_manifold(box)
-        self.uses[oid] = _Use(None, None, False, -1, "box")
+        self.uses[oid] = _Use(None, None, False, -1, "box", box)
         return man
 
     # -------------------------------------------------------------- leaves
@@ -191,7 +196,7 @@ class _Walk:
         if not clip:
             source = len(self.sources)
             self.sources.append(poly)
-        self.uses[oid] = _Use(poly, entry.mesh, clip, source, label)
+        self.uses[oid] = _Use(poly, entry.mesh, clip, source, label, box)
         if man.is_empty():
             self.messages.append(Message("leaf-empty", "empty within its box", label))
         return man
@@ -318,12 +323,13 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
         leaves, clipping solids excluded), -1 for faces on the root box or an inverse's box. Vertices are
         shared between faces. ``stats`` is a :class:`~polyprims.meshing.stats.Stats`, as for a leaf: the leaf
         figures summed (maximum for the vertex error) over the leaves, the tree's own (``leaves_meshed``,
-        ``leaves_cached``, ``genus``, ``status``, ``crease_vertices_snapped``, messages about operands).
+        ``leaves_cached``, ``genus``, ``status``, the ``crease_*`` figures, messages about operands).
 
     Notes
     -----
     The accuracy is the mesher's: boolean cuts are straight within each triangle, so intersection
-    curves are accurate to the leaf meshes' deviation from their surfaces.
+    curves lie within the leaf meshes' deviation from their surfaces between crease vertices, and the
+    crease vertices themselves on all the surfaces they join.
     """
     options = MeshOptions.from_keywords(options, **keywords)
     resolution = check_resolution(resolution)
@@ -363,13 +369,24 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
     # A vertex's normal comes from one of its faces, a primitive's where it has one; the corners of its
     # other faces (crease corners) get their own normals.
     owner = vertex_owners(len(vertices), faces, prefer=face_source >= 0)
+    codes, surfaces, planes = _face_surfaces(out, walk, vertices, faces, face_source, keep)
+    size = float(np.max(root[1] - root[0]))
+    faces, creases = snap_creases(vertices, faces, codes, surfaces, planes, max_move=walk.step, size=size, owner=owner)
+    if len(creases["off"]) or creases["bad_triangles"]:
+        walk.messages.append(_crease_message(vertices, creases))
+    if not creases["kept"].all():  # edges collapsed: fewer faces, unused vertices
+        face_source, face_sign, keep = (a[creases["kept"]] for a in (face_source, face_sign, keep))
+        vertices, _, faces = _compact(vertices, vertices, faces)
+        owner = vertex_owners(len(vertices), faces, prefer=face_source >= 0)
+    elif len(creases["changed"]):  # edges flipped: a vertex's owner face may not hold it any more
+        _refresh_owners(owner, faces, creases["changed"], face_source >= 0)
     lo, hi, third, seam = vertex_sources(len(vertices), faces, face_source, owner=owner, seams=True)
-    snapped = snap_creases(vertices, faces, walk.sources, lo, hi, third, max_move=walk.step)
-    normals = output_normals(vertices, faces, face_source, face_sign, walk.sources, by_faces, owner=owner)
+    shown = surfaces[: len(walk.sources)]  # square-free leaves by the polynomial meshed: its gradient is clean
+    normals = output_normals(vertices, faces, face_source, face_sign, shown, by_faces, owner=owner)
     if keep.all():
         corners = (
             seam,
-            crease_corner_normals(vertices, faces, face_source, face_sign, walk.sources, seam, by_faces),
+            crease_corner_normals(vertices, faces, face_source, face_sign, shown, seam, by_faces),
             crease_half_edges(faces, face_source, owner, lo != hi, seam),
         )
     else:  # dropping the faces of clipping solids changes where the creases are: Mesh finds them itself
@@ -382,7 +399,7 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
         walk.messages.append(Message("result-empty", "the result is empty (disjoint, cancelling or empty operands)"))
     t2 = perf_counter()
     times = {"leaves": walk.time_leaves, "boolean": t1 - t0 - walk.time_leaves, "output": t2 - t1, "total": t2 - t0}
-    stats = _tree_stats(walk, root, resolution, times, len(vertices), len(faces), genus, status.name, len(snapped))
+    stats = _tree_stats(walk, root, resolution, times, len(vertices), len(faces), genus, status.name, creases)
     return Mesh(
         vertices=vertices,
         faces=faces,
@@ -394,6 +411,92 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
         crease_corner_normals=corners[1],
         crease_edge_index=corners[2],
     )
+
+
+def _crease_message(vertices, creases):
+    """Return the ``crease-off`` message: how many crease vertices are off a surface, why, how far, where."""
+    off, tangent, bad = creases["off"], creases["tangent"], creases["bad_triangles"]
+    where = "; ".join(f"({', '.join(f'{c:.6g}' for c in vertices[v])})" for v in off[:3])
+    parts = []
+    if len(off):
+        parts.append(
+            f"{len(off)} of {creases['crease']} crease vertices are not on all the surfaces they join "
+            f"({len(tangent)} where two of them are tangent within 1e-6 rad, the others not converged, too far "
+            f"or put back where no edge flip or collapse kept the triangles around them facing out; at most "
+            f"{creases['distance']:.3g} off), e.g. at {where}"
+        )
+    if bad:
+        parts.append(f"{bad} triangles next to crease vertices are turned over or thinner than manifold3d's tolerance")
+    return Message("crease-off", "; ".join(parts))
+
+
+def _face_surfaces(out, walk, vertices, faces, face_source, keep):
+    """Return the surface of every output face, for :func:`~.creases.snap_creases`.
+
+    Returns ``codes`` (F,): ``k`` for ``surfaces[k]``, ``-1 - p`` for ``planes[p]``; ``surfaces``: the
+    output sources, then the clipping leaves (square-free leaves by the polynomial their mesh shows);
+    ``planes`` (P, 2): the ``(axis, value)`` of the box faces that cap faces lie on. A face without a
+    source (a cap, a box's face, or a clipping leaf's face) lying on a face of its use's box within 1e-9 of
+    a step is a cap on that plane. ``walk`` is the :class:`_Walk` (its uses, sources and step).
+    """
+    codes = face_source.astype(np.int64)
+    uses, step = walk.uses, walk.step
+    surfaces = list(walk.sources)
+    for u in uses.values():
+        if u.source >= 0:
+            surfaces[u.source] = _shown(u.poly, u.mesh)
+    starts = np.asarray(out.run_index, dtype=np.int64) // 3
+    cap_rows, cap_boxes, clips = [], [], {}
+    for r, oid in enumerate(np.asarray(out.run_original_id, dtype=np.int64).tolist()):
+        use = uses.get(oid)
+        rows = starts[r] + np.flatnonzero(face_source[starts[r] : starts[r + 1]] < 0)
+        if use is None or not len(rows):
+            continue
+        if use.clip:
+            if oid not in clips:
+                clips[oid] = len(surfaces)
+                surfaces.append(_shown(use.poly, use.mesh))
+            codes[rows] = clips[oid]  # its surface faces; the caps among them follow below
+        if use.box is not None:
+            cap_rows.append(rows)
+            cap_boxes.append(np.broadcast_to(np.asarray(use.box, dtype=np.float64), (len(rows), 2, 3)))
+    codes[(face_source < 0) & keep] = UNKNOWN
+    if not cap_rows:
+        return codes, surfaces, np.zeros((0, 2))
+    rows, boxes = np.concatenate(cap_rows), np.concatenate(cap_boxes)
+    tri = vertices[faces[rows]]
+    spread = tri.max(axis=1) - tri.min(axis=1)
+    axis = np.argmin(spread, axis=1)
+    pick = np.arange(len(rows))
+    c = tri[pick, 0, axis]
+    lo, hi = boxes[pick, 0, axis], boxes[pick, 1, axis]
+    value = np.where(np.abs(c - lo) <= np.abs(c - hi), lo, hi)
+    fits = (spread[pick, axis] <= 1e-9 * step) & (np.abs(c - value) <= 1e-9 * step)
+    planes, index = np.unique(np.stack([axis[fits], value[fits]], axis=1), axis=0, return_inverse=True)
+    codes[rows[fits]] = -1 - index.ravel()
+    return codes, surfaces, planes
+
+
+def _shown(poly, mesh):
+    """Return the primitive whose surface a leaf mesh shows: ``poly``, or its square-free part (same transform)."""
+    part = mesh.stats.get("square_free_polynomial") if mesh is not None else None
+    if part is None:
+        return poly
+    shown = poly.copy()
+    shown.polynomial = part
+    return shown
+
+
+def _refresh_owners(owner, faces, changed, prefer):
+    """Give vertices of the rewritten faces ``changed`` whose owner face no longer holds them one of those.
+
+    ``owner`` (V,) is updated in place; a vertex takes a face with ``prefer`` (F,) where it has one among
+    them (an edge flip keeps the surface of both its faces, so it loses no preferred face).
+    """
+    v, f = faces[changed].ravel(), np.repeat(changed, 3)
+    stale = ~(faces[owner[v]] == v[:, None]).any(axis=1)
+    order = np.argsort(prefer[f], kind="stable")  # preferred faces written last
+    owner[v[order][stale[order]]] = f[order][stale[order]]
 
 
 def _face_sources(out, uses, n_faces):
@@ -437,7 +540,7 @@ def _compact(vertices, normals, faces):
     return vertices[used], normals[used], remap[faces]
 
 
-def _tree_stats(walk, root, resolution, times, n_vertices, n_faces, genus, status, snapped):
+def _tree_stats(walk, root, resolution, times, n_vertices, n_faces, genus, status, creases):
     """Return the :class:`Stats` of a tree: its leaves' figures summed (the vertex error: maximum), and its own."""
     leaf_stats = [u.mesh.stats for u in walk.uses.values() if u.mesh is not None and not u.clip]
     leaf_stats = [s for s in leaf_stats if isinstance(s, Stats)]
@@ -447,6 +550,7 @@ def _tree_stats(walk, root, resolution, times, n_vertices, n_faces, genus, statu
         return None if any(v is None for v in values) else int(sum(values))
 
     counts = np.maximum(np.rint((root[1] - root[0]) / walk.step).astype(np.int64) + 1, 2)
+    first = next((s for s in leaf_stats if s.square_free is not None), None)
     return Stats(
         resolution=resolution,
         grid=tuple(int(n) for n in counts),
@@ -470,11 +574,18 @@ def _tree_stats(walk, root, resolution, times, n_vertices, n_faces, genus, statu
                 "refinements",
             )
         },
-        square_free=next((s.square_free for s in leaf_stats if s.square_free is not None), None),
+        square_free=first.square_free if first else None,
+        square_free_polynomial=first.square_free_polynomial if first else None,
         leaves=walk.meshed + walk.reused,
         leaves_meshed=walk.meshed,
         leaves_cached=walk.reused,
-        crease_vertices_snapped=snapped,
+        crease_vertices=creases["crease"],
+        crease_vertices_snapped=len(creases["snapped"]),
+        crease_vertices_off=len(creases["off"]),
+        crease_vertices_tangent=len(creases["tangent"]),
+        crease_flips=creases["flips"],
+        crease_collapses=creases["collapses"],
+        crease_bad_triangles=creases["bad_triangles"],
         genus=genus,
         status=status,
         messages=merge_messages(walk.messages),
