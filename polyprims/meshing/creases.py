@@ -25,7 +25,7 @@ UNKNOWN = -(1 << 30)
 _SENTINEL = np.iinfo(np.int64).max
 
 
-def snap_creases(vertices, faces, codes, surfaces, planes, *, max_move, size, owner=None, iterations=8):
+def snap_creases(vertices, faces, codes, surfaces, planes, *, max_move, size, owner=None, extent=None, iterations=8):
     """Move crease vertices onto all their surfaces, in place, and repair the triangles around them.
 
     Parameters
@@ -48,6 +48,9 @@ def snap_creases(vertices, faces, codes, surfaces, planes, *, max_move, size, ow
         The box size: a vertex is on a surface when ``|f| / |grad f| <= 2^-45 size`` (about 3e-14).
     owner : ndarray of int, shape (V,), optional
         A face of each vertex (:func:`polyprims.meshdata.vertex_owners`), when the caller has it.
+    extent : float, optional
+        A bound on the largest absolute coordinate (of the box the mesh lies in, say); by default the
+        vertices' own. Triangles not thicker than 2e-12 of it (twice manifold3d's tolerance) count as thin.
     iterations : int
 
     Returns
@@ -62,33 +65,44 @@ def snap_creases(vertices, faces, codes, surfaces, planes, *, max_move, size, ow
         vertex to one of its surfaces), ``flips`` and ``collapses`` (edges flipped and collapsed),
         ``bad_triangles`` (triangles around moved vertices still turned over or thinner than the tolerance
         after all repairs), ``kept`` ((F,) bool: the input faces kept), ``changed`` (indices of the output
-        faces that a flip or collapse rewrote).
+        faces that a flip or collapse rewrote), ``mixed`` (sorted indices of the faces that can have a corner
+        whose code differs from its ``owner``'s, the rewritten ones included; None after collapses: a
+        caller that keeps each vertex's owner on a face of the same code, as an edge flip allows, can
+        find the seams among them without a pass over all faces).
     """
     info = {"crease": 0, "snapped": np.zeros(0, np.int64), "off": np.zeros(0, np.int64)}
     info.update(tangent=np.zeros(0, np.int64), distance=0.0, flips=0, collapses=0, bad_triangles=0)
     info["kept"], info["changed"] = np.ones(len(faces), bool), np.zeros(0, np.int64)
-    verts, sets = _vertex_surfaces(len(vertices), faces, codes, owner)
+    faces = np.ascontiguousarray(faces)
+    verts, sets, info["mixed"] = _vertex_surfaces(len(vertices), faces, codes, owner)
     if not len(verts):
         return faces, info
     info["crease"] = len(verts)
-    original = vertices.copy()
     tol = 2.0**-45 * size
     unknown = (sets == UNKNOWN).any(axis=1)
-    snapped, off, tangent, dist = [], [verts[unknown]], [], [np.full(int(unknown.sum()), np.inf)]
+    snapped, to, off, tangent, dist = [], [], [verts[unknown]], [], [np.full(int(unknown.sum()), np.inf)]
     groups, group = np.unique(sets[~unknown], axis=0, return_inverse=True)
     for g, row in enumerate(groups):
         idx = verts[~unknown][group.ravel() == g]
         constraints = [int(c) for c in row if c != _SENTINEL]
         p, d, flat = _solve(vertices[idx], constraints, surfaces, planes, iterations, tol)
         good = (d <= tol) & (np.linalg.norm(p - vertices[idx], axis=1) < max_move)
-        vertices[idx[good]] = p[good]
         snapped.append(idx[good])
+        to.append(p[good])
         off.append(idx[~good])
         tangent.append(idx[flat])
         dist.append(d[~good])
-    snapped, off, dist = np.concatenate(snapped), np.concatenate(off), np.concatenate(dist)
+    snapped, to, off, dist = (np.concatenate(a) for a in (snapped, to, off, dist))
+    # the triangles around the moved vertices (the one pass over all faces here) and their normals before
+    is_moved = np.zeros(len(vertices), bool)
+    is_moved[snapped] = True
+    near = _touching(is_moved, faces)
+    reference = _normals(vertices, faces[near])
+    start = vertices[snapped]
+    vertices[snapped] = to
+    tolerance = 2e-12 * (_largest_coordinate(vertices) if extent is None else extent)
     faces, alive, flips, collapses, back, left, changed = _repair(
-        vertices, faces, codes, original, snapped, (verts, sets)
+        vertices, faces, codes, (snapped, start, is_moved), near, reference, (verts, sets), tolerance
     )
     if len(back):
         returned = np.isin(snapped, back)
@@ -97,9 +111,12 @@ def snap_creases(vertices, faces, codes, surfaces, planes, *, max_move, size, ow
             [dist, _distances(vertices[snapped[returned]], snapped[returned], verts, sets, surfaces, planes)]
         )
         snapped = snapped[~returned]
+    if len(changed):
+        info["mixed"] = np.union1d(info["mixed"], changed)
     if not alive.all():  # vertices collapsed into others are gone
         faces = faces[alive]
         changed = (np.cumsum(alive) - 1)[changed]
+        info["mixed"] = None
         used = np.zeros(len(vertices), bool)
         used[faces.ravel()] = True
         snapped, off, dist = snapped[used[snapped]], off[used[off]], dist[used[off]]
@@ -112,33 +129,33 @@ def snap_creases(vertices, faces, codes, surfaces, planes, *, max_move, size, ow
 
 
 def _vertex_surfaces(n_vertices, faces, codes, owner=None):
-    """Vertices on two or more surfaces (K,) and their sorted surface codes (K, m), padded with a sentinel.
+    """Find the vertices on two or more surfaces (K,), their sorted surface codes (K, m) and the mixed faces.
 
     Without a sort over all corners: only faces with a corner whose owner face's surface differs from the
-    face's own can have such a vertex. ``owner`` (V,): a face of each vertex (-1 for none), if known.
+    face's own (the *mixed* faces, returned as sorted indices) can have such a vertex; the codes are
+    padded with a sentinel. ``owner`` (V,): a face of each vertex (-1 for none), if known.
     """
+    codes = codes.astype(np.int32, copy=False)  # codes lie in [UNKNOWN, -UNKNOWN]: half the bytes to gather
     if owner is None:
-        first = np.full(n_vertices, UNKNOWN, np.int64)
+        first = np.full(n_vertices, UNKNOWN, np.int32)
         first[faces.ravel()] = np.repeat(codes, 3)
     else:
-        first = np.where(owner >= 0, codes[np.maximum(owner, 0)], UNKNOWN)
-    mixed = np.flatnonzero(
-        (first[faces[:, 0]] != codes) | (first[faces[:, 1]] != codes) | (first[faces[:, 2]] != codes)
-    )
+        first = codes.take(owner)  # an unused vertex (owner -1) takes some code: no face reads it
+    corner = first[faces.ravel()].reshape(-1, 3)  # one gather over all corners, compared column by column
+    mixed = np.flatnonzero((corner[:, 0] != codes) | (corner[:, 1] != codes) | (corner[:, 2] != codes))
     if not len(mixed):
-        return np.zeros(0, np.int64), np.zeros((0, 1), np.int64)
+        return np.zeros(0, np.int64), np.zeros((0, 1), np.int64), mixed
     v = faces[mixed].ravel()
     span = np.int64(2 * (-UNKNOWN) + 1)  # codes lie in [UNKNOWN, -UNKNOWN]
-    key = np.unique(
-        np.concatenate([v * span + (np.repeat(codes[mixed], 3) - UNKNOWN), v * span + (first[v] - UNKNOWN)])
-    )
+    own, other = np.repeat(codes[mixed], 3).astype(np.int64), first[v].astype(np.int64)
+    key = np.unique(np.concatenate([v * span + (own - UNKNOWN), v * span + (other - UNKNOWN)]))
     vertex, code = key // span, key % span + UNKNOWN
     verts, start, count = np.unique(vertex, return_index=True, return_counts=True)
     width = int(count.max())
     sets = np.full((len(verts), width), _SENTINEL, np.int64)
     sets[np.repeat(np.arange(len(verts)), count), np.arange(len(key)) - np.repeat(start, count)] = code
     multi = count >= 2
-    return verts[multi], sets[multi]
+    return verts[multi], sets[multi], mixed
 
 
 def _constraint_values(points, constraints, surfaces, planes):
@@ -178,20 +195,41 @@ def _solve(points, constraints, surfaces, planes, iterations, tol):
         with np.errstate(divide="ignore", invalid="ignore"):
             d[active] = np.where(f == 0, 0.0, np.abs(f) / gn).max(axis=0)
         go = ~(d[active] <= tol)
-        if step == 0 and k > 1:  # tangent surfaces where the vertex starts out
+        if step == 0 and k == 2:  # tangent surfaces where the vertex starts out
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cos = np.einsum("ij,ij->i", g[0], g[1]) / (gn[0] * gn[1])
+            flat = ~(1.0 - cos * cos >= 1e-12)  # a zero gradient counts as tangent
+        elif step == 0 and k > 2:
             unit = np.moveaxis(g / np.where(gn > 0, gn, 1.0)[..., None], 0, 1)
             flat = np.linalg.det(unit @ np.swapaxes(unit, 1, 2)) < 1e-12
         if step == iterations or not go.any():
             break
         active, f, g = active[go], f[:, go], g[:, go]
-        jac = np.moveaxis(g, 0, 1)  # (N, k, 3)
-        gram = jac @ np.swapaxes(jac, 1, 2)  # (N, k, k)
-        gram += (1e-30 + 1e-15 * np.trace(gram, axis1=1, axis2=2) / k)[:, None, None] * np.eye(k)
-        move = (np.swapaxes(jac, 1, 2) @ np.linalg.solve(gram, f.T[:, :, None]))[:, :, 0]
+        move = _min_norm_step(f, g)
         p[active] -= np.where(np.isfinite(move), move, 0.0)
         for axis, value in on_plane:
             p[active, axis] = value
     return p, np.where(np.isfinite(d), d, np.inf), flat
+
+
+def _min_norm_step(f, g):
+    """Return the minimum-norm step (N, 3) that zeroes the linearised constraints: values (k, N), gradients (k, N, 3).
+
+    ``J^T (J J^T + e I)^-1 f`` with the Gram matrix regularised by 1e-15 of its mean diagonal (tangent
+    surfaces); two constraints (a crease, the usual case) in closed form.
+    """
+    k = len(f)
+    if k == 2:
+        a, b, c = (np.einsum("ij,ij->i", u, w) for u, w in ((g[0], g[0]), (g[0], g[1]), (g[1], g[1])))
+        e = 1e-30 + 0.5e-15 * (a + c)
+        a, c = a + e, c + e
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / (a * c - b * b)
+        return ((c * f[0] - b * f[1]) * inv)[:, None] * g[0] + ((a * f[1] - b * f[0]) * inv)[:, None] * g[1]
+    jac = np.moveaxis(g, 0, 1)  # (N, k, 3)
+    gram = jac @ np.swapaxes(jac, 1, 2)  # (N, k, k)
+    gram += (1e-30 + 1e-15 * np.trace(gram, axis1=1, axis2=2) / k)[:, None, None] * np.eye(k)
+    return (np.swapaxes(jac, 1, 2) @ np.linalg.solve(gram, f.T[:, :, None]))[:, :, 0]
 
 
 def _distances(points, idx, verts, sets, surfaces, planes):
@@ -267,12 +305,21 @@ def _bad(vertices, tri, reference, tolerance):
     return (np.einsum("ij,ij->i", n, reference) <= 0) | (_thickness(vertices, tri, n) <= tolerance)
 
 
-def _tolerance(vertices):
-    """manifold3d's tolerance is 1e-12 of the largest coordinate; twice that keeps a margin (moves are tiny)."""
-    return 2e-12 * max(-float(vertices.min()), float(vertices.max()))
+def _largest_coordinate(vertices):
+    """Return the largest absolute coordinate (manifold3d's tolerance is 1e-12 of it; twice that keeps a margin)."""
+    return max(-float(vertices.min()), float(vertices.max()))
 
 
-def _repair(vertices, faces, codes, original, moved, crease, *, rounds=12):
+def _touching(mask, faces):
+    """Return the sorted indices of the faces (F, 3), C-contiguous, with a corner where ``mask`` (V,) is True.
+
+    One gather over all corners (no (F, 3) reduction along its short axis, which NumPy does slowly).
+    """
+    hit = np.flatnonzero(mask[faces.ravel()]) // 3
+    return hit[np.concatenate([[True], hit[1:] != hit[:-1]])] if len(hit) else hit
+
+
+def _repair(vertices, faces, codes, moves, near, reference, crease, tolerance, *, rounds=12):
     """Repair the triangles around moved vertices: none turned over or thinner than manifold3d's tolerance.
 
     Two local operations, in rounds, on the bad triangles (a moved corner; turned over against their
@@ -290,27 +337,23 @@ def _repair(vertices, faces, codes, original, moved, crease, *, rounds=12):
     Of several operations on one triangle the one with the thickest result wins; the others wait for the
     next round. Moved vertices of triangles still bad after the last round are put back.
 
+    ``moves`` is (the moved vertices, their positions before, a (V,) mask of them); ``near`` the sorted
+    faces around them and ``reference`` (len(near), 3) those faces' normals before the moves. The patch
+    worked on is the faces around the vertices of ``near`` (one more pass over all faces, only where some
+    triangle is bad): operations involve only those vertices, whose triangles all lie in the patch.
+
     Returns (faces, alive (F,) bool: the faces kept, flips, collapses, vertices put back, bad triangles left,
     the indices of the faces rewritten).
     """
     alive = np.ones(len(faces), bool)
-    is_moved = np.zeros(len(vertices), bool)
-    is_moved[moved] = True
-    near = np.flatnonzero(is_moved[faces[:, 0]] | is_moved[faces[:, 1]] | is_moved[faces[:, 2]])
-    tolerance = _tolerance(vertices)
-    bad = _bad(vertices, faces[near], _normals(original, faces[near]), tolerance)
-    if not bad.any():
+    if not _bad(vertices, faces[near], reference, tolerance).any():
         return faces, alive, 0, 0, np.zeros(0, np.int64), 0, np.zeros(0, np.int64)  # the usual case
-    # Work on the two rings of triangles around the bad ones and the moved vertices' triangles among them;
-    # operations only touch vertices of the inner ring, whose triangles all lie in the patch.
-    mark = np.zeros(len(vertices), bool)
-    mark[faces[near[bad]]] = True
-    for ring in range(2):
-        patch = np.flatnonzero(mark[faces[:, 0]] | mark[faces[:, 1]] | mark[faces[:, 2]])
-        mark = np.zeros(len(vertices), bool)
-        mark[faces[patch]] = True
-        if ring == 0:
-            interior = mark.copy()
+    moved, start, is_moved = moves
+    original = vertices.copy()
+    original[moved] = start
+    interior = np.zeros(len(vertices), bool)
+    interior[faces[near]] = True
+    patch = _touching(interior, faces)
     local = faces[patch]
     local_alive = np.ones(len(patch), bool)
     changed = np.zeros(len(patch), bool)
@@ -479,7 +522,9 @@ def _flip_round(vertices, faces, codes, alive, bad, watch, reference, tolerance,
     t2 = owner[pos]
     ok = (sorted_key[pos] == w * n + u) & (codes[t2] == codes[t1]) & (t2 != t1)
     q = faces[t2].sum(axis=1) - u - w
-    ok &= interior[u] & interior[w] & interior[p] & interior[q]  # their stars lie in the patch
+    # their stars lie in the patch (the new edge p q is looked for in p's; q's star is needed only by later
+    # operations on the new faces, which check it then)
+    ok &= interior[u] & interior[w] & interior[p]
     ok &= ~(np.isin(p * n + q, sorted_key) | np.isin(q * n + p, sorted_key) | (p == q))
     new_a = np.stack([p, u, q], axis=1)
     new_b = np.stack([p, q, w], axis=1)
