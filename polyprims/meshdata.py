@@ -425,13 +425,13 @@ def vertex_owners(n_vertices: int, faces: np.ndarray, *, prefer: np.ndarray | No
     ``prefer`` (F,) bool, optional: a vertex with any such face gets one of them.
     """
     faces = np.asarray(faces)
-    owner = np.full(n_vertices, -1, dtype=np.int64)
+    corner = np.full(n_vertices, -3, dtype=np.int64)  # a corner 3 * face + k of each vertex, then its face
     if prefer is None or prefer.all() or not prefer.any():
-        owner[faces.ravel()] = np.repeat(np.arange(len(faces)), 3)
-        return owner
-    for part in (np.flatnonzero(~prefer), np.flatnonzero(prefer)):  # the preferred faces are written last
-        owner[faces[part].ravel()] = np.repeat(part, 3)
-    return owner
+        corner[faces.ravel()] = np.arange(faces.size)
+    else:
+        for part in (np.flatnonzero(~prefer), np.flatnonzero(prefer)):  # the preferred faces are written last
+            corner[faces[part].ravel()] = (3 * part[:, None] + np.arange(3)).ravel()
+    return corner // 3
 
 
 def vertex_sources(
@@ -441,6 +441,7 @@ def vertex_sources(
     *,
     owner: np.ndarray | None = None,
     seams: bool = False,
+    candidates: np.ndarray | None = None,
 ) -> tuple[np.ndarray, ...]:
     """Return the sources of the faces around each vertex, without a sort.
 
@@ -453,6 +454,9 @@ def vertex_sources(
         :func:`vertex_owners` of the faces, when the caller has it already.
     seams : bool, keyword-only
         Also return the corners whose face's source differs from their vertex owner's.
+    candidates : ndarray of int, optional, keyword-only
+        Indices of faces that include every face with such a corner (with ``owner``), when the caller knows
+        them: the whole-mesh pass that finds those faces is skipped.
 
     Returns
     -------
@@ -465,20 +469,22 @@ def vertex_sources(
         Flat corner indices ``3 * face + k`` of those corners.
     """
     faces = np.asarray(faces)
-    source = np.asarray(face_source).astype(np.int64)
-    first = np.full(n_vertices, -2, dtype=np.int64)
+    source = np.asarray(face_source)
     third = np.zeros(n_vertices, bool)
     if not len(faces):
+        first = np.full(n_vertices, -2, dtype=np.int64)
         return (first, first.copy(), third) + ((np.zeros(0, np.int64),) if seams else ())
     owner = vertex_owners(n_vertices, faces) if owner is None else owner
-    used = owner >= 0
-    first[used] = source[owner[used]]
+    first = np.where(owner >= 0, source.take(owner), -2).astype(np.int64, copy=False)  # -1 wraps: masked
     # The owner's source, a second one from the corners that disagree with it, and whether any corner
     # disagrees with both.
     # column by column: NumPy's broadcasts over the short axis of an (F, 3) array are several times slower
-    mixed = np.flatnonzero(
-        (first[faces[:, 0]] != source) | (first[faces[:, 1]] != source) | (first[faces[:, 2]] != source)
-    )
+    if candidates is None:
+        mixed = np.flatnonzero(
+            (first[faces[:, 0]] != source) | (first[faces[:, 1]] != source) | (first[faces[:, 2]] != source)
+        )
+    else:
+        mixed = np.asarray(candidates, dtype=np.int64)
     rows, cols = np.nonzero(first[faces[mixed]] != source[mixed, None])
     other_v, other_s = faces[mixed[rows], cols], source[mixed[rows]]
     second = first.copy()

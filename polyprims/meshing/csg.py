@@ -370,8 +370,10 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
     # other faces (crease corners) get their own normals.
     owner = vertex_owners(len(vertices), faces, prefer=face_source >= 0)
     codes, surfaces, planes = _face_surfaces(out, walk, vertices, faces, face_source, keep)
-    size = float(np.max(root[1] - root[0]))
-    faces, creases = snap_creases(vertices, faces, codes, surfaces, planes, max_move=walk.step, size=size, owner=owner)
+    size, extent = float(np.max(root[1] - root[0])), float(np.max(np.abs(root)))
+    faces, creases = snap_creases(
+        vertices, faces, codes, surfaces, planes, max_move=walk.step, size=size, owner=owner, extent=extent
+    )
     if len(creases["off"]) or creases["bad_triangles"]:
         walk.messages.append(_crease_message(vertices, creases))
     if not creases["kept"].all():  # edges collapsed: fewer faces, unused vertices
@@ -379,8 +381,11 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
         vertices, _, faces = _compact(vertices, vertices, faces)
         owner = vertex_owners(len(vertices), faces, prefer=face_source >= 0)
     elif len(creases["changed"]):  # edges flipped: a vertex's owner face may not hold it any more
-        _refresh_owners(owner, faces, creases["changed"], face_source >= 0)
-    lo, hi, third, seam = vertex_sources(len(vertices), faces, face_source, owner=owner, seams=True)
+        _refresh_owners(owner, faces, creases["changed"], codes)
+    # the seams lie among the faces snap_creases found mixed (owners keep their codes, so their sources)
+    lo, hi, third, seam = vertex_sources(
+        len(vertices), faces, face_source, owner=owner, seams=True, candidates=creases["mixed"]
+    )
     shown = surfaces[: len(walk.sources)]  # square-free leaves by the polynomial meshed: its gradient is clean
     normals = output_normals(vertices, faces, face_source, face_sign, shown, by_faces, owner=owner)
     if keep.all():
@@ -439,17 +444,20 @@ def _face_surfaces(out, walk, vertices, faces, face_source, keep):
     source (a cap, a box's face, or a clipping leaf's face) lying on a face of its use's box within 1e-9 of
     a step is a cap on that plane. ``walk`` is the :class:`_Walk` (its uses, sources and step).
     """
-    codes = face_source.astype(np.int64)
+    codes = face_source.astype(np.int32)
     uses, step = walk.uses, walk.step
     surfaces = list(walk.sources)
     for u in uses.values():
         if u.source >= 0:
             surfaces[u.source] = _shown(u.poly, u.mesh)
-    starts = np.asarray(out.run_index, dtype=np.int64) // 3
+    caps = np.flatnonzero(face_source < 0)  # caps, box faces and the faces of clipping leaves
+    if not len(caps):
+        return codes, surfaces, np.zeros((0, 2))
+    split = np.searchsorted(caps, np.asarray(out.run_index, dtype=np.int64) // 3)
     cap_rows, cap_boxes, clips = [], [], {}
     for r, oid in enumerate(np.asarray(out.run_original_id, dtype=np.int64).tolist()):
         use = uses.get(oid)
-        rows = starts[r] + np.flatnonzero(face_source[starts[r] : starts[r + 1]] < 0)
+        rows = caps[split[r] : split[r + 1]]
         if use is None or not len(rows):
             continue
         if use.clip:
@@ -460,7 +468,7 @@ def _face_surfaces(out, walk, vertices, faces, face_source, keep):
         if use.box is not None:
             cap_rows.append(rows)
             cap_boxes.append(np.broadcast_to(np.asarray(use.box, dtype=np.float64), (len(rows), 2, 3)))
-    codes[(face_source < 0) & keep] = UNKNOWN
+    codes[caps[keep[caps]]] = UNKNOWN
     if not cap_rows:
         return codes, surfaces, np.zeros((0, 2))
     rows, boxes = np.concatenate(cap_rows), np.concatenate(cap_boxes)
@@ -487,16 +495,16 @@ def _shown(poly, mesh):
     return shown
 
 
-def _refresh_owners(owner, faces, changed, prefer):
+def _refresh_owners(owner, faces, changed, codes):
     """Give vertices of the rewritten faces ``changed`` whose owner face no longer holds them one of those.
 
-    ``owner`` (V,) is updated in place; a vertex takes a face with ``prefer`` (F,) where it has one among
-    them (an edge flip keeps the surface of both its faces, so it loses no preferred face).
+    ``owner`` (V,) is updated in place; a vertex takes a face of its old owner's code (F,): an edge flip
+    rewrites two faces of one code and leaves each of their vertices in one of them at least, so every
+    vertex keeps the surface, hence the source, of its owner.
     """
     v, f = faces[changed].ravel(), np.repeat(changed, 3)
-    stale = ~(faces[owner[v]] == v[:, None]).any(axis=1)
-    order = np.argsort(prefer[f], kind="stable")  # preferred faces written last
-    owner[v[order][stale[order]]] = f[order][stale[order]]
+    stale = ~(faces[owner[v]] == v[:, None]).any(axis=1) & (codes[f] == codes[owner[v]])
+    owner[v[stale]] = f[stale]
 
 
 def _face_sources(out, uses, n_faces):
