@@ -96,10 +96,16 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
     else:
         verts, owner = at
     normals = np.zeros((len(owner), 3))
-    vsrc = np.where(owner >= 0, face_source[np.maximum(owner, 0)], -1)
-    present = np.flatnonzero(np.bincount(vsrc + 1, minlength=len(sources) + 1)[1:])
+    columns = normals.T  # views of its three columns: scatters into them are the fastest way in
+    vsrc = face_source.take(owner)
+    if len(owner) and owner.min() < 0:  # no face: no source (take wrapped -1 round)
+        vsrc[owner < 0] = -1
+    # a few sources: one pass each finds their vertices; many: count them first and skip the absent
+    present = range(len(sources)) if len(sources) <= 8 else np.flatnonzero(np.bincount(vsrc + 1)[1:])
     for s in present:
         sel = np.flatnonzero(vsrc == s)
+        if not len(sel):
+            continue
         _, g = sources[s].world_value_gradient(
             np.take(vertices, sel if verts is None else verts[sel], axis=0), value=False
         )
@@ -118,10 +124,11 @@ def gradient_normals(vertices, faces, face_source, face_sign, sources, *, by_fac
             tri = np.take(vertices, faces[owner[sel[tiny]]], axis=0)
             fn = _cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
             sign[tiny] = np.where(np.einsum("ji,ij->i", g[:, tiny], fn) < 0, -1.0, 1.0)
-        if all_good:
-            normals[sel] = (g * (sign / gn)).T
-        else:
-            normals[sel[good]] = (g[:, good] * (sign[good] / gn[good])).T
+        if not all_good:
+            sel, g, sign, gn = sel[good], g[:, good], sign[good], gn[good]
+        factor = sign / gn
+        for k in range(3):  # column by column: a scatter of (3, N) rows transposed is several times slower
+            columns[k][sel] = g[k] * factor
     return normals
 
 
