@@ -81,9 +81,9 @@ def snap_creases(vertices, faces, codes, surfaces, planes, *, max_move, size, ow
     tol = 2.0**-45 * size
     unknown = (sets == UNKNOWN).any(axis=1)
     snapped, to, off, tangent, dist = [], [], [verts[unknown]], [], [np.full(int(unknown.sum()), np.inf)]
-    groups, group = np.unique(sets[~unknown], axis=0, return_inverse=True)
+    groups, group = _unique_rows(sets[~unknown])
     for g, row in enumerate(groups):
-        idx = verts[~unknown][group.ravel() == g]
+        idx = verts[~unknown][group == g]
         constraints = [int(c) for c in row if c != _SENTINEL]
         p, d, flat = _solve(vertices[idx], constraints, surfaces, planes, iterations, tol)
         good = (d <= tol) & (np.linalg.norm(p - vertices[idx], axis=1) < max_move)
@@ -156,6 +156,21 @@ def _vertex_surfaces(n_vertices, faces, codes, owner=None):
     sets[np.repeat(np.arange(len(verts)), count), np.arange(len(key)) - np.repeat(start, count)] = code
     multi = count >= 2
     return verts[multi], sets[multi], mixed
+
+
+def _unique_rows(sets):
+    """Return the distinct rows of ``sets`` (K, m) and each row's index among them (K,).
+
+    Pairs of codes (the usual case: vertices on two surfaces) by one integer key each, which NumPy
+    sorts several times faster than rows.
+    """
+    if sets.shape[1] != 2:
+        groups, group = np.unique(sets, axis=0, return_inverse=True)
+        return groups, group.ravel()
+    span = np.int64(2 * (-UNKNOWN) + 1)  # the codes lie in [UNKNOWN, -UNKNOWN]: the key fits in int64
+    key = (sets[:, 0] - UNKNOWN) * span + (sets[:, 1] - UNKNOWN)
+    _, first, group = np.unique(key, return_index=True, return_inverse=True)
+    return sets[first], group.ravel()
 
 
 def _constraint_values(points, constraints, surfaces, planes):
@@ -349,19 +364,36 @@ def _repair(vertices, faces, codes, moves, near, reference, crease, tolerance, *
     if not _bad(vertices, faces[near], reference, tolerance).any():
         return faces, alive, 0, 0, np.zeros(0, np.int64), 0, np.zeros(0, np.int64)  # the usual case
     moved, start, is_moved = moves
-    original = vertices.copy()
-    original[moved] = start
     interior = np.zeros(len(vertices), bool)
     interior[faces[near]] = True
     patch = _touching(interior, faces)
-    local = faces[patch]
+    # the patch with its own vertex numbering: small arrays for everything the rounds do
+    ids, local = np.unique(faces[patch], return_inverse=True)
+    local = local.reshape(-1, 3)
+    points = vertices[ids]
+    original = points.copy()
+    original[np.searchsorted(ids, moved)] = start  # every moved vertex lies in the patch
+    crease_verts, crease_sets = crease
+    mine = np.flatnonzero(np.isin(crease_verts, ids, assume_unique=True))
+    local_crease = np.searchsorted(ids, crease_verts[mine]), crease_sets[mine]
     local_alive = np.ones(len(patch), bool)
     changed = np.zeros(len(patch), bool)
-    out = _repair_patch(
-        vertices, local, codes[patch], local_alive, changed, original, is_moved, interior, crease, rounds, tolerance
+    flips, collapses, back, left = _repair_patch(
+        points,
+        local,
+        codes[patch],
+        local_alive,
+        changed,
+        original,
+        is_moved[ids],
+        interior[ids],
+        local_crease,
+        rounds,
+        tolerance,
     )
-    faces[patch], alive[patch] = local, local_alive  # in place: the caller's faces
-    return (faces, alive, *out, patch[changed & local_alive])
+    vertices[ids] = points  # put back where nothing repaired
+    faces[patch], alive[patch] = ids[local], local_alive  # in place: the caller's faces
+    return faces, alive, flips, collapses, ids[back], left, patch[changed & local_alive]
 
 
 def _repair_patch(vertices, faces, codes, alive, changed, original, is_moved, interior, crease, rounds, tolerance):
