@@ -290,9 +290,14 @@ def crease_half_edges(faces, face_source, owner, crease, seam):
 # ---------------------------------------------------------------------------------------------- repair
 def _normals(vertices, tri):
     """Cross products (twice the area vectors) of triangles (T, 3), column by column (np.cross is slow here)."""
+    return _geometry(vertices, tri)[0]
+
+
+def _geometry(vertices, tri):
+    """Return the cross products (T, 3) of triangles (T, 3) and the squares of their longest edges (T,)."""
     a, b, c = (vertices[tri[:, k]] for k in range(3))
     u, w = b - a, c - a
-    return np.stack(
+    n = np.stack(
         [
             u[:, 1] * w[:, 2] - u[:, 2] * w[:, 1],
             u[:, 2] * w[:, 0] - u[:, 0] * w[:, 2],
@@ -300,14 +305,17 @@ def _normals(vertices, tri):
         ],
         axis=1,
     )
+    return n, np.maximum(np.maximum(_sq(u), _sq(w)), _sq(c - b))
 
 
-def _thickness(vertices, tri, normals=None):
+def _thickness(vertices, tri):
     """Smallest height of each triangle (T, 3): twice its area over its longest edge."""
-    n = _normals(vertices, tri) if normals is None else normals
-    a, b, c = (vertices[tri[:, k]] for k in range(3))
-    longest = np.sqrt(np.maximum(np.maximum(_sq(b - a), _sq(c - b)), _sq(a - c)))
-    return np.sqrt(_sq(n)) / np.maximum(longest, 1e-300)
+    n, longest2 = _geometry(vertices, tri)
+    return _height(n, longest2)
+
+
+def _height(n, longest2):
+    return np.sqrt(_sq(n)) / np.maximum(np.sqrt(longest2), 1e-300)
 
 
 def _sq(v):
@@ -316,8 +324,8 @@ def _sq(v):
 
 def _bad(vertices, tri, reference, tolerance):
     """Triangles turned over against ``reference`` (T, 3) or not thicker than ``tolerance``."""
-    n = _normals(vertices, tri)
-    return (np.einsum("ij,ij->i", n, reference) <= 0) | (_thickness(vertices, tri, n) <= tolerance)
+    n, longest2 = _geometry(vertices, tri)
+    return (np.einsum("ij,ij->i", n, reference) <= 0) | (_height(n, longest2) <= tolerance)
 
 
 def _largest_coordinate(vertices):
@@ -449,6 +457,12 @@ def _repair_patch(vertices, faces, codes, alive, changed, original, is_moved, in
     return flips, collapses, back, len(bad_faces())
 
 
+def _contains(sorted_keys, wanted):
+    """Tell for each ``wanted`` key (N,) whether it is among the ``sorted_keys`` (M,)."""
+    pos = np.minimum(np.searchsorted(sorted_keys, wanted), len(sorted_keys) - 1)
+    return sorted_keys[pos] == wanted
+
+
 def _ranks(quality):
     """Distinct ranks (floats) in the order of ``quality``: a strict order, so no two winners tie."""
     out = np.empty(len(quality))
@@ -557,7 +571,7 @@ def _flip_round(vertices, faces, codes, alive, bad, watch, reference, tolerance,
     # their stars lie in the patch (the new edge p q is looked for in p's; q's star is needed only by later
     # operations on the new faces, which check it then)
     ok &= interior[u] & interior[w] & interior[p]
-    ok &= ~(np.isin(p * n + q, sorted_key) | np.isin(q * n + p, sorted_key) | (p == q))
+    ok &= ~(_contains(sorted_key, p * n + q) | _contains(sorted_key, q * n + p) | (p == q))
     new_a = np.stack([p, u, q], axis=1)
     new_b = np.stack([p, q, w], axis=1)
     ref2 = np.where(watch[t2][:, None], reference[t2], _normals(vertices, faces[t2]))  # unmoved: as it is
