@@ -34,7 +34,7 @@ def snap_creases(vertices, faces, codes, surfaces, planes, *, max_move, size, ow
         Moved in place.
     faces : ndarray of int64, shape (F, 3)
         Edge flips and collapses are written into it.
-    codes : ndarray of int64, shape (F,)
+    codes : ndarray of int, shape (F,)
         The surface of each face: ``k >= 0`` for ``surfaces[k]``, ``-1 - p`` for ``planes[p]``,
         :data:`UNKNOWN` for none.
     surfaces : sequence
@@ -65,10 +65,10 @@ def snap_creases(vertices, faces, codes, surfaces, planes, *, max_move, size, ow
         vertex to one of its surfaces), ``flips`` and ``collapses`` (edges flipped and collapsed),
         ``bad_triangles`` (triangles around moved vertices still turned over or thinner than the tolerance
         after all repairs), ``kept`` ((F,) bool: the input faces kept), ``changed`` (indices of the output
-        faces that a flip or collapse rewrote), ``mixed`` (sorted indices of the faces that can have a corner
-        whose code differs from its ``owner``'s, the rewritten ones included; None after collapses: a
-        caller that keeps each vertex's owner on a face of the same code, as an edge flip allows, can
-        find the seams among them without a pass over all faces).
+        faces that a flip or collapse rewrote), ``mixed`` (with ``owner`` given: sorted indices of the faces
+        that can have a corner whose code differs from its owner's, the rewritten ones included; None after
+        collapses: a caller that keeps each vertex's owner on a face of the same code, as an edge flip
+        allows, can find the seams among them without a pass over all faces).
     """
     info = {"crease": 0, "snapped": np.zeros(0, np.int64), "off": np.zeros(0, np.int64)}
     info.update(tangent=np.zeros(0, np.int64), distance=0.0, flips=0, collapses=0, bad_triangles=0)

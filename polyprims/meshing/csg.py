@@ -498,9 +498,9 @@ def _shown(poly, mesh):
 def _refresh_owners(owner, faces, changed, codes):
     """Give vertices of the rewritten faces ``changed`` whose owner face no longer holds them one of those.
 
-    ``owner`` (V,) is updated in place; a vertex takes a face of its old owner's code (F,): an edge flip
-    rewrites two faces of one code and leaves each of their vertices in one of them at least, so every
-    vertex keeps the surface, hence the source, of its owner.
+    ``owner`` (V,) is updated in place; a vertex takes a face with its old owner's surface code (``codes``,
+    (F,)): an edge flip rewrites two faces of one code and leaves each of their vertices in one of them at
+    least, so every vertex keeps the surface, hence the source, of its owner.
     """
     v, f = faces[changed].ravel(), np.repeat(changed, 3)
     stale = ~(faces[owner[v]] == v[:, None]).any(axis=1) & (codes[f] == codes[owner[v]])
