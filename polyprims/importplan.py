@@ -10,9 +10,19 @@ place that can roll back. Everything here is in POV axes; the Blender layer conv
 Bounds. A Blender polyprim always has a finite box. It comes from, in this order: a ``box``
 ``intersection``-ed with the primitive (how the exporter writes the box), its ``clipped_by`` and
 ``bounded_by`` shapes (taken to the primitive's own axes), its known local box (spheres, tori,
-padded by 2 %), or the finite bounds of the enclosing CSG; failing all, a default cube with a warning.
+padded by 2 %), or the box of the enclosing CSG (:func:`polyprims.extents.extent`, side by side, padded
+by 2 %: a slab of planes around a hyperboloid is finite). What is still infinite (a ground plane, a
+table leg going down for ever) is meshed in the scene's box (:func:`polyprims.extents.scene_box`: the
+box of the finite objects with a margin, reaching the planes), with a warning that states the box.
 A ``clipped_by`` that is not a box is replaced by its bounding box (with a warning): Blender meshes
 are closed, cut by the box.
+
+Skipped objects. The parser skips what is not a polynomial object (triangles, meshes, blobs...). A CSG
+node whose operands were all skipped stands for objects we cannot read, like a skipped object, and is
+dropped with a warning; its parent then follows POV-Ray for the operands that are left: a union or
+merge keeps the others, an intersection keeps the others (its result is larger than POV-Ray's), a
+difference whose first operand is gone is dropped too, and one that loses a subtracted operand keeps
+the rest (larger than POV-Ray's).
 
 Names. An object is named after its ``#declare`` name where the file gives one: the shape's own name
 (``object { Name }`` keeps it), a declaration whose SDL text is the same, or, for a primitive moved or
@@ -27,14 +37,15 @@ import numpy as np
 
 from . import transforms
 from .errors import PolyprimsError
+from .extents import extent, is_finite, scene_box
 from .pov.parser import load
 from .pov.writer import dumps
 from .shapes import CSG, Poly
 
 __all__ = ["CsgItem", "LeafItem", "Plan", "leaf_box", "plan_file", "planes_box"]
 
-#: Half size of the cube a primitive with no finite bounds is meshed in.
-DEFAULT_HALF_SIZE = 2.0
+#: The padding of a leaf's own box and of the box of its enclosing CSG, as a fraction of their size.
+PAD = 0.02
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,17 +156,25 @@ def leaf_box(leaf, *, extra=(), warnings, label):
         local = c.transformed(inv)
         b = planes_box(local)
         if b is None:
-            fb = local.finite_bounds()
-            if fb is not None:
-                b = (np.asarray(fb[0], float), np.asarray(fb[1], float))
+            e = extent(local)
+            if is_finite(e):
+                b = (e[0], e[1])
                 if c in leaf.clipped_by:
                     warnings.append(f"{label}: clipped_by is not a box; its bounding box becomes the bounds")
         box = _intersect(box, b)
     if box is None and leaf.local_bounds is not None and not leaf.inverse:
         lo, hi = (np.asarray(v, float) for v in leaf.local_bounds)
-        pad = 0.02 * (hi - lo)
+        pad = PAD * (hi - lo)
         box = lo - pad, hi + pad
     return box
+
+
+def _padded(box):
+    """Return ``box`` (2, 3), ends may be infinite, grown by ``PAD`` of its largest finite side on its finite ends."""
+    sides = box[1] - box[0]
+    finite = sides[np.isfinite(sides)]
+    pad = PAD * float(finite.max()) if finite.size else 0.0
+    return np.array([box[0] - pad, box[1] + pad])
 
 
 def _is_box(shape):
@@ -204,6 +223,35 @@ def boxed_leaf(shape):
     return None
 
 
+_DUAL = {"union": "intersection", "merge": "intersection", "intersection": "union", "difference": "union"}
+
+
+def complement(shape):
+    """Return an inverse CSG node as the same solid without ``inverse`` on the node (De Morgan's laws).
+
+    A Blender boolean result has no ``inverse``, its leaves have: the complement of a union is the
+    intersection of the complements, of an intersection the union, and of ``A - B - C`` (``A ∩ ¬B ∩ ¬C``)
+    the union ``¬A ∪ B ∪ C``. Children that are CSG nodes carry the toggled ``inverse`` on and are turned
+    the same way when they are planned.
+
+    Examples
+    --------
+    >>> from polyprims import loads
+    >>> notch = loads("union { sphere { 0, 1 } sphere { x, 1 } inverse }").objects[0]
+    >>> flipped = complement(notch)
+    >>> flipped.op, flipped.inverse, [c.inverse for c in flipped.children]
+    ('intersection', False, [True, True])
+    """
+    if shape.op == "difference":
+        children = [shape.children[0].inverted(), *(c.copy() for c in shape.children[1:])]
+    else:
+        children = [c.inverted() for c in shape.children]
+    flipped = CSG(_DUAL[shape.op], children, pigment=shape.pigment, name=shape.name)
+    flipped.clipped_by = [c.copy() for c in shape.clipped_by]
+    flipped.bounded_by = None if shape.bounded_by is None else shape.bounded_by.copy()
+    return flipped
+
+
 def stored_vector(leaf):
     """Return ``(kind, order, coefficients)`` of a leaf as a polyprim object stores them (see :class:`LeafItem`)."""
     kind = "poly" if leaf.kind == "polynomial" else leaf.kind  # the sparse form is stored as a poly
@@ -241,18 +289,28 @@ class Plan:
         self.items = []
         self.local_names = set(local_names)
         self._declared = self._signatures(scene.declared)
-        self.top = [self.add(shape, outer_box=None, path=[]) for shape in scene.objects]
+        self._extents = {}
+        labels = [shape.name or type(shape).__name__.lower() for shape in scene.objects]
+        self.scene_box = scene_box(scene.objects, camera=getattr(scene, "camera", None), labels=labels)
+        world = np.array([self.scene_box.lo, self.scene_box.hi])
+        self.top = []
+        for shape, label in zip(scene.objects, labels, strict=True):
+            if not is_finite(extent(shape, memo=self._extents)):
+                self.warnings.append(
+                    f"{label}: infinite; meshed within {self.scene_box.describe()} "
+                    "(edit Bounds in the object's POV Polynomial panel)"
+                )
+            index = self.add(shape, outer_box=world, path=[])
+            if index is not None:
+                self.top.append(index)
 
     @staticmethod
     def _signatures(declared):
-        exact, loose = {}, {}
+        """Return the declared names by loose signature (kind, polynomial, inverse of every leaf), in order."""
+        loose = {}
         for name, shape in declared.items():
-            try:
-                exact.setdefault(dumps(shape), name)
-            except PolyprimsError:
-                pass
-            loose.setdefault(Plan._loose(shape), name)
-        return exact, loose
+            loose.setdefault(Plan._loose(shape), []).append((name, shape))
+        return loose
 
     @staticmethod
     def _loose(shape):
@@ -263,53 +321,69 @@ class Plan:
         """Return the object name for ``shape``: its own, a matching ``#declare`` name, or ``fallback``."""
         if shape.name:
             return shape.name
-        exact, loose = self._declared
-        try:
-            text = dumps(shape)
-        except PolyprimsError:
-            text = None
-        if text in exact:
-            return exact[text]
+        # A declaration with the same SDL text has the same leaves: only those are written out and compared.
+        candidates = self._declared.get(self._loose(shape), [])
+        if not candidates:
+            return fallback
+        text = _text(shape)
+        for name, declared in candidates:
+            if text is not None and _text(declared) == text:
+                return name
         # The same primitive moved or scaled: named after a declaration of this file, or of an include
         # when it is no generic primitive (so a sphere is not called after shapes.inc's Ellipsoid).
-        name = loose.get(self._loose(shape))
+        name = candidates[0][0]
         generic = getattr(shape, "source", None) is not None
-        if name is not None and (name in self.local_names or not generic):
+        if name in self.local_names or not generic:
             return name
         return fallback
 
     def add(self, shape, *, outer_box, path):
-        """Plan ``shape`` (world axes) and what it holds; return the index of its item."""
-        label = "/".join(path + [shape.name or type(shape).__name__.lower()])
-        fb = shape.finite_bounds()
-        own = None if fb is None else (np.asarray(fb[0], float), np.asarray(fb[1], float))
-        outer = _intersect(outer_box, own) if own is not None else outer_box
-        if isinstance(shape, Poly):
+        """Plan ``shape`` (world axes) and what it holds; return the index of its item, or None when dropped.
+
+        ``outer_box`` (world, finite) is the box the enclosing CSG and the scene leave for it.
+        """
+        label = "/".join([*path, shape.name or getattr(shape, "op", None) or shape.kind])
+        if isinstance(shape, CSG) and shape.inverse:
+            shape = complement(shape)
+        own = _padded(extent(shape, memo=self._extents))
+        if isinstance(shape, Poly):  # a plane's half-space does not cut its own box at its own surface
+            outer = _intersect(outer_box, own) if is_finite(own) else outer_box
             return self.add_leaf(shape, extra=(), outer_box=outer, label=label)
+        outer = _intersect(outer_box, own)
+        if np.any(outer[1] <= outer[0]):  # an empty solid (disjoint operands): its operands keep the box
+            outer = outer_box
         leafy = boxed_leaf(shape)
         if leafy is not None:
             leaf, box = leafy
             return self.add_leaf(leaf, extra=(box,), outer_box=outer, label=label, naming=shape)
         if shape.clipped_by:
             self.warnings.append(f"{label}: clipped_by on a CSG is ignored (its operands keep their bounds)")
-        if shape.inverse:
-            self.warnings.append(f"{label}: inverse on a CSG is not supported; imported without it")
-        children = tuple(self.add(c, outer_box=outer, path=path + [shape.op]) for c in shape.children)
-        self.items.append(CsgItem(self.name_of(shape, shape.op.title()), shape.op, children, shape.pigment))
+        children = [self.add(c, outer_box=outer, path=label.split("/")) for c in shape.children]
+        kept = self._kept(shape.op, children, label)
+        if kept is None:
+            return None
+        self.items.append(CsgItem(self.name_of(shape, shape.op.title()), shape.op, kept, shape.pigment))
         return len(self.items) - 1
+
+    def _kept(self, op, children, label):
+        """Return the operands left after the skipped ones, or None when the node is dropped (module docstring)."""
+        kept = tuple(c for c in children if c is not None)
+        lost = len(children) - len(kept)
+        if not kept or (op == "difference" and children[0] is None):
+            what = "all its operands were skipped" if not kept else "its first operand was skipped"
+            self.warnings.append(f"{label}: {what} (not polynomial objects); dropped")
+            return None
+        if lost and op in ("intersection", "difference"):
+            self.warnings.append(
+                f"{label}: {lost} operand(s) skipped (not polynomial objects); the {op} is larger than in POV-Ray"
+            )
+        return kept
 
     def add_leaf(self, leaf, *, extra, outer_box, label, naming=None):
         """Plan one leaf object (bounds, kind, exact coefficients, transform); return its index."""
         box = leaf_box(leaf, extra=extra, warnings=self.warnings, label=label)
-        if box is None and outer_box is not None:
-            box = transforms.transform_bounds(outer_box, np.linalg.inv(leaf.transform))
         if box is None:
-            h = DEFAULT_HALF_SIZE
-            box = (np.full(3, -h), np.full(3, h))
-            self.warnings.append(
-                f"{label}: no finite bounds in the file; meshed in a cube of half size {h:g} "
-                f"(edit Bounds in the object's POV Polynomial panel)"
-            )
+            box = transforms.transform_bounds(outer_box, np.linalg.inv(leaf.transform))
         kind, order, coefficients = stored_vector(leaf)
         self.items.append(
             LeafItem(
@@ -325,6 +399,14 @@ class Plan:
             )
         )
         return len(self.items) - 1
+
+
+def _text(shape):
+    """Return the SDL text of ``shape`` (None when the writer cannot write it)."""
+    try:
+        return dumps(shape)
+    except PolyprimsError:
+        return None
 
 
 def plan_file(path, *, include_path=()):

@@ -212,7 +212,9 @@ def test_boxes_sharing_faces_subtract_cleanly():
     m = run(CSG("difference", [box((-1, -1, -1), (1, 1, 1)), box((0, -1, -1), (1, 1, 1))]), resolution=32)
     check_solid(m, genus=0, volume=4.0, rtol=1e-12)
     assert m.area() == pytest.approx(16.0, rel=1e-12)  # no hidden double walls on the shared planes
-    assert any(msg.code == "leaf-coincident" for msg in m.stats["messages"])
+    # each box's planes are meshed within that box (polyprims.extents), so the shared planes are the same
+    # plane in two boxes, not one cached solid used twice: coplanar faces that manifold3d still resolves
+    assert m.stats["leaves_meshed"] == 12
 
 
 def test_nearly_coincident_faces_still_give_a_valid_mesh():

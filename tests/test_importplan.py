@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from polyprims import Poly, loads
-from polyprims.importplan import DEFAULT_HALF_SIZE, CsgItem, LeafItem, Plan, leaf_box, plan_file, planes_box
+from polyprims.importplan import CsgItem, LeafItem, Plan, leaf_box, plan_file, planes_box
 from polyprims.polynomial import term_count
 
 SCENES = "/usr/share/povray-3.7/scenes/objects/quartic"
@@ -90,11 +90,11 @@ def test_kinds_orders_and_exact_coefficients():
     assert (poly.kind, poly.order, poly.sturm) == ("poly", 5, True)
     assert poly.coefficients == [0.1] * term_count(5)  # bit for bit
     assert (linear.kind, linear.order, linear.coefficients[3]) == ("poly", 2, 0.1)  # padded to order 2
-    # an ellipsoid has its own box; the others have no finite bounds: the default cube, with a warning
+    # an ellipsoid has its own box (padded by 2 %); the others are infinite: the scene's box, stated in a warning
     lo, hi = quadric.bounds
-    assert np.allclose(hi, [1, 2**-0.5, 3**-0.5]) and np.allclose(lo, np.negative(hi))
-    assert plane.bounds == ((-DEFAULT_HALF_SIZE,) * 3, (DEFAULT_HALF_SIZE,) * 3)
-    assert sum("no finite bounds" in w for w in p.warnings) == 3
+    assert np.allclose(hi, np.array([1, 2**-0.5, 3**-0.5]) + 0.04) and np.allclose(lo, np.negative(hi))
+    assert plane.bounds == (p.scene_box.lo, p.scene_box.hi) == poly.bounds
+    assert sum("infinite; meshed within <" in w for w in p.warnings) == 3
 
 
 def test_csg_children_first_with_the_enclosing_box_and_warnings():
@@ -109,10 +109,13 @@ def test_csg_children_first_with_the_enclosing_box_and_warnings():
     assert isinstance(lens, CsgItem) and lens.name == "Lens" and lens.op == "intersection"
     assert all(c < p.top[0] for c in lens.children)
     half_space = p.items[lens.children[1]]
-    assert half_space.inverse and half_space.bounds == ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))  # the lens's box
+    assert half_space.inverse  # the lens's box: the sphere's, cut at x = 0.5 (x >= 0.5 is inside), padded by 2 %
+    assert np.allclose(half_space.bounds, ((0.46, -1.04, -1.04), (1.04, 1.04, 1.04)))
     assert any("Lens: clipped_by on a CSG is ignored" in w for w in p.warnings)
-    assert "csg: inverse on a CSG is not supported; imported without it" in p.warnings
-    assert top_names(p) == ["Lens", "Union"]
+    # inverse on a CSG: the dual operation on the toggled operands (De Morgan), the same solid
+    (plane, ball, complemented) = p.items[3:]
+    assert complemented.op == "intersection" and complemented.children == (3, 4)
+    assert plane.inverse and ball.inverse and top_names(p) == ["Lens", "Intersection"]
 
 
 def test_names_from_declarations_moved_copies_and_includes(tmp_path):

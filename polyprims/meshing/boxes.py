@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..errors import PolyprimsError
+from ..extents import extent, finite_box
 from ..limits import RESOLUTION_MIN, check_bounds, check_resolution
 
 PAD_STEPS = 2.0  # finite bounds are padded by this many grid steps
@@ -55,8 +56,8 @@ def root_bounds(shape, bounds, resolution):
         When ``bounds`` is None and the shape is infinite, or the bounds or resolution are malformed.
     """
     resolution = check_resolution(resolution)
-    fb = shape.finite_bounds()
     if bounds is None:
+        fb = finite_box(shape)
         if fb is None:
             raise PolyprimsError(
                 f"shape {shape_label(shape)} is infinite (no clipped_by, bounded_by or finite CSG): "
@@ -68,12 +69,12 @@ def root_bounds(shape, bounds, resolution):
         return box, float(np.max(box[1] - box[0])) / (resolution - 1)
     box = check_bounds(bounds)
     step = float(np.max(box[1] - box[0])) / (resolution - 1)
-    if fb is not None:
-        fb = grow(np.array(fb, dtype=np.float64), PAD_STEPS * step)
-        lo = box[0] + np.floor((fb[0] - box[0]) / step + 1e-9) * step
-        hi = box[0] + np.ceil((fb[1] - box[0]) / step - 1e-9) * step
-        box = make_box(np.maximum(box[0], lo), np.minimum(box[1], hi))
-    return box, step
+    # each side on its own: an infinite end of the shape's extent leaves the user's side as it is
+    ext = grow(extent(shape), PAD_STEPS * step)
+    with np.errstate(invalid="ignore"):
+        lo = np.where(np.isfinite(ext[0]), box[0] + np.floor((ext[0] - box[0]) / step + 1e-9) * step, box[0])
+        hi = np.where(np.isfinite(ext[1]), box[0] + np.ceil((ext[1] - box[0]) / step - 1e-9) * step, box[1])
+    return make_box(np.maximum(box[0], lo), np.minimum(box[1], hi)), step
 
 
 def grid_resolution(box, step):

@@ -51,6 +51,7 @@ import manifold3d
 import numpy as np
 
 from ..errors import PolyprimsError
+from ..extents import extent
 from ..limits import check_resolution
 from ..meshdata import Mesh, vertex_owners, vertex_sources
 from ..shapes import CSG, Poly
@@ -132,6 +133,7 @@ class _Walk:
         self.reused = 0
         self.seen_keys = set()
         self.time_leaves = 0.0
+        self.extents = {}  # id(shape) -> extents.extent box
 
     def leaf_box(self, limit):
         """Return the box the leaves under ``limit`` are meshed in.
@@ -215,10 +217,12 @@ class _Walk:
         """
         label = f"{path} ({shape_label(shape)})"
         world = shape if np.array_equal(matrix, np.eye(4)) else shape.transformed(matrix)
-        fb = world.finite_bounds()
-        if fb is not None:
-            limit = intersect(limit, grow(np.array(fb, dtype=np.float64), self.pad))
+        # each end of each axis on its own: a slab of planes around a hyperboloid bounds it, though no
+        # child is finite; the memo keeps every subtree's box (the shapes live as long as the walk)
+        limit = intersect(limit, grow(extent(world, memo=self.extents), self.pad))
         if is_empty_box(limit):
+            if isinstance(shape, CSG) and not shape.children:
+                self.messages.append(Message("no-children", "no children; empty", label))
             return manifold3d.Manifold()
         pigment = shape.pigment if getattr(shape, "pigment", None) is not None else pigment
         if isinstance(shape, Poly):
