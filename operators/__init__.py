@@ -7,7 +7,19 @@ Everything that touches bpy lives in this package; the repository root ``__init_
 
 import importlib
 
-_MODULES = ("properties", "jobs", "live", "remesh", "add_menu", "panel", "bounds", "boolean", "io_import", "io_export")
+_MODULES = (
+    "properties",
+    "jobs",
+    "live",
+    "remesh",
+    "add_menu",
+    "panel",
+    "bounds",
+    "boolean",
+    "tree_objects",
+    "io_import",
+    "io_export",
+)
 
 
 def _modules():

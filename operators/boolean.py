@@ -12,7 +12,7 @@ import bpy
 from bpy.props import EnumProperty
 
 from ..polyprims.limits import MAX_NESTING
-from .object_shapes import MeshingError, operand_objects
+from .object_shapes import MeshingError, object_hash, operand_objects
 from .properties import KIND_NUMBER, OPERATION_ITEMS
 from .remesh import remesh_object
 from .session import SESSION
@@ -139,13 +139,24 @@ class OBJECT_OT_polyprim_boolean_apply(bpy.types.Operator):
         return context.object is not None and context.object.polyprim.enabled
 
     def execute(self, context):
-        """Release the operands (kept in place) and turn the polyprim off, unless it is an operand itself."""
+        """Release the operands (kept in place) and turn the polyprim off, unless it is an operand itself.
+
+        An object not meshed yet (a hidden operand, or one whose mesh is out of date) is meshed first.
+        """
         obj = context.object
         for other in bpy.data.objects:
             if other.polyprim.enabled and other.polyprim.kind == "CSG" and other != obj and uses(other, obj):
                 self.report({"ERROR"}, f"{obj.name} is an operand of {other.name}; apply that first")
                 return {"CANCELLED"}
         pg = obj.polyprim
+        if pg.mesh_hash != object_hash(obj):
+            try:
+                with SESSION.paused():
+                    remesh_object(obj, reason="apply")
+            except Exception as exc:  # MeshingError, or anything else: never a traceback for users
+                self.report({"ERROR"}, str(exc) if isinstance(exc, MeshingError) else f"{obj.name}: {exc}")
+                return {"CANCELLED"}
+        pg.packed = ""
         for item in pg.operands:
             child = item.object
             if child is not None and child.parent == obj:

@@ -2,13 +2,19 @@
 
 An import has two stages. The core reads the file and plans what to create
 (:func:`polyprims.importplan.plan_file`: parsing, bounds, names, exact coefficients, all in POV axes, no
-Blender data); :func:`build` then creates one polyprim object per planned item, in one place, and
-removes everything it made if any step fails, so a failed import leaves nothing behind. Every
-``poly``-family primitive (``poly``, ``cubic``, ``quartic``, ``quadric``, ``plane``, ``polynomial``,
-and the spheres, tori and boxes the core reads as such) becomes a leaf object, and every CSG tree a
-live boolean result whose operands are kept, hidden and editable. POV axes become Blender axes
-through :mod:`operators.axes` (transforms, bounds). Pigment colours become simple materials. Warnings
-go to the report area. A parse error imports nothing and reports ``file:line:col``.
+Blender data); :func:`build` then creates one object per top-level item of the scene and meshes it.
+Every ``poly``-family primitive (``poly``, ``cubic``, ``quartic``, ``quadric``, ``plane``, ``polynomial``,
+and the spheres, tori and boxes the core reads as such) becomes a leaf object, and every CSG tree one
+live boolean result that holds its operands packed (:mod:`operators.tree_objects`): one object and one
+meshing per tree, whatever its size; ``object.polyprim_expand`` turns its operands into objects on
+request (trees of at most ``expand_limit`` leaves are expanded at once), hidden and meshed only when
+shown. POV axes become Blender axes through :mod:`operators.axes`. Pigment colours become simple
+materials. Warnings go to the report area.
+
+Nothing is left half-imported: any failure, in parsing (``file:line:col``), in building or in meshing,
+removes every object, mesh, material and collection the import made and reports one message; an
+internal error is reported as a bug naming the construct it happened at. Heavy imports mesh in the
+background with the window manager's progress bar, and Esc cancels them (leaving nothing).
 """
 
 import os
@@ -18,98 +24,90 @@ from bpy.props import CollectionProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..polyprims.errors import PolyprimsError
-from ..polyprims.importplan import LeafItem, plan_file
+from ..polyprims.importplan import plan_file
 from ..polyprims.limits import RESOLUTION_MAX, RESOLUTION_MIN
-from . import axes
-from .add_menu import new_polyprim_object
-from .boolean import make_result
-from .object_shapes import OPS, MeshingError
+from .jobs import HEAVY_CELLS, cancel_job, start_job
+from .object_shapes import MeshingError, estimated_cells
 from .properties import RESOLUTION_SOFT_MAX
 from .remesh import remesh_object
 from .session import SESSION
+from .tree_objects import Created, top_objects
 
-CSG_OPS = {op: name for name, op in OPS.items()}  # core operation -> Blender enum
-
-
-# ---------------------------------------------------------------------------------------------- create
-def material_for(pigment, cache):
-    """Return a simple material for a POV pigment ``(r, g, b, filter, transmit)`` (one per distinct colour)."""
-    key = tuple(round(float(v), 6) for v in pigment)
-    if key in cache:
-        return cache[key]
-    r, g, b, f, t = key
-    alpha = max(0.0, 1.0 - max(f, t))
-    mat = bpy.data.materials.new(f"POV rgb {r:g} {g:g} {b:g}")
-    mat.diffuse_color = (r, g, b, alpha)
-    mat.use_nodes = True
-    bsdf = mat.node_tree.nodes.get("Principled BSDF")
-    if bsdf is not None:
-        bsdf.inputs["Base Color"].default_value = (r, g, b, 1.0)
-        bsdf.inputs["Alpha"].default_value = alpha
-    cache[key] = mat
-    return mat
+#: Trees of at most this many leaves have their operands expanded into objects at import.
+EXPAND_LIMIT = 8
 
 
-def build(context, plan, *, resolution, collection=None):
-    """Create the planned objects (hidden operands, visible top level) and mesh them; return the top objects.
+class ImportFailure(Exception):
+    """An import that failed after parsing; the message names the file and the construct."""
+
+
+def build(context, plan, *, resolution, collection=None, expand_limit=EXPAND_LIMIT, created=None, mesh=True):
+    """Create the top-level objects of ``plan`` and mesh them (unless ``mesh`` is False); return them.
 
     The second stage of an import: the only place that creates Blender data for it. When anything
-    fails, every object (and mesh) made so far is removed again and the exception propagates.
+    fails, everything made so far is removed again (``created``, a :class:`Created`, lists it) and the
+    exception propagates: :class:`MeshingError` as it is, anything unexpected as an
+    :class:`ImportFailure` naming the object and the construct of the scene it came from.
     """
     collection = collection or context.collection
-    created = []
-    materials = {}
-    objects = [None] * len(plan.items)
+    created = Created() if created is None else created
     try:
         with SESSION.paused():
-            _create(context, plan, objects, created, materials, collection, resolution)
-            for obj in created:  # operands before the results that use them
-                remesh_object(obj, reason="import")
-    except Exception:
-        for obj in created:
-            mesh = obj.data
-            bpy.data.objects.remove(obj)
-            if mesh is not None and mesh.users == 0:
-                bpy.data.meshes.remove(mesh)
+            try:
+                tops = top_objects(
+                    context,
+                    plan,
+                    resolution=resolution,
+                    collection=collection,
+                    created=created,
+                    expand_limit=expand_limit,
+                )
+            except MeshingError:
+                raise
+            except Exception as exc:
+                raise ImportFailure(f"internal error while creating the objects: {_bug(exc)}") from exc
+            if mesh:
+                for obj, index in zip(tops, plan.top, strict=True):
+                    mesh_top(obj, plan.items[index])
+    except BaseException:
+        created.remove()
         raise
-    return [objects[i] for i in plan.top]
+    return tops
 
 
-def _create(context, plan, objects, created, materials, collection, resolution):
-    """Create the objects of ``plan`` in order (operands before results), appending them to ``created``."""
-    import mathutils
-
-    for index, item in enumerate(plan.items):
-        if isinstance(item, LeafItem):
-            obj = new_polyprim_object(
-                context,
-                item.name,
-                kind=item.kind.upper(),
-                coefficients=item.coefficients,
-                order=item.order,
-                bounds_pov=item.bounds,
-                link=False,
-                settings={"resolution": resolution, "inverse": item.inverse, "sturm": item.sturm},
-            )
-            collection.objects.link(obj)
-            obj.matrix_world = mathutils.Matrix(axes.pov_to_blender_matrix(item.transform).tolist())
-            created.append(obj)
-        else:
-            operands = [objects[c] for c in item.children]
-            context.view_layer.update()
-            obj = make_result(context, CSG_OPS[item.op], operands, name=item.name, link_to=collection)
-            obj.polyprim.resolution = resolution
-            created.append(obj)
-        if item.pigment is not None:
-            obj.data.materials.append(material_for(item.pigment, materials))
-        objects[index] = obj
-    context.view_layer.update()
+def mesh_top(obj, item):
+    """Mesh one top-level object of an import; an unexpected error becomes an :class:`ImportFailure`."""
+    try:
+        remesh_object(obj, reason="import")
+    except MeshingError:
+        raise
+    except Exception as exc:
+        raise ImportFailure(
+            f"internal error while meshing {obj.name} ({item.label or item.name}): {_bug(exc)}"
+        ) from exc
 
 
-def import_pov(context, filepath, *, resolution=64, include_path=()):
+def _bug(exc):
+    return f"{type(exc).__name__}: {exc}; please report this as a bug"
+
+
+def import_pov(context, filepath, *, resolution=64, include_path=(), expand_limit=EXPAND_LIMIT):
     """Import a POV file; return ``(top_objects, warnings)``. Raises PolyprimsError/OSError, creating nothing."""
     plan = plan_file(filepath, include_path=include_path)
-    return build(context, plan, resolution=resolution), plan.warnings
+    return build(context, plan, resolution=resolution, expand_limit=expand_limit), plan.warnings
+
+
+def failure_message(path, exc):
+    """Return the one message an import that failed with ``exc`` reports (always ending '(nothing imported)')."""
+    if isinstance(exc, PolyprimsError):  # a syntax error names file:line:col itself
+        text = str(exc)
+    elif isinstance(exc, OSError):
+        text = f"cannot read {path}: {exc.strerror or exc}"
+    elif isinstance(exc, (MeshingError, ImportFailure)):
+        text = f"{path}: {exc}"
+    else:
+        text = f"{path}: internal error: {_bug(exc)}"
+    return f"{text} (nothing imported)"
 
 
 class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
@@ -132,46 +130,147 @@ class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
         description="Grid resolution of the imported objects",
     )
 
-    def execute(self, context):
-        """Import every chosen file; a file that fails imports nothing and stops with its message."""
+    expand_limit: IntProperty(
+        name="Expand Up To",
+        min=0,
+        default=EXPAND_LIMIT,
+        description="CSG trees with at most this many primitives get their operands as objects at once "
+        "(larger ones keep them packed in the result: Expand Operands)",
+    )
+
+    _timer = None
+    _pending = ()
+
+    def paths(self):
+        """Return the chosen files (several from the file browser, one from drag and drop)."""
         paths = [os.path.join(self.directory, f.name) for f in self.files if f.name] if self.files else []
-        paths = paths or [self.filepath]
-        total = 0
-        for path in paths:
+        return paths or [self.filepath]
+
+    def _create(self, context, *, mesh):
+        """Plan and create every file's objects (meshed now when ``mesh``); return ``(created, tops, warnings)``.
+
+        Raises what the first failing file raised, with its path, after removing everything.
+        """
+        created, tops, warnings = Created(), [], []
+        for path in self.paths():
             try:
-                objs, warnings = import_pov(context, path, resolution=self.resolution)
-            except PolyprimsError as exc:
-                self.report({"ERROR"}, f"{exc} (nothing imported)")
-                return {"CANCELLED"}
-            except OSError as exc:
-                self.report({"ERROR"}, f"cannot read {path}: {exc.strerror or exc} (nothing imported)")
-                return {"CANCELLED"}
-            except MeshingError as exc:
-                self.report({"ERROR"}, f"{path}: {exc} (nothing imported)")
-                return {"CANCELLED"}
-            except Exception as exc:  # never a traceback for users
-                self.report({"ERROR"}, f"{path}: import failed: {exc} (nothing imported)")
-                return {"CANCELLED"}
-            for w in warnings:
-                self.report({"WARNING"}, w)
-            total += len(objs)
-            if objs:
-                for o in context.selected_objects:
-                    o.select_set(False)
-                for o in objs:
-                    o.select_set(True)
-                context.view_layer.objects.active = objs[0]
-        if total == 0:
+                plan = plan_file(path)
+                objs = build(
+                    context,
+                    plan,
+                    resolution=self.resolution,
+                    expand_limit=self.expand_limit,
+                    created=created,
+                    mesh=mesh,
+                )
+            except Exception as exc:
+                created.remove()
+                raise _Failed(failure_message(path, exc)) from exc
+            tops.extend(zip(objs, [plan.items[i] for i in plan.top], strict=True))
+            warnings.extend(plan.warnings)
+        return created, tops, warnings
+
+    def _finish(self, context, tops, warnings):
+        for w in warnings:
+            self.report({"WARNING"}, w)
+        objs = [obj for obj, _ in tops]
+        if not objs:
             self.report({"WARNING"}, "no polynomial objects found")
-        else:
-            self.report({"INFO"}, f"imported {total} object{'s' if total != 1 else ''}")
+            return {"FINISHED"}
+        for o in context.selected_objects:
+            o.select_set(False)
+        for o in objs:
+            o.select_set(True)
+        context.view_layer.objects.active = objs[0]
+        self.report({"INFO"}, f"imported {len(objs)} object{'s' if len(objs) != 1 else ''}")
         return {"FINISHED"}
+
+    def execute(self, context):
+        """Import every chosen file: in the background with progress where there is a window (:meth:`start`)."""
+        return self.start(context)
+
+    def run_now(self, context):
+        """Import every chosen file now; a failure anywhere imports nothing and stops with one message."""
+        try:
+            _created, tops, warnings = self._create(context, mesh=True)
+        except _Failed as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        return self._finish(context, tops, warnings)
 
     def invoke(self, context, event):
         """Import a dropped file at once, else open the file browser."""
         if self.filepath and not self.files:  # drag and drop gives the path
-            return self.execute(context)
+            return self.start(context)
         return ImportHelper.invoke(self, context, event)
+
+    def start(self, context):
+        """Create the objects, mesh the light ones now and the heavy ones in the background (Esc cancels)."""
+        if context.window is None:  # headless: no modal handler can exist
+            return self.run_now(context)
+        try:
+            self._created, tops, self._warnings = self._create(context, mesh=False)
+            self._tops = tops
+            heavy = []
+            with SESSION.paused():
+                for obj, item in tops:
+                    if estimated_cells(obj) > HEAVY_CELLS:
+                        heavy.append(start_job(obj, "import").name)
+                    else:
+                        mesh_top(obj, item)
+        except _Failed as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        except Exception as exc:
+            self._abort()
+            self.report({"ERROR"}, failure_message(self.paths()[0], exc))
+            return {"CANCELLED"}
+        if not heavy:
+            return self._finish(context, tops, self._warnings)
+        self._pending = tuple(heavy)
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.progress_begin(0, 100)
+        context.workspace.status_text_set(f"Importing: meshing {', '.join(self._pending)} … Esc to cancel")
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _abort(self):
+        for name in self._pending:
+            cancel_job(name)
+        self._created.remove()
+
+    def _end(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+
+    def modal(self, context, event):
+        """Update the progress on the timer; Esc removes everything; report when the meshes are written."""
+        if event.type == "ESC":
+            self._abort()
+            self._end(context)
+            self.report({"WARNING"}, "import cancelled (nothing imported)")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        jobs = [SESSION.jobs[n] for n in self._pending if n in SESSION.jobs]
+        if jobs:
+            context.window_manager.progress_update(int(100 * min(j.progress() for j in jobs)))
+            return {"RUNNING_MODAL"}
+        self._end(context)
+        errors = [SESSION.job_errors.pop(n) for n in self._pending if n in SESSION.job_errors]
+        if errors:
+            self._pending = ()
+            self._created.remove()
+            self.report({"ERROR"}, f"{self.paths()[0]}: {'; '.join(errors)} (nothing imported)")
+            return {"CANCELLED"}
+        return self._finish(context, self._tops, self._warnings)
+
+
+class _Failed(Exception):
+    """An import that failed; the message is the one to report."""
 
 
 class IO_FH_polyprims_pov(bpy.types.FileHandler):

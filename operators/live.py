@@ -1,10 +1,12 @@
 """Live updates: after every depsgraph update, remesh the polyprim objects whose mesh is out of date.
 
-A ``depsgraph_update_post`` handler compares, for every live polyprim object, a hash of everything
-its mesh depends on (:func:`operators.object_shapes.object_hash`: coefficients, bounds and settings;
-for boolean results also the operands' hashes and their placement relative to the result) with the
-hash of its last mesh, and remeshes only the objects whose hash changed; heavy ones in the
-background (:mod:`operators.jobs`). The handler is ``persistent``, so it survives loading files and
+A ``depsgraph_update_post`` handler compares, for every live polyprim object that is visible, a hash
+of everything its mesh depends on (:func:`operators.object_shapes.object_hash`: coefficients, bounds
+and settings; for boolean results also the operands' hashes and their placement relative to the
+result) with the hash of its last mesh, and remeshes only the objects whose hash changed; heavy ones
+in the background (:mod:`operators.jobs`). Hidden objects are not meshed (a result's hidden operands
+are part of the result's mesh, not meshes of their own) until they are shown: then their hash differs
+from their last mesh's and they are meshed at once. The handler is ``persistent``, so it survives loading files and
 memfile undo, which restore meshes and hashes together: nothing remeshes after an undo.
 """
 
@@ -32,7 +34,7 @@ def sync(*, reason="live", background=True):
     done = []
     for obj in polyprim_objects():
         pg = obj.polyprim
-        if not pg.live or obj.name in SESSION.jobs:
+        if not pg.live or obj.name in SESSION.jobs or not obj.visible_get():
             continue
         try:
             digest = object_hash(obj)

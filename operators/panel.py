@@ -6,6 +6,8 @@ from bpy.props import IntProperty
 from ..polyprims.limits import MAX_ORDER
 from ..polyprims.polynomial import monomial as _monomial
 from ..polyprims.polynomial import pov_terms
+from ..polyprims.importplan import LeafItem
+from .object_shapes import packed_items
 from .properties import ACCURACY
 from .remesh import OBJECT_OT_polyprim_remesh, remesh_object
 
@@ -224,9 +226,16 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
         box.prop(pg, "term_value", text=monomial(pg.term_i, pg.term_j, pg.term_k))
 
     def draw_boolean(self, layout, pg):
-        """Operation and operands of a boolean result."""
+        """Operation and operands of a boolean result (or how many are packed in it, and Expand)."""
         box = layout.box()
         box.prop(pg, "operation")
+        if pg.packed:
+            items = packed_items(pg)
+            leaves = sum(isinstance(i, LeafItem) for i in items)
+            box.label(text=f"{len(items[-1].children)} operands packed ({leaves} primitives)", icon="PACKAGE")
+            row = box.row(align=True)
+            row.operator("object.polyprim_expand", icon="OUTLINER").all_levels = False
+            row.operator("object.polyprim_expand", text="Expand All Levels").all_levels = True
         for item in pg.operands:
             box.label(text=item.object.name if item.object else "(missing)", icon="OBJECT_DATA")
         box.operator("object.polyprim_boolean_apply", icon="CHECKMARK")
@@ -252,7 +261,7 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
         box = layout.box()
         box.label(text="Last meshing")
         if pg.remesh_count == 0:
-            box.label(text="not meshed yet")
+            box.label(text="not meshed yet (hidden operands are meshed when shown)")
             return
         col = box.column(align=True)
         col.label(text=f"Time {pg.stat_time_ms:.1f} ms (core {pg.stat_core_ms:.1f} ms)")

@@ -253,6 +253,12 @@ class PolyprimSettings(bpy.types.PropertyGroup):
     accuracy: EnumProperty(name="Accuracy", items=ACCURACY_ITEMS, default="STANDARD", update=_accuracy_update)
     operation: EnumProperty(name="Operation", items=OPERATION_ITEMS, default="UNION", update=_tag)
     operands: CollectionProperty(type=PolyprimOperand)
+    packed: StringProperty(
+        name="Packed Operands",
+        default="",
+        options={"HIDDEN"},
+        description="An imported tree kept in the result until its operands are expanded into objects (JSON)",
+    )
     bounds_empty: PointerProperty(
         type=bpy.types.Object,
         name="Bounds Empty",

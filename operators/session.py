@@ -27,9 +27,13 @@ class Session:
         Remeshes written since the add-on was loaded (the log forgets; this counts on).
     busy : bool
         True while the live handler must do nothing: inside :meth:`paused`, and while it runs itself.
+    top_jobs : dict
+        ``(object name, hash) -> (MeshJob, solids by name)`` of the last top result whose operands were
+        meshed (:func:`operators.object_shapes.top_job`): its operands are meshed one after the other.
     """
 
     def __init__(self):
+        self.top_jobs = {}
         self.jobs = {}
         self.job_errors = {}
         self.log = collections.deque(maxlen=LOG_LENGTH)

@@ -30,8 +30,9 @@ scaled, a declaration of the same primitive (from an include only when it is not
 or torus, so a sphere is not called after ``shapes.inc``'s ``Ellipsoid``).
 """
 
+import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -42,7 +43,7 @@ from .pov.parser import load
 from .pov.writer import dumps
 from .shapes import CSG, Poly
 
-__all__ = ["CsgItem", "LeafItem", "Plan", "leaf_box", "plan_file", "planes_box"]
+__all__ = ["CsgItem", "LeafItem", "Plan", "leaf_box", "pack", "plan_file", "planes_box", "subtree", "unpack"]
 
 #: The padding of a leaf's own box and of the box of its enclosing CSG, as a fraction of their size.
 PAD = 0.02
@@ -68,6 +69,8 @@ class LeafItem:
     inverse, sturm : bool
     pigment : tuple of 5 floats or None
         ``(r, g, b, filter, transmit)``.
+    label : str
+        Where the item is in the scene, as a path of names (``"Pieces/NearSide/WPawn/sphere"``), for messages.
     """
 
     name: str
@@ -79,19 +82,22 @@ class LeafItem:
     inverse: bool
     sturm: bool
     pigment: tuple | None
+    label: str = ""
 
 
 @dataclass(frozen=True, eq=False)
 class CsgItem:
     """One CSG node to create: ``op`` ('union', 'intersection', 'difference', 'merge') of ``children``.
 
-    ``children`` are indices into :attr:`Plan.items`, all smaller than this item's own index.
+    ``children`` are indices into :attr:`Plan.items`, all smaller than this item's own index; ``label`` as
+    for :class:`LeafItem`.
     """
 
     name: str
     op: str
     children: tuple
     pigment: tuple | None
+    label: str = ""
 
 
 def planes_box(shape):
@@ -362,7 +368,7 @@ class Plan:
         kept = self._kept(shape.op, children, label)
         if kept is None:
             return None
-        self.items.append(CsgItem(self.name_of(shape, shape.op.title()), shape.op, kept, shape.pigment))
+        self.items.append(CsgItem(self.name_of(shape, shape.op.title()), shape.op, kept, shape.pigment, label))
         return len(self.items) - 1
 
     def _kept(self, op, children, label):
@@ -396,9 +402,67 @@ class Plan:
                 inverse=leaf.inverse,
                 sturm=leaf.sturm,
                 pigment=leaf.pigment,
+                label=label,
             )
         )
         return len(self.items) - 1
+
+
+def subtree(items, index):
+    """Return the items of the tree under ``items[index]``, renumbered, children before parents, the root last.
+
+    Examples
+    --------
+    >>> from polyprims import loads
+    >>> plan = Plan(loads("union { sphere { 0, 1 } intersection { sphere { x, 1 } sphere { y, 1 } } }"))
+    >>> [(type(i).__name__, getattr(i, "children", None)) for i in subtree(plan.items, 3)]
+    [('LeafItem', None), ('LeafItem', None), ('CsgItem', (0, 1))]
+    """
+    out, number = [], {}
+
+    def visit(i):
+        item = items[i]
+        if isinstance(item, CsgItem):
+            for c in item.children:
+                visit(c)
+            item = replace(item, children=tuple(number[c] for c in item.children))
+        number[i] = len(out)
+        out.append(item)
+
+    visit(index)
+    return out
+
+
+def pack(items):
+    """Return the items of a tree (children before parents) as JSON text; floats round-trip bit for bit."""
+    rows = []
+    for item in items:
+        if isinstance(item, LeafItem):
+            row = {f: getattr(item, f) for f in ("name", "kind", "order", "coefficients", "inverse", "sturm", "label")}
+            row.update(bounds=[list(item.bounds[0]), list(item.bounds[1])], transform=item.transform.tolist())
+        else:
+            row = {"name": item.name, "op": item.op, "children": list(item.children), "label": item.label}
+        row["pigment"] = None if item.pigment is None else list(item.pigment)
+        rows.append(row)
+    return json.dumps({"version": 1, "items": rows}, separators=(",", ":"))
+
+
+def unpack(text):
+    """Return the items :func:`pack` wrote (raises ValueError for text it did not write)."""
+    data = json.loads(text)
+    if not isinstance(data, dict) or data.get("version") != 1:
+        raise ValueError("not a packed polyprim tree (version 1)")
+    items = []
+    for row in data["items"]:
+        pigment = None if row["pigment"] is None else tuple(row["pigment"])
+        if "op" in row:
+            items.append(CsgItem(row["name"], row["op"], tuple(row["children"]), pigment, row["label"]))
+            continue
+        bounds = (tuple(row["bounds"][0]), tuple(row["bounds"][1]))
+        transform = np.array(row["transform"], dtype=np.float64)
+        fields = {k: row[k] for k in ("name", "kind", "order", "coefficients", "inverse", "sturm", "label")}
+        items.append(LeafItem(bounds=bounds, transform=transform, pigment=pigment, **fields))
+    return items
 
 
 def _text(shape):

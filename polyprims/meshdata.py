@@ -113,6 +113,47 @@ class Mesh:
         )
         return cls(corners, faces, face_source=np.full(12, -1, np.int32))
 
+    def transformed(self, matrix: ArrayLike) -> Mesh:
+        """Return the mesh mapped by the 4x4 affine ``matrix`` (column vectors), sources and normals included.
+
+        Normals go through the inverse transpose and are normalised again; a reflection (negative
+        determinant) reverses every triangle, so the mesh stays wound outwards, and renumbers the crease
+        corners and half-edges to match.
+
+        Examples
+        --------
+        >>> cube = Mesh.box((0, 0, 0), (1, 1, 1))
+        >>> moved = cube.transformed([[-2, 0, 0, 5], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+        >>> moved.vertices.min(axis=0).tolist(), round(moved.volume(), 12)
+        ([3.0, 0.0, 0.0], 2.0)
+        """
+        m = np.asarray(matrix, dtype=np.float64).reshape(4, 4)
+        a, t = m[:3, :3], m[:3, 3]
+        inverse = np.linalg.inv(a)
+        vertices = self.vertices @ a.T + t
+        normals = _unit_or(self.normals @ inverse, np.array([0.0, 0.0, 1.0]))
+        faces, corners, edges = self.faces, self.crease_corner_index, self.crease_edge_index
+        if np.linalg.det(a) < 0:
+            faces = faces[:, ::-1]
+            if corners is not None:
+                corners = corners - corners % 3 + (2 - corners % 3)  # corner k is now corner 2 - k
+            if edges is not None:
+                edges = edges - edges % 3 + np.array([1, 0, 2])[edges % 3]  # edge k->k+1 is now the same edge
+        corner_normals = self.crease_corner_normals
+        if corner_normals is not None:
+            corner_normals = _unit_or(corner_normals @ inverse, np.array([0.0, 0.0, 1.0]))
+        return Mesh(
+            vertices=vertices,
+            faces=faces,
+            normals=normals,
+            face_source=self.face_source,
+            sources=[s.transformed(m) for s in self.sources],
+            stats=self.stats,
+            crease_corner_index=corners,
+            crease_corner_normals=corner_normals,
+            crease_edge_index=edges,
+        )
+
     # ------------------------------------------------------------------ measures
     def _corners(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         v = self.vertices[self.faces]

@@ -78,7 +78,7 @@ def body_add_every_kind_and_preset():
             assert pg.polynomial() == presets.get(name).polynomial, name
         assert len(pg.coefficients) == term_count(pg.order), name
         v, f, src = blender_arrays(obj)
-        assert len(f) > 100, (name, len(f))
+        assert len(f) >= (12 if name == "PLANE" else 100), (name, len(f))  # a half-space: its box cut exactly
         assert closed(f), name
         assert volume(v, f) > 0, (name, volume(v, f))
         err = surface_error(obj)

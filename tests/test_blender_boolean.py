@@ -120,6 +120,10 @@ def body_boolean_updates_only_dependent_results():
     base3 = counts(r1, r2, r3)
     a.polyprim.set_term(0, 0, 0, -0.81)
     bpy.context.view_layer.update()
+    # r1 is hidden now (an operand of r3): not meshed until it is shown, then meshed as part of r3
+    assert counts(r1, r2, r3) == (base3[0], base3[1], base3[2] + 1), (base3, counts(r1, r2, r3))
+    r1.hide_set(False)
+    bpy.context.view_layer.update()
     assert counts(r1, r2, r3) == (base3[0] + 1, base3[1], base3[2] + 1), (base3, counts(r1, r2, r3))
     # r1 and c are disjoint: the union's volume is the sum (r3's grid is coarser: its box is wider)
     assert abs(mesh_volume(r3) - mesh_volume(r1) - mesh_volume(c)) < 0.05 * mesh_volume(r3), (

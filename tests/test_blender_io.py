@@ -68,11 +68,12 @@ def body_import_sample_scenes_counts_names_axes():
         assert sorted(o.name for o in top) == sorted(names), (fname, [o.name for o in top])
         assert all(o.polyprim.enabled for o in bpy.data.objects), fname
         bpy.context.view_layer.update()
-        assert all(o.polyprim.remesh_count == 1 for o in bpy.data.objects), fname  # each meshed once
+        # each shown object meshed once; hidden operands not at all (until they are shown)
+        assert all(o.polyprim.remesh_count == (0 if o.hide_get() else 1) for o in bpy.data.objects), fname
         assert all(len(o.data.polygons) > 0 for o in top), [(o.name, len(o.data.polygons)) for o in top]
-    # lemnisc2: a union of two quartics -> a boolean result with two hidden operands
+    # lemnisc2: a union of two quartics -> a boolean result with two hidden operands (a small tree: expanded)
     res = bpy.data.objects["Union"]
-    assert res.polyprim.kind == "CSG" and res.polyprim.operation == "UNION"
+    assert res.polyprim.kind == "CSG" and res.polyprim.operation == "UNION" and not res.polyprim.packed
     assert len(res.polyprim.operands) == 2 and all(i.object.hide_get() for i in res.polyprim.operands)
 
     # axes: POV inside() of the parsed shape against the Blender mesh, at converted points

@@ -443,12 +443,12 @@ def test_a_leaf_manifold3d_rejects_is_reported_and_skipped(monkeypatch):
 
     def open_mesh(poly, bounds, resolution, **kw):
         m = real(poly, bounds, resolution, **kw)
-        if poly.polynomial.degree == 1:  # break the plane's solid: drop one triangle
+        if poly.evaluate([[1.6, 0.0, 0.0]])[0] < 0:  # break the small ball's solid: drop one triangle
             m.faces, m.face_source = m.faces[1:], m.face_source[1:]
         return m
 
     monkeypatch.setattr(leaf, "mesh_leaf", open_mesh)
-    m = run(CSG("union", [sphere(), plane((1, 0, 0), -1.5)]), resolution=24)
+    m = run(CSG("union", [sphere(), sphere(0.3, centre=(1.6, 0, 0))]), resolution=24)
     check_solid(m, genus=0, volume=SPHERE, rtol=3e-2)
     assert any(msg.code == "leaf-rejected" and "NotManifold" in msg.text for msg in m.stats["messages"])
 

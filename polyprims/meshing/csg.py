@@ -45,6 +45,7 @@ Bad parameters and a grid over the mesher's memory budget still raise :class:`Po
 """
 
 from dataclasses import dataclass, replace
+from itertools import combinations
 from time import perf_counter
 
 import manifold3d
@@ -209,6 +210,80 @@ class _Walk:
         self.time_leaves += perf_counter() - t0
         return _LeafEntry(mesh, man, oid, status)
 
+    def planes_solid(self, planes, limit, *, clip, labels):
+        """Return the exact convex polyhedron where every plane leaf (world) is inside, within the leaf box.
+
+        Half-spaces need no grid: the vertices of the box cut by the planes are solved for, their hull is
+        the solid, and each face is given the plane it lies on (faces on the leaf box are cut faces, -1).
+        """
+        t0 = perf_counter()
+        box = self.leaf_box(limit)
+        if any(p.bounded_by is not None for p in planes):  # as a bounded leaf is cut (solid() below), for free
+            box = intersect(box, limit)
+        self.meshed += len(planes)
+        for plane, label in zip(planes, labels, strict=True):
+            degenerate = _degenerate(plane)
+            if degenerate:
+                self.messages.append(Message("leaf-degenerate", f"{degenerate}; treated as empty", label))
+                return manifold3d.Manifold()
+        w = np.array([p.world_polynomial().padded(1).coeffs[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]] for p in planes])
+        normals, offsets = w[:, :3], -w[:, 3]  # inside where n·p < d
+        eye = np.eye(3)
+        normals = np.vstack([normals, -eye, eye])
+        offsets = np.concatenate([offsets, -box[0], box[1]])
+        scale = np.linalg.norm(normals, axis=1)
+        normals, offsets = normals / scale[:, None], offsets / scale
+        size = float(np.max(box[1] - box[0]))
+        vertices = _polyhedron_vertices(normals, offsets, 1e-12 * size)
+        man = manifold3d.Manifold()
+        if len(vertices) >= 4:
+            man = self._polyhedron(vertices, normals, offsets, planes, clip, labels, 1e-9 * size)
+        if man.is_empty():
+            self.messages.append(Message("leaf-empty", "empty within its box", labels[0]))
+        self.time_leaves += perf_counter() - t0
+        return man
+
+    def _polyhedron(self, vertices, normals, offsets, planes, clip, labels, tol):
+        """Manifold of the hull of ``vertices``, one run (original id) per plane its faces lie on, one for the box."""
+        hull = manifold3d.Manifold.hull_points(vertices).to_mesh64()
+        verts = np.array(np.asarray(hull.vert_properties)[:, :3], dtype=np.float64)  # a writable copy
+        tri = np.array(hull.tri_verts, dtype=np.int64).reshape(-1, 3)
+        if not len(tri):
+            return manifold3d.Manifold()
+        residual = np.abs(verts[tri] @ normals.T - offsets).max(axis=1)  # (F, planes + 6)
+        on = residual <= tol
+        # the first plane a face lies on; planes beyond len(planes) are the box's faces (cut faces)
+        which = np.where(on[:, : len(planes)].any(axis=1), np.argmax(on[:, : len(planes)], axis=1), len(planes))
+        order = np.argsort(which, kind="stable")
+        tri, which = tri[order], which[order]
+        runs = np.flatnonzero(np.r_[True, which[1:] != which[:-1]])
+        ids = manifold3d.Manifold.reserve_ids(len(runs))
+        for oid, start in zip(range(ids, ids + len(runs)), runs, strict=True):
+            j = int(which[start])
+            if j == len(planes):
+                self.uses[oid] = _Use(None, None, False, -1, "box")
+                continue
+            source = -1
+            if not clip:
+                source = len(self.sources)
+                self.sources.append(planes[j])
+            error = float(np.max(residual[which == j, j]))
+            self.uses[oid] = _Use(planes[j], Mesh.empty(stats=Stats(max_vertex_error=error)), clip, source, labels[j])
+        mesh = manifold3d.Mesh64(
+            verts,
+            np.ascontiguousarray(tri, dtype=np.uint64),
+            run_index=np.array([*(3 * runs), 3 * len(tri)], dtype=np.uint64),
+            run_original_id=np.arange(ids, ids + len(runs), dtype=np.uint32),
+            face_id=np.arange(len(tri), dtype=np.uint64),
+        )
+        man = manifold3d.Manifold(mesh)
+        if man.status() != _OK:
+            self.messages.append(
+                Message("leaf-rejected", f"manifold3d rejected the planes' solid ({man.status().name})", labels[0])
+            )
+            return manifold3d.Manifold()
+        return man
+
     # -------------------------------------------------------------- tree
     def solid(self, shape, matrix, limit, *, clip, path, pigment=None):
         """Manifold equal to ``shape``'s solid within ``limit`` (``shape`` in the frame ``matrix`` maps to world).
@@ -225,7 +300,9 @@ class _Walk:
                 self.messages.append(Message("no-children", "no children; empty", label))
             return manifold3d.Manifold()
         pigment = shape.pigment if getattr(shape, "pigment", None) is not None else pigment
-        if isinstance(shape, Poly):
+        if isinstance(shape, Poly) and _is_plane(world):
+            result = self.planes_solid([world], limit, clip=clip, labels=[label])
+        elif isinstance(shape, Poly):
             bare = world.copy()
             bare.clipped_by = []
             bare.bounded_by = None
@@ -234,9 +311,18 @@ class _Walk:
             result = self.leaf(bare, self.leaf_box(limit), clip=clip, label=label)
         elif isinstance(shape, CSG):
             inner = matrix @ np.asarray(shape.transform, dtype=np.float64)
-            parts = [
-                self.solid(child, inner, limit, clip=clip, path=f"{path}.{shape.op}[{i}]", pigment=pigment)
-                for i, child in enumerate(shape.children)
+            paths = [f"{path}.{shape.op}[{i}]" for i in range(len(shape.children))]
+            parts, rest = [], list(range(len(shape.children)))
+            if shape.op == "intersection":  # its planes together: one exact convex polyhedron
+                flat = [i for i in rest if _is_plane(shape.children[i])]
+                if flat:
+                    planes = [shape.children[i] for i in flat]
+                    planes = planes if np.array_equal(inner, np.eye(4)) else [p.transformed(inner) for p in planes]
+                    labels = [f"{paths[i]} ({shape_label(shape.children[i])})" for i in flat]
+                    parts.append(self.planes_solid(planes, limit, clip=clip, labels=labels))
+                    rest = [i for i in rest if i not in flat]
+            parts += [
+                self.solid(shape.children[i], inner, limit, clip=clip, path=paths[i], pigment=pigment) for i in rest
             ]
             result = _combine(shape.op, parts)
             if not parts:
@@ -250,6 +336,21 @@ class _Walk:
         if getattr(shape, "bounded_by", None) is not None and not _inside(result, limit):
             result = result ^ self.box_solid(limit)
         return result
+
+
+def _is_plane(shape):
+    """Tell whether ``shape`` is a plane leaf without clipped_by: a half-space, cut to its limit when bounded_by."""
+    return isinstance(shape, Poly) and shape.polynomial.degree == 1 and not shape.clipped_by
+
+
+def _polyhedron_vertices(normals, offsets, tol):
+    """Return the vertices of ``{n·p <= d}`` (unit normals, rows): every triple of planes solved, the feasible kept."""
+    triples = np.array(list(combinations(range(len(normals)), 3)))
+    a = normals[triples]
+    det = np.linalg.det(a)
+    ok = np.abs(det) > 1e-12
+    points = np.linalg.solve(a[ok], offsets[triples[ok]][..., None])[..., 0]
+    return points[np.all(points @ normals.T <= offsets + tol, axis=1)]
 
 
 def _degenerate(poly):
