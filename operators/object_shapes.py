@@ -301,7 +301,17 @@ def mesh_job(obj):
     if obj.name not in record:  # not reached from the top (a stale operand entry): meshed on its own
         return own_job(obj)
     shape = core.CSG("union", [record[obj.name]])
-    return MeshJob(shape, job.bounds, job.resolution, job.options, relative_matrix(top, obj))
+    return MeshJob(shape, job.bounds, job.resolution, job.options, np.linalg.inv(placement_in(obj, top)))
+
+
+def placement_in(obj, top):
+    """Return the POV matrix from ``obj``'s axes to those of ``top``, a result it is inside (as its solid is placed)."""
+    matrix, o = np.eye(4), obj
+    while o is not top:
+        up = owner(o)
+        matrix = relative_matrix(o, up) @ matrix
+        o = up
+    return matrix
 
 
 def top_job(top):

@@ -53,7 +53,7 @@ import numpy as np
 
 from ..errors import PolyprimsError
 from ..extents import extent
-from ..limits import check_resolution
+from ..limits import check_bounds, check_resolution
 from ..meshdata import Mesh, vertex_owners, vertex_sources
 from ..shapes import CSG, Poly
 from . import leaf
@@ -120,10 +120,10 @@ def _box_manifold(box):
 class _Walk:
     """State of one :func:`mesh_tree` call: boxes, leaf uses, messages and timings."""
 
-    def __init__(self, root, step, cache, options):
+    def __init__(self, root, step, cache, options, *, anchor):
         self.root = root
         self.step = step
-        self.origin = root[0]
+        self.origin = anchor  # the lattice: the same for every tree meshed with the same bounds and resolution
         self.pad = PAD_STEPS * self.step
         self.cache = cache
         self.options = options  # a MeshOptions: hashable, part of every leaf's cache key
@@ -218,8 +218,9 @@ class _Walk:
         """
         t0 = perf_counter()
         box = self.leaf_box(limit)
-        if any(p.bounded_by is not None for p in planes):  # as a bounded leaf is cut (solid() below), for free
-            box = intersect(box, limit)
+        for p in planes:  # a bounded leaf is cut to its limit (solid() below); planes exactly to the bounds
+            if p.bounded_by is not None:
+                box = intersect(box, extent(p.bounded_by, memo=self.extents))
         self.meshed += len(planes)
         for plane, label in zip(planes, labels, strict=True):
             degenerate = _degenerate(plane)
@@ -435,7 +436,10 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
     root, step = root_bounds(shape, bounds, resolution)
     cache = default_cache if cache is None else (None if cache is False else cache)
     t0 = perf_counter()
-    walk = _Walk(root, step, cache, options)
+    # the lattice is anchored at the user's corner, not at the cut-down root: an operand meshed on its own
+    # with its result's bounds then gets the very same leaf boxes, hence the same cached leaf meshes
+    anchor = root[0] if bounds is None else check_bounds(bounds)[0]
+    walk = _Walk(root, step, cache, options, anchor=anchor)
     if is_empty_box(root):
         result = manifold3d.Manifold()
         walk.messages.append(Message("bounds-miss", "the bounds do not meet the shape's finite bounds; empty result"))
