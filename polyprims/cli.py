@@ -48,7 +48,8 @@ def _build_parser():
         nargs=6,
         type=float,
         metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
-        help="meshing box (default: the object's own finite bounds)",
+        help="meshing box (default: the object's own finite bounds; for an infinite object the box of the "
+        "scene's finite objects grown by 10 %% and reaching its planes)",
     )
     sp.add_argument("--resolution", type=int, default=128, help="grid nodes along the longest side (default 128)")
     sp.add_argument("-o", "--output", required=True, metavar="OUT", help="output file: .ply, .obj or .stl")
@@ -168,6 +169,7 @@ def _cmd_classify(args, out):
 
 
 def _cmd_mesh(args, out):
+    from .extents import finite_box, scene_box
     from .meshing import mesh
 
     if not args.output.lower().endswith((".ply", ".obj", ".stl")):
@@ -180,6 +182,10 @@ def _cmd_mesh(args, out):
         if not np.all(np.isfinite(b)) or np.any(b[1] <= b[0]):
             raise _UsageError("--bounds must be finite with X0 < X1, Y0 < Y1 and Z0 < Z1")
         bounds = (tuple(b[0]), tuple(b[1]))
+    elif finite_box(shape) is None:  # a ground plane, say: the rule the Blender import follows too
+        box = scene_box(scene.objects, camera=getattr(scene, "camera", None))
+        bounds = (box.lo, box.hi)
+        out.write(f"note: {args.object or 'the scene'} is infinite; meshed within {box.describe()} (--bounds)\n")
     m = mesh(shape, bounds=bounds, resolution=args.resolution)
     try:
         m.write(args.output)

@@ -357,7 +357,8 @@ def scene_box(objects, *, camera=None, labels=None):
     along the dominant axis of every plane of an infinite object that it does not meet, to one margin
     beyond the plane.
     """
-    labels = list(labels) if labels is not None else [getattr(o, "name", None) or "object" for o in objects]
+    if labels is None:
+        labels = [o.name or getattr(o, "op", None) or getattr(o, "kind", "object") for o in objects]
     memo = {}
     parts = [b for o in objects for b in _finite_parts(o, memo)]
     infinite = [(o, label) for o, label in zip(objects, labels, strict=True) if not is_finite(extent(o, memo=memo))]

@@ -131,3 +131,34 @@ def test_mesh_default_is_the_union_of_top_level_objects(scene, tmp_path):
         [line.split()[1:4] for line in out_path.read_text().splitlines() if line.startswith("v ")], dtype=float
     )
     assert v[:, 0].min() < -1.2 and v[:, 0].max() > 3.4  # the ring and the ball at x = 3
+
+
+def test_mesh_of_a_scene_with_a_ground_plane_uses_the_scene_box(tmp_path):
+    path = tmp_path / "ground.pov"
+    path.write_text("sphere { <0, 1, 0>, 1 }\nbox { <2, 0, -1>, <4, 3, 1> }\nplane { y, -5 }\n")
+    out_path = tmp_path / "ground.obj"
+    status, out, err = run("mesh", path, "--resolution", 40, "-o", out_path)
+    assert status == 0, err
+    # the finite objects' box <-1, 0, -1> to <4, 3, 1>, grown by 0.5 and stretched down to the ground
+    assert "note: the scene is infinite; meshed within <-1.5, -5.5, -1.5> to <4.5, 3.5, 1.5>" in out, out
+    assert "10% of its largest side" in out and "reach the plane" in out
+    v = np.array([ln.split()[1:4] for ln in out_path.read_text().splitlines() if ln.startswith("v ")], dtype=float)
+    assert np.allclose(v.min(axis=0), [-1.5, -5.5, -1.5]) and np.allclose(v.max(axis=0), [4.5, 3, 1.5])
+    assert np.any(np.isclose(v[:, 1], -5.0))  # the ground's surface
+
+
+def test_installed_command_runs_from_any_folder(tmp_path):
+    """The console script's entry point runs outside the repository with the package importable."""
+    path = tmp_path / "ground.pov"
+    path.write_text("sphere { 0, 1 }\nplane { y, -1 }\n")
+    env = {"PYTHONPATH": str(ROOT)}
+    code = "import sys; from polyprims.cli import main; sys.exit(main())"
+    proc = subprocess.run(
+        [sys.executable, "-c", code, "mesh", "ground.pov", "--resolution", "16", "-o", "g.stl"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "g.stl").stat().st_size > 0
