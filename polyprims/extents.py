@@ -29,9 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import transforms
 from .shapes import CSG, Poly
 
-__all__ = ["SceneBox", "extent", "finite_box", "scene_box"]
+__all__ = ["SceneBox", "extent", "finite_box", "half_space", "scene_box"]
 
 #: The margin of :func:`scene_box`, as a fraction of the largest side of the finite parts' box.
 MARGIN = 0.1
@@ -95,6 +96,8 @@ def extent(shape, *, memo=None):
 def _extent(shape, memo):
     if isinstance(shape, Poly):
         box = _leaf_extent(shape)
+    elif shape.local_bounds is not None and not shape.inverse:  # a box: its corners' box is exact
+        box = _box(*shape.local_bounds)
     elif shape.inverse:
         box = _EVERYWHERE.copy()
     elif shape.op in ("union", "merge"):
@@ -104,8 +107,6 @@ def _extent(shape, memo):
     else:  # difference: inside the first child and outside the others (a subtracted leaf is its complement)
         first, rest = (shape.children[:1], shape.children[1:])
         box = _intersection_extent(first, [c for c in rest if isinstance(c, Poly)], memo) if first else _join([])
-    if shape.local_bounds is not None and not shape.inverse and isinstance(shape, CSG):
-        box = _meet(box, _box(*shape.local_bounds))
     for clip in shape.clipped_by:
         box = _meet(box, extent(clip, memo=memo))
     if shape.bounded_by is not None:
@@ -129,12 +130,17 @@ def _leaf_extent(leaf):
 
 
 def _world_to_object(leaf):
-    """Return ``(A, b)`` with object point ``A p + b`` for world point ``p`` (adjugate inverse: no LAPACK call)."""
-    m = leaf.transform
-    r, t = m[:3, :3], m[:3, 3]
-    adj = np.array([np.cross(r[:, 1], r[:, 2]), np.cross(r[:, 2], r[:, 0]), np.cross(r[:, 0], r[:, 1])])
-    a = adj / (r[:, 0] @ adj[0])
-    return a, -a @ t
+    """Return ``(A, b)`` with object point ``A p + b`` for world point ``p``."""
+    inv = transforms.affine_inverse(leaf.transform)
+    return inv[:3, :3], inv[:3, 3]
+
+
+def half_space(leaf):
+    """Return ``(n, d)`` with the solid of a plane leaf (``inverse`` included) ``{n·p <= d}``, world axes.
+
+    The normal is the world gradient, not normalised. None for a leaf that is not a plane.
+    """
+    return _half_space(leaf, complement=False)
 
 
 def _half_space(leaf, *, complement):
@@ -236,7 +242,7 @@ def _quadric_box(q, g, c, box):
             if np.all(np.isfinite(out[:, inner])) or np.all(bounded[inner]):
                 continue  # these axes are bounded already
             a = q[np.ix_(inner, inner)]
-            if np.linalg.eigvalsh(a).min() <= 1e-12 * scale:
+            if not _positive_definite(a, 1e-12 * scale):
                 continue
             found = _ellipsoid_section(q, g, c, inner, outer, box, bounded)
             if found is None:
@@ -255,7 +261,7 @@ def _ellipsoid_section(q, g, c, inner, outer, box, bounded):
     Returns ``(lo, hi)``, False when the quadric's solid misses the slab, or None when an ``outer`` axis is
     unbounded and the section depends on it.
     """
-    a_inv = np.linalg.inv(q[np.ix_(inner, inner)])
+    a_inv = _small_inverse(q[np.ix_(inner, inner)])
     q_io = q[np.ix_(inner, outer)]
     g_i, g_o = g[inner], g[outer]
     # centre(p_o) = c0 + C p_o;  depth(p_o) = p_o·M p_o + m·p_o + k  (the section is (x - centre)·A(x - centre) < depth)
@@ -295,13 +301,38 @@ def _max_quadratic(m, v, k, lo, hi):
                 if free:
                     a = 2 * m[np.ix_(free, free)]
                     rhs = -(v[free] + 2 * m[np.ix_(free, fixed)] @ p[fixed])
-                    if abs(np.linalg.det(a)) <= 1e-14 * max(1.0, float(np.abs(a).max())) ** len(free):
+                    if abs(_small_det(a)) <= 1e-14 * max(1.0, float(np.abs(a).max())) ** len(free):
                         continue
-                    p[free] = np.linalg.solve(a, rhs)
+                    p[free] = _small_inverse(a) @ rhs
                     if np.any(p[free] < lo[free]) or np.any(p[free] > hi[free]):
                         continue
                 best = max(best, float(p @ m @ p + v @ p + k))
     return best
+
+
+def _small_det(a):
+    """Return the determinant of a 1x1, 2x2 or 3x3 matrix in closed form (a LAPACK call costs more here)."""
+    n = len(a)
+    if n == 1:
+        return float(a[0, 0])
+    if n == 2:
+        return float(a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0])
+    return float(np.dot(a[0], np.cross(a[1], a[2])))
+
+
+def _small_inverse(a):
+    """Return the inverse of a nonsingular 1x1, 2x2 or 3x3 matrix by cofactors."""
+    n = len(a)
+    if n == 1:
+        return np.array([[1.0 / a[0, 0]]])
+    if n == 2:
+        return np.array([[a[1, 1], -a[0, 1]], [-a[1, 0], a[0, 0]]]) / _small_det(a)
+    return np.array([np.cross(a[1], a[2]), np.cross(a[2], a[0]), np.cross(a[0], a[1])]).T / _small_det(a)
+
+
+def _positive_definite(a, tol):
+    """Tell whether a symmetric 1x1..3x3 matrix is positive definite (leading minors above ``tol`` times scale)."""
+    return all(_small_det(a[:k, :k]) > tol**k for k in range(1, len(a) + 1))
 
 
 @dataclass(frozen=True)
@@ -337,7 +368,7 @@ class SceneBox:
         return text
 
 
-def scene_box(objects, *, camera=None, labels=None):
+def scene_box(objects, *, camera=None, labels=None, memo=None):
     """Return the :class:`SceneBox` for the infinite objects among ``objects`` (top-level shapes, world axes).
 
     Parameters
@@ -348,6 +379,8 @@ def scene_box(objects, *, camera=None, labels=None):
         the origin, when None).
     labels : sequence of str, optional
         Names of ``objects`` for :attr:`SceneBox.reached`.
+    memo : dict, optional
+        :func:`extent`'s memo, to share with the caller.
 
     Notes
     -----
@@ -359,7 +392,7 @@ def scene_box(objects, *, camera=None, labels=None):
     """
     if labels is None:
         labels = [o.name or getattr(o, "op", None) or getattr(o, "kind", "object") for o in objects]
-    memo = {}
+    memo = {} if memo is None else memo
     parts = [b for o in objects for b in _finite_parts(o, memo)]
     infinite = [(o, label) for o, label in zip(objects, labels, strict=True) if not is_finite(extent(o, memo=memo))]
     planes = [(leaf, label) for o, label in infinite for leaf in _planes(o)]

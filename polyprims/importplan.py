@@ -38,7 +38,7 @@ import numpy as np
 
 from . import transforms
 from .errors import PolyprimsError
-from .extents import extent, is_finite, scene_box
+from .extents import extent, half_space, is_finite, scene_box
 from .pov.parser import load
 from .pov.writer import dumps
 from .shapes import CSG, Poly
@@ -120,12 +120,11 @@ def planes_box(shape):
     for c in shape.children:
         if not isinstance(c, Poly) or c.inverse or c.clipped_by or c.polynomial.degree != 1:
             return None
-        w = c.world_polynomial().padded(1).coeffs
-        n = np.array([w[1, 0, 0], w[0, 1, 0], w[0, 0, 1]])
+        n, d = half_space(c)
         axis = int(np.argmax(np.abs(n)))
         if np.sum(np.abs(n)) - abs(n[axis]) > 1e-12 * abs(n[axis]):
             return None
-        bound = -w[0, 0, 0] / n[axis]
+        bound = d / n[axis]
         if n[axis] > 0:
             hi[axis] = min(hi[axis], bound)
         else:
@@ -156,7 +155,7 @@ def leaf_box(leaf, *, extra=(), warnings, label):
     label : str
         Names the leaf in warnings.
     """
-    inv = np.linalg.inv(leaf.transform)
+    inv = transforms.affine_inverse(leaf.transform)
     box = None
     for c in list(extra) + list(leaf.clipped_by) + ([leaf.bounded_by] if leaf.bounded_by is not None else []):
         local = c.transformed(inv)
@@ -218,7 +217,7 @@ def boxed_leaf(shape):
         if not planes or any(p.polynomial.degree != 1 or p.inverse or p.clipped_by for p in planes):
             continue
         box = CSG("intersection", [p.copy() for p in planes])
-        if planes_box(box.transformed(np.linalg.inv(leaf.transform))) is None:
+        if planes_box(box.transformed(transforms.affine_inverse(leaf.transform))) is None:
             continue
         leaf = leaf.copy()
         leaf.clipped_by = leaf.clipped_by + shape.clipped_by
@@ -297,7 +296,9 @@ class Plan:
         self._declared = self._signatures(scene.declared)
         self._extents = {}
         labels = [shape.name or type(shape).__name__.lower() for shape in scene.objects]
-        self.scene_box = scene_box(scene.objects, camera=getattr(scene, "camera", None), labels=labels)
+        self.scene_box = scene_box(
+            scene.objects, camera=getattr(scene, "camera", None), labels=labels, memo=self._extents
+        )
         world = np.array([self.scene_box.lo, self.scene_box.hi])
         self.top = []
         for shape, label in zip(scene.objects, labels, strict=True):
@@ -389,7 +390,7 @@ class Plan:
         """Plan one leaf object (bounds, kind, exact coefficients, transform); return its index."""
         box = leaf_box(leaf, extra=extra, warnings=self.warnings, label=label)
         if box is None:
-            box = transforms.transform_bounds(outer_box, np.linalg.inv(leaf.transform))
+            box = transforms.transform_bounds(outer_box, transforms.affine_inverse(leaf.transform))
         kind, order, coefficients = stored_vector(leaf)
         self.items.append(
             LeafItem(

@@ -76,3 +76,27 @@ def transform_bounds(bounds, m):
     corners = np.array(np.meshgrid(*zip(lo, hi, strict=True), indexing="ij")).reshape(3, -1).T
     world = corners @ m[:3, :3].T + m[:3, 3]
     return world.min(axis=0), world.max(axis=0)
+
+
+def affine_inverse(m):
+    """Return the inverse of a 4x4 affine matrix by its 3x3 cofactors (no LAPACK call: cheaper for one matrix).
+
+    Examples
+    --------
+    >>> m = translation((1, 2, 3)) @ rotation((10, 20, 30)) @ scaling((1, 2, -3))
+    >>> bool(np.allclose(affine_inverse(m) @ m, np.eye(4)))
+    True
+    """
+    m = np.asarray(m, dtype=np.float64)
+    (a, b, c), (d, e, f), (g, h, i) = m[:3, :3].tolist()
+    cof = np.array(
+        [
+            [e * i - f * h, c * h - b * i, b * f - c * e],
+            [f * g - d * i, a * i - c * g, c * d - a * f],
+            [d * h - e * g, b * g - a * h, a * e - b * d],
+        ]
+    )
+    out = np.eye(4)
+    out[:3, :3] = cof / (a * cof[0, 0] + b * cof[1, 0] + c * cof[2, 0])
+    out[:3, 3] = -out[:3, :3] @ m[:3, 3]
+    return out

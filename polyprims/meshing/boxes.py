@@ -29,7 +29,7 @@ def is_empty_box(box):
     return bool(np.any(box[1] <= box[0]))
 
 
-def root_bounds(shape, bounds, resolution):
+def root_bounds(shape, bounds, resolution, *, memo=None):
     """Return the box a shape is meshed in, and the grid step.
 
     Parameters
@@ -54,10 +54,12 @@ def root_bounds(shape, bounds, resolution):
     ------
     PolyprimsError
         When ``bounds`` is None and the shape is infinite, or the bounds or resolution are malformed.
+
+    ``memo`` is :func:`polyprims.extents.extent`'s (the CSG walk shares it).
     """
     resolution = check_resolution(resolution)
     if bounds is None:
-        fb = finite_box(shape)
+        fb = finite_box(shape, memo=memo)
         if fb is None:
             raise PolyprimsError(
                 f"shape {shape_label(shape)} is infinite (no clipped_by, bounded_by or finite CSG): "
@@ -70,7 +72,7 @@ def root_bounds(shape, bounds, resolution):
     box = check_bounds(bounds)
     step = float(np.max(box[1] - box[0])) / (resolution - 1)
     # each side on its own: an infinite end of the shape's extent leaves the user's side as it is
-    ext = grow(extent(shape), PAD_STEPS * step)
+    ext = grow(extent(shape, memo=memo), PAD_STEPS * step)
     with np.errstate(invalid="ignore"):
         lo = np.where(np.isfinite(ext[0]), box[0] + np.floor((ext[0] - box[0]) / step + 1e-9) * step, box[0])
         hi = np.where(np.isfinite(ext[1]), box[0] + np.ceil((ext[1] - box[0]) / step - 1e-9) * step, box[1])

@@ -52,7 +52,7 @@ import manifold3d
 import numpy as np
 
 from ..errors import PolyprimsError
-from ..extents import extent
+from ..extents import extent, half_space
 from ..limits import check_bounds, check_resolution
 from ..meshdata import Mesh, vertex_owners, vertex_sources
 from ..shapes import CSG, Poly
@@ -210,14 +210,17 @@ class _Walk:
         self.time_leaves += perf_counter() - t0
         return _LeafEntry(mesh, man, oid, status)
 
-    def planes_solid(self, planes, limit, *, clip, labels):
+    def planes_solid(self, planes, limit, *, clip, labels, cut=None):
         """Return the exact convex polyhedron where every plane leaf (world) is inside, within the leaf box.
 
         Half-spaces need no grid: the vertices of the box cut by the planes are solved for, their hull is
         the solid, and each face is given the plane it lies on (faces on the leaf box are cut faces, -1).
+        ``cut``, a box, cuts it further (without planes, the solid is that box).
         """
         t0 = perf_counter()
-        box = self.leaf_box(limit)
+        box = self.leaf_box(limit) if cut is None else intersect(self.leaf_box(limit), cut)
+        if not planes:
+            return self.box_solid(box)
         for p in planes:  # a bounded leaf is cut to its limit (solid() below); planes exactly to the bounds
             if p.bounded_by is not None:
                 box = intersect(box, extent(p.bounded_by, memo=self.extents))
@@ -227,8 +230,8 @@ class _Walk:
             if degenerate:
                 self.messages.append(Message("leaf-degenerate", f"{degenerate}; treated as empty", label))
                 return manifold3d.Manifold()
-        w = np.array([p.world_polynomial().padded(1).coeffs[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]] for p in planes])
-        normals, offsets = w[:, :3], -w[:, 3]  # inside where n·p < d
+        spaces = [half_space(p) for p in planes]  # inside where n·p < d
+        normals, offsets = np.array([n for n, _ in spaces]).reshape(-1, 3), np.array([d for _, d in spaces])
         eye = np.eye(3)
         normals = np.vstack([normals, -eye, eye])
         offsets = np.concatenate([offsets, -box[0], box[1]])
@@ -286,10 +289,11 @@ class _Walk:
         return man
 
     # -------------------------------------------------------------- tree
-    def solid(self, shape, matrix, limit, *, clip, path, pigment=None):
+    def solid(self, shape, matrix, limit, *, clip, path, pigment=None, cut=True):
         """Manifold equal to ``shape``'s solid within ``limit`` (``shape`` in the frame ``matrix`` maps to world).
 
-        ``limit`` is the root box cut down by the (padded) finite bounds on the path from the root.
+        ``limit`` is the root box cut down by the (padded) finite bounds on the path from the root. With
+        ``bounded_by``, the solid is cut to its limit, unless ``cut`` is False (the caller cuts it).
         """
         label = f"{path} ({shape_label(shape)})"
         world = shape if np.array_equal(matrix, np.eye(4)) else shape.transformed(matrix)
@@ -314,16 +318,28 @@ class _Walk:
             inner = matrix @ np.asarray(shape.transform, dtype=np.float64)
             paths = [f"{path}.{shape.op}[{i}]" for i in range(len(shape.children))]
             parts, rest = [], list(range(len(shape.children)))
-            if shape.op == "intersection":  # its planes together: one exact convex polyhedron
-                flat = [i for i in rest if _is_plane(shape.children[i])]
-                if flat:
-                    planes = [shape.children[i] for i in flat]
-                    planes = planes if np.array_equal(inner, np.eye(4)) else [p.transformed(inner) for p in planes]
+            bounded = set()
+            if shape.op == "intersection":
+                # Its planes together are one exact convex polyhedron, and the cuts of its bounded leaves to
+                # their limits are one more cut of that polyhedron (an intersection of intersections), not a
+                # boolean each.
+                world = [c if np.array_equal(inner, np.eye(4)) else c.transformed(inner) for c in shape.children]
+                flat = [i for i in rest if _is_plane(world[i])]
+                bounded = {i for i in rest if i not in flat and _is_bounded_leaf(world[i])}
+                if flat or bounded:
+                    cut_box = limit
+                    for i in bounded:
+                        cut_box = intersect(cut_box, grow(extent(world[i], memo=self.extents), self.pad))
                     labels = [f"{paths[i]} ({shape_label(shape.children[i])})" for i in flat]
-                    parts.append(self.planes_solid(planes, limit, clip=clip, labels=labels))
+                    parts.append(
+                        self.planes_solid([world[i] for i in flat], limit, clip=clip, labels=labels, cut=cut_box)
+                    )
                     rest = [i for i in rest if i not in flat]
             parts += [
-                self.solid(shape.children[i], inner, limit, clip=clip, path=paths[i], pigment=pigment) for i in rest
+                self.solid(
+                    shape.children[i], inner, limit, clip=clip, path=paths[i], pigment=pigment, cut=i not in bounded
+                )
+                for i in rest
             ]
             result = _combine(shape.op, parts)
             if not parts:
@@ -334,7 +350,7 @@ class _Walk:
             raise PolyprimsError(f"{label}: cannot mesh a {type(shape).__name__}; expected Poly or CSG")
         for i, clipper in enumerate(getattr(shape, "clipped_by", None) or ()):
             result = result ^ self.solid(clipper, matrix, limit, clip=True, path=f"{path}.clipped_by[{i}]")
-        if getattr(shape, "bounded_by", None) is not None and not _inside(result, limit):
+        if cut and getattr(shape, "bounded_by", None) is not None and not _inside(result, limit):
             result = result ^ self.box_solid(limit)
         return result
 
@@ -342,6 +358,11 @@ class _Walk:
 def _is_plane(shape):
     """Tell whether ``shape`` is a plane leaf without clipped_by: a half-space, cut to its limit when bounded_by."""
     return isinstance(shape, Poly) and shape.polynomial.degree == 1 and not shape.clipped_by
+
+
+def _is_bounded_leaf(shape):
+    """Tell whether ``shape`` is a leaf with ``bounded_by`` and no clipped_by (its cut is a box)."""
+    return isinstance(shape, Poly) and shape.bounded_by is not None and not shape.clipped_by
 
 
 def _polyhedron_vertices(normals, offsets, tol):
@@ -433,13 +454,15 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
     """
     options = MeshOptions.from_keywords(options, **keywords)
     resolution = check_resolution(resolution)
-    root, step = root_bounds(shape, bounds, resolution)
+    memo = {}  # extents of the tree's subtrees, for the root box and the walk
+    root, step = root_bounds(shape, bounds, resolution, memo=memo)
     cache = default_cache if cache is None else (None if cache is False else cache)
     t0 = perf_counter()
     # the lattice is anchored at the user's corner, not at the cut-down root: an operand meshed on its own
     # with its result's bounds then gets the very same leaf boxes, hence the same cached leaf meshes
     anchor = root[0] if bounds is None else check_bounds(bounds)[0]
     walk = _Walk(root, step, cache, options, anchor=anchor)
+    walk.extents = memo
     if is_empty_box(root):
         result = manifold3d.Manifold()
         walk.messages.append(Message("bounds-miss", "the bounds do not meet the shape's finite bounds; empty result"))
