@@ -8,7 +8,8 @@ dependencies first, and each selected top-level object is then placed by name (`
   solid Blender shows (``{f < 0}`` cut by the box), with its transform converted to POV axes by
   :mod:`operators.axes`, ``inverse``, ``sturm`` and the material colour as pigment;
 - a boolean result is ``union``/``intersection``/``difference``/``merge`` of its operands' declared
-  shapes, which the writer refers to as ``object { Operand }``.
+  shapes, which the writer refers to as ``object { Operand }``; a packed result (an imported tree not
+  expanded) writes its tree in full, its leaves as the leaves above.
 
 Coefficients and matrices are written with round-trip ``repr`` floats, so importing the file back gives
 the same coefficients bit for bit, the same names and the same trees.
@@ -25,7 +26,18 @@ from ..polyprims.errors import PolyprimsError
 from ..polyprims.pov import Scene, dumps
 from ..polyprims.shapes import CSG
 from . import axes
-from .object_shapes import OPS, MeshingError, box_shape, check_nesting, leaf_shape, local_bounds_pov, operand_objects
+from ..polyprims.importplan import LeafItem
+from .object_shapes import (
+    OPS,
+    MeshingError,
+    box_shape,
+    check_nesting,
+    leaf_shape,
+    local_bounds_pov,
+    operand_objects,
+    packed_items,
+    primitive,
+)
 
 
 def sdl_name(name, taken):
@@ -62,6 +74,25 @@ def leaf_solid(obj):
     return CSG("intersection", [poly.transformed(matrix), box.transformed(matrix)], pigment=pigment_of(obj))
 
 
+def packed_solid(obj):
+    """Return the CSG a packed result holds, in POV world axes, its leaves written as :func:`leaf_solid` writes them."""
+    world = axes.blender_to_pov_matrix(np.array(obj.matrix_world, dtype=np.float64))
+    built = []
+    for item in packed_items(obj.polyprim):
+        if isinstance(item, LeafItem):
+            kind = item.kind.upper()
+            poly = primitive(kind, item.coefficients, item.order, inverse=item.inverse, sturm=item.sturm, name=None)
+            placement = world @ item.transform
+            box = box_shape(item.bounds)
+            shape = CSG("intersection", [poly.transformed(placement), box.transformed(placement)], pigment=item.pigment)
+        else:
+            shape = CSG(item.op, [built[c] for c in item.children], pigment=item.pigment)
+        built.append(shape)
+    root = built[-1]
+    root.pigment = pigment_of(obj) or root.pigment
+    return root
+
+
 def export_scene(objects):
     """Return the core :class:`~polyprims.Scene` of ``objects`` (polyprim objects; operands are declared too).
 
@@ -76,7 +107,9 @@ def export_scene(objects):
         if obj in shapes:
             return
         check_nesting(obj, depth)
-        if obj.polyprim.kind == "CSG":
+        if obj.polyprim.kind == "CSG" and obj.polyprim.packed:
+            shape = packed_solid(obj)
+        elif obj.polyprim.kind == "CSG":
             ops = operand_objects(obj)
             if not ops:
                 raise MeshingError(f"{obj.name}: a boolean result without operands cannot be exported")

@@ -31,14 +31,10 @@ from .object_shapes import MeshingError, estimated_cells
 from .properties import RESOLUTION_SOFT_MAX
 from .remesh import remesh_object
 from .session import SESSION
-from .tree_objects import Created, top_objects
+from .tree_objects import Created, ImportFailure, bug, top_objects
 
 #: Trees of at most this many leaves have their operands expanded into objects at import.
 EXPAND_LIMIT = 8
-
-
-class ImportFailure(Exception):
-    """An import that failed after parsing; the message names the file and the construct."""
 
 
 def build(context, plan, *, resolution, collection=None, expand_limit=EXPAND_LIMIT, created=None, mesh=True):
@@ -53,19 +49,9 @@ def build(context, plan, *, resolution, collection=None, expand_limit=EXPAND_LIM
     created = Created() if created is None else created
     try:
         with SESSION.paused():
-            try:
-                tops = top_objects(
-                    context,
-                    plan,
-                    resolution=resolution,
-                    collection=collection,
-                    created=created,
-                    expand_limit=expand_limit,
-                )
-            except MeshingError:
-                raise
-            except Exception as exc:
-                raise ImportFailure(f"internal error while creating the objects: {_bug(exc)}") from exc
+            tops = top_objects(
+                context, plan, resolution=resolution, collection=collection, created=created, expand_limit=expand_limit
+            )
             if mesh:
                 for obj, index in zip(tops, plan.top, strict=True):
                     mesh_top(obj, plan.items[index])
@@ -82,13 +68,7 @@ def mesh_top(obj, item):
     except MeshingError:
         raise
     except Exception as exc:
-        raise ImportFailure(
-            f"internal error while meshing {obj.name} ({item.label or item.name}): {_bug(exc)}"
-        ) from exc
-
-
-def _bug(exc):
-    return f"{type(exc).__name__}: {exc}; please report this as a bug"
+        raise ImportFailure(f"internal error while meshing {obj.name} ({item.label or item.name}): {bug(exc)}") from exc
 
 
 def import_pov(context, filepath, *, resolution=64, include_path=(), expand_limit=EXPAND_LIMIT):
@@ -106,7 +86,7 @@ def failure_message(path, exc):
     elif isinstance(exc, (MeshingError, ImportFailure)):
         text = f"{path}: {exc}"
     else:
-        text = f"{path}: internal error: {_bug(exc)}"
+        text = f"{path}: internal error: {bug(exc)}"
     return f"{text} (nothing imported)"
 
 

@@ -24,9 +24,18 @@ from ..polyprims import importplan
 from ..polyprims.importplan import LeafItem
 from . import axes
 from .add_menu import new_polyprim_object
-from .object_shapes import CSG_OPS, object_hash, owner, packed_items, placement_seen
+from .object_shapes import CSG_OPS, MeshingError, object_hash, owner, packed_items, placement_seen, transform_bounds
 from .properties import KIND_NUMBER
 from .session import SESSION
+
+
+class ImportFailure(Exception):
+    """An import that failed after parsing; the message names the construct (and asks for a bug report)."""
+
+
+def bug(exc):
+    """Return the text of an unexpected exception, as a bug to report."""
+    return f"{type(exc).__name__}: {exc}; please report this as a bug"
 
 
 class Created:
@@ -127,39 +136,44 @@ def top_objects(context, plan, *, resolution, collection, created, expand_limit)
     """Create the objects of a plan's top-level items (not meshed); return them in file order.
 
     A leaf becomes a leaf object placed by its transform; a CSG tree a packed result, placed at its
-    box's centre, expanded into objects at once when it has at most ``expand_limit`` leaves.
+    box's centre, expanded into objects at once when it has at most ``expand_limit`` leaves. An unexpected
+    error becomes an :class:`ImportFailure` naming the item.
     """
     tops = []
     for index in plan.top:
         item = plan.items[index]
-        if isinstance(item, LeafItem):
-            obj = leaf_object(context, item, resolution=resolution, collections=[collection], created=created)
-            obj.matrix_world = mathutils.Matrix(axes.pov_to_blender_matrix(item.transform).tolist())
-        else:
-            tree = importplan.subtree(plan.items, index)
-            centre = _centre(tree)
-            frame = np.eye(4)
-            frame[:3, 3] = centre
-            shift = np.eye(4)
-            shift[:3, 3] = -centre
-            tree = [
-                replace(i, transform=shift @ i.transform, bounds=stored_bounds(i.bounds))
-                if isinstance(i, LeafItem)
-                else i
-                for i in tree
-            ]
-            obj = packed_object(context, tree, resolution=resolution, collections=[collection], created=created)
-            obj.matrix_world = mathutils.Matrix(axes.pov_to_blender_matrix(frame).tolist())
-            if sum(isinstance(i, LeafItem) for i in tree) <= expand_limit:
-                expand(context, obj, created=created, all_levels=True)
-        tops.append(obj)
+        try:
+            tops.append(_top_object(context, plan, index, resolution, collection, created, expand_limit))
+        except MeshingError:
+            raise
+        except Exception as exc:
+            raise ImportFailure(f"internal error while creating {item.label or item.name}: {bug(exc)}") from exc
     return tops
+
+
+def _top_object(context, plan, index, resolution, collection, created, expand_limit):
+    item = plan.items[index]
+    if isinstance(item, LeafItem):
+        obj = leaf_object(context, item, resolution=resolution, collections=[collection], created=created)
+        obj.matrix_world = mathutils.Matrix(axes.pov_to_blender_matrix(item.transform).tolist())
+        return obj
+    tree = importplan.subtree(plan.items, index)
+    centre = _centre(tree)
+    frame, shift = np.eye(4), np.eye(4)
+    frame[:3, 3], shift[:3, 3] = centre, -centre
+    tree = [
+        replace(i, transform=shift @ i.transform, bounds=stored_bounds(i.bounds)) if isinstance(i, LeafItem) else i
+        for i in tree
+    ]
+    obj = packed_object(context, tree, resolution=resolution, collections=[collection], created=created)
+    obj.matrix_world = mathutils.Matrix(axes.pov_to_blender_matrix(frame).tolist())
+    if sum(isinstance(i, LeafItem) for i in tree) <= expand_limit:
+        expand(context, obj, created=created, all_levels=True)
+    return obj
 
 
 def _centre(items):
     """Return the centre of a tree's leaf boxes (POV world), rounded to float32 so that it places exactly."""
-    from .object_shapes import transform_bounds
-
     boxes = np.array([transform_bounds(i.bounds, i.transform) for i in items if isinstance(i, LeafItem)])
     centre = 0.5 * (boxes[:, 0].min(axis=0) + boxes[:, 1].max(axis=0))
     return centre.astype(np.float32).astype(np.float64)

@@ -24,6 +24,7 @@ Every box is conservative: the solid lies inside it (up to rounding in the last 
 larger than the solid.
 """
 
+import copy as _copy
 import itertools
 from dataclasses import dataclass
 
@@ -183,8 +184,32 @@ def _intersection_extent(members, subtracted, memo):
     leaves = [(c, False) for c in members if isinstance(c, Poly)]
     leaves += [(c, True) for c in subtracted if not c.clipped_by]
     planes = [p for p in (_half_space(c, complement=k) for c, k in leaves) if p is not None]
-    quadrics = [q for q in (_quadric(c, complement=k) for c, k in leaves) if q is not None]
+    quadrics = [(c, k) for c, k in leaves if c.polynomial.degree == 2]
     cut = any(c.polynomial.degree == 1 for c in subtracted)  # a subtracted plane cuts even a finite box
+    box = _slab_box(planes, [_quadric(c, complement=k) for c, k in quadrics], box, cut=cut)
+    # A quadric turned off the axes (a lamp shade: a cylinder between two planes, all rotated together) is
+    # bounded in its own axes: the planes taken there, the box found there, its corners taken back.
+    for leaf, k in quadrics:
+        if is_finite(box) or np.any(box[1] < box[0]) or not 1 <= len(planes) <= MAX_PLANES:
+            break
+        m = leaf.transform
+        local_planes = [(m[:3, :3].T @ n, d - n @ m[:3, 3]) for n, d in planes]
+        q, g, c = _quadric(replace_transform(leaf, np.eye(4)), complement=k)
+        local = _slab_box(local_planes, [(q, g, c)], _EVERYWHERE.copy(), cut=False)
+        if is_finite(local) and np.all(local[1] >= local[0]):
+            box = _meet(box, _box(*transforms.transform_bounds(local, m)))
+    return box
+
+
+def replace_transform(leaf, matrix):
+    """Return a shallow copy of a leaf with another transform (its polynomial shared)."""
+    out = _copy.copy(leaf)
+    out.transform = matrix
+    return out
+
+
+def _slab_box(planes, quadrics, box, *, cut):
+    """Refine ``box`` by the polyhedron of ``planes`` and the quadrics' sections, alternately (twice)."""
     for _ in range(2):  # the planes bound the quadrics' slabs, which bound the polyhedron's open sides
         if np.any(box[1] < box[0]) or (is_finite(box) and not cut):
             break
@@ -234,7 +259,6 @@ def _quadric_box(q, g, c, box):
     """Box of ``{p·Qp + g·p + c < 0} ∩ box`` along the axes where it is an ellipsoid (see the module docstring)."""
     out = _EVERYWHERE.copy()
     bounded = np.all(np.isfinite(box), axis=0)
-    scale = max(float(np.abs(q).max()), 1e-300)
     for size in (3, 2, 1):
         for axes in itertools.combinations(range(3), size):
             inner = list(axes)
@@ -242,7 +266,7 @@ def _quadric_box(q, g, c, box):
             if np.all(np.isfinite(out[:, inner])) or np.all(bounded[inner]):
                 continue  # these axes are bounded already
             a = q[np.ix_(inner, inner)]
-            if not _positive_definite(a, 1e-12 * scale):
+            if not _positive_definite(a):
                 continue
             found = _ellipsoid_section(q, g, c, inner, outer, box, bounded)
             if found is None:
@@ -330,9 +354,20 @@ def _small_inverse(a):
     return np.array([np.cross(a[1], a[2]), np.cross(a[2], a[0]), np.cross(a[0], a[1])]).T / _small_det(a)
 
 
-def _positive_definite(a, tol):
-    """Tell whether a symmetric 1x1..3x3 matrix is positive definite (leading minors above ``tol`` times scale)."""
-    return all(_small_det(a[:k, :k]) > tol**k for k in range(1, len(a) + 1))
+def _positive_definite(a):
+    """Tell whether a symmetric 1x1..3x3 matrix is positive definite, beyond rounding.
+
+    Its smallest eigenvalue must exceed 1e-10 of its largest: a rank-deficient block (a cylinder's, turned
+    off the axes) has rounding-level eigenvalues that a determinant test would take for positive.
+    """
+    n = len(a)
+    if n == 1:
+        return a[0, 0] > 0
+    if n == 2:
+        big = 0.5 * (a[0, 0] + a[1, 1]) + np.hypot(0.5 * (a[0, 0] - a[1, 1]), a[0, 1])
+        return big > 0 and _small_det(a) / big > 1e-10 * big
+    values = np.linalg.eigvalsh(a)
+    return values[-1] > 0 and values[0] > 1e-10 * values[-1]
 
 
 @dataclass(frozen=True)

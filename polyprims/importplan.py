@@ -302,14 +302,15 @@ class Plan:
         world = np.array([self.scene_box.lo, self.scene_box.hi])
         self.top = []
         for shape, label in zip(scene.objects, labels, strict=True):
+            index = self.add(shape, outer_box=world, path=[])
+            if index is None:
+                continue
+            self.top.append(index)
             if not is_finite(extent(shape, memo=self._extents)):
                 self.warnings.append(
                     f"{label}: infinite; meshed within {self.scene_box.describe()} "
                     "(edit Bounds in the object's POV Polynomial panel)"
                 )
-            index = self.add(shape, outer_box=world, path=[])
-            if index is not None:
-                self.top.append(index)
 
     @staticmethod
     def _signatures(declared):

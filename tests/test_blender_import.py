@@ -181,7 +181,7 @@ def body_a_fault_half_way_leaves_nothing(path):
         return fake
 
     for module, name, at, construct in (
-        (tree_objects, "material_for", 5, "while creating the objects"),
+        (tree_objects, "material_for", 5, "while creating union:"),
         (mesh_writer, "write_mesh", 5, "while meshing Union"),
         (mesh_writer, "write_mesh", 7, "while meshing Plane"),
     ):
@@ -280,3 +280,40 @@ def body_progress_and_escape(path):
     assert ({"INFO"}, "imported 2 objects") in reports
     board = bpy.data.objects["Board"]
     assert board.polyprim.remesh_count == 1 and len(board.data.polygons) > 1000
+
+
+def test_a_packed_result_exports_its_tree(tmp_path):
+    run_addon(
+        tmp_path,
+        body_a_packed_result_exports_its_tree,
+        path=write_scene(tmp_path, PIECE),
+        out=tmp_path / "out.pov",
+        timeout=300,
+    )
+
+
+def body_a_packed_result_exports_its_tree(path, out):
+    import bpy
+    from polyprims_addon.operators.object_shapes import packed_items
+    from polyprims_addon.polyprims.importplan import LeafItem
+
+    def leaves(obj):
+        return [i for i in packed_items(obj.polyprim) if isinstance(i, LeafItem)]
+
+    ok(bpy.ops.import_scene.polyprims_pov(filepath=path, resolution=40))
+    board = bpy.data.objects["Board"]
+    board.location.x += 2  # a result moved as a whole
+    bpy.context.view_layer.update()
+    before, n = world_volume(board), len(leaves(board))
+    for o in bpy.data.objects:
+        o.select_set(o == board)
+    ok(bpy.ops.export_scene.polyprims_pov(filepath=out))
+    for o in list(bpy.data.objects):
+        bpy.data.objects.remove(o)
+    ok(bpy.ops.import_scene.polyprims_pov(filepath=out, resolution=40))
+    (again,) = bpy.data.objects
+    assert again.polyprim.packed and len(leaves(again)) == n
+    assert abs(world_volume(again) - before) < 0.01 * before, (world_volume(again), before)
+    v, _, _ = blender_arrays(again)
+    w = np.array(again.matrix_world, dtype=float)
+    assert np.isclose((v @ w[:3, :3].T + w[:3, 3])[:, 0].min(), 2 - 0.35, atol=1e-5)  # the first box, moved

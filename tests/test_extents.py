@@ -118,3 +118,17 @@ def test_scene_box_without_finite_objects_uses_the_camera_and_the_planes():
         corners = np.array(np.meshgrid(*zip(lo, hi, strict=True))).reshape(3, -1).T
         values = plane.evaluate(corners)
         assert values.min() < 0 < values.max()
+
+
+def test_a_cylinder_between_planes_turned_off_the_axes():
+    # a desk lamp's shade: a cylinder along x capped by two planes, all turned 35 degrees about y
+    shade = one(
+        "intersection { quadric { <0, 1, 1>, 0, 0, -100 } plane { x, 30 } plane { -x, 30 } rotate 35 * y "
+        "translate <5, 0, 0> }"
+    )
+    u = np.array([np.cos(np.radians(35)), 0, -np.sin(np.radians(35))])  # the axis, POV's rotate (left-handed)
+    half = 30 * np.abs(u) + 10 * np.sqrt(1 - u**2)  # the exact box of the capped cylinder
+    lo, hi = finite_box(shade)
+    assert np.allclose(lo, np.array([5, 0, 0]) - half) and np.allclose(hi, np.array([5, 0, 0]) + half)
+    # a turned cylinder with no caps stays infinite (its rank-1 cross-section is no ellipse)
+    assert finite_box(one("quadric { <0, 1, 1>, 0, 0, -1 rotate 35 * y }")) is None

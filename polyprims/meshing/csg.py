@@ -6,12 +6,18 @@ all its ancestors composed into it; the tree is then applied with manifold3d: ``
 ``intersection`` intersects, ``difference`` subtracts all later children from the first, ``inverse`` is
 the complement within the node's box, ``clipped_by`` intersects with the clipping solids and afterwards
 drops the faces that came from them (an open surface, as POV-Ray renders it), and ``bounded_by`` only
-limits the boxes.
+limits the boxes (a bounded leaf is cut to its limit).
 
-Boxes. The result is exact within the root box (the user's bounds, cut down to the tree's finite bounds).
-Every leaf is meshed on one lattice, the root box's grid (step = its longest side / (resolution - 1)),
-within its limit (the root box cut down by the padded finite bounds on its path) snapped outwards to the
-lattice and grown by one more step. So each operand, subtracted and inverted ones included, covers the
+Planes need no grid: the planes of an intersection (or a lone plane leaf) are one exact convex polyhedron,
+the leaf box cut by their half-spaces (every triple of planes solved, the hull of the feasible vertices,
+each face given the plane it lies on), cut also to the limits of the intersection's bounded leaves, so a
+``box { }`` is twelve triangles and a capped cylinder one boolean.
+
+Boxes. The result is exact within the root box (the user's bounds, cut down to the tree's extent,
+:func:`polyprims.extents.extent`, each side on its own). Every leaf is meshed on one lattice, anchored at
+the user's lower corner with step = the longest side / (resolution - 1) (so a subtree meshed with the same
+bounds and resolution gets the same leaf boxes, hence the same cached leaves), within its limit (the root
+box cut down by the padded extents on its path) snapped outwards to the lattice and grown by one more step. So each operand, subtracted and inverted ones included, covers the
 whole region it acts on and its box faces lie strictly outside it; the faces beyond the root box are cut
 off by one final intersection with the exact root box. Equal leaves under equal limits get the same box,
 hence (from the cache) bit-identical meshes, which manifold3d resolves exactly: ``A ∪ A`` is ``A`` and
