@@ -6,7 +6,9 @@ pair is measured back to back and the spread of the ratios is reported):
 - core: ``polyprims.load`` and ``polyprims.mesh`` of every top-level object at the same resolution (the
   scene box of :func:`polyprims.extents.scene_box` for the infinite ones), the leaf cache cleared first;
 - import: ``bpy.ops.import_scene.polyprims_pov`` into an empty file (parse, plan, create the objects,
-  mesh the shown ones, write the meshes), the leaf cache cleared first.
+  mesh the shown ones, write the meshes), the leaf cache cleared first;
+
+the two in turn, which one runs first alternating from pair to pair.
 
 Scenes: POV-Ray's CSG-heavy distribution scenes that the parser reads (``advanced/chess2.pov``, a
 510-leaf union of pieces; ``advanced/lamppost.pov``; ``incdemo/woods/woods2.pov``) and a generated
@@ -98,9 +100,13 @@ def run_cases(cases, resolution, repeat):
         plan = plan_file(path)
         leaves = sum(isinstance(i, LeafItem) for i in plan.items)
         core_s, import_s, ratios = [], [], []
-        for _ in range(repeat):
-            c = time_core(path, resolution)
-            b, n_objects, shown = time_import(path, resolution)
+        for k in range(repeat):  # the order alternates too: neither side always runs first
+            if k % 2:
+                b, n_objects, shown = time_import(path, resolution)
+                c = time_core(path, resolution)
+            else:
+                c = time_core(path, resolution)
+                b, n_objects, shown = time_import(path, resolution)
             core_s.append(c)
             import_s.append(b)
             ratios.append(b / c)
@@ -162,7 +168,8 @@ def write_report(rows, resolution, repeat, tree, path):
         f"`bench/bench_import.py --repeat {repeat} --resolution {resolution}`: POV-Ray scenes imported with "
         "`bpy.ops.import_scene.polyprims_pov` into an empty file, against `polyprims.load` plus `polyprims.mesh` "
         "of every top-level object at the same resolution, the two alternating in one process, the leaf cache "
-        "cleared before each; medians, and the range of the per-pair ratios (the machine is shared: "
+        "cleared before each, which runs first alternating; medians, and the range of the per-pair ratios "
+        "(the machine is shared: "
         f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end). Target: at most 1.3x.",
         "",
         "| scene | primitives (plan leaves) | top-level | objects made (shown) | core | import "

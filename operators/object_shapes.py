@@ -145,10 +145,10 @@ def leaf_solid(poly, bounds):
     """Return the solid a leaf shows, ``{f < 0}`` of ``poly`` cut to ``bounds`` (its own POV axes), as a shape.
 
     ``poly`` becomes the ``Poly`` with that box as ``bounded_by``, which makes the core mesh it as a solid
-    closed within the box (the core grows each operand's box by a quarter grid step per operand visited
-    before it, so that box faces of different operands never coincide: cut faces may sit up to that far
-    out). An inverse leaf is intersected with its box instead: the core complements an inverse leaf within
-    its node's box, not within ``bounded_by``, so it is cut by a real intersection (six plane leaves more).
+    closed within the box grown by its padding (two grid steps: cut faces may sit that far out; a plane is
+    cut exactly at the box). An inverse leaf is intersected with its box instead: the core complements an
+    inverse leaf within its node's box, not within ``bounded_by``, so it is cut by a real intersection
+    (the box, one exact polyhedron, and one boolean more).
     """
     if poly.inverse:
         return core.CSG("intersection", [poly, box_shape(bounds)], name=poly.name)

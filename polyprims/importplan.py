@@ -214,8 +214,8 @@ def boxed_leaf(shape):
         candidates = [boxes[0].children[0]]  # a bare box: its first plane, cut by the box itself
     for leaf in candidates:
         planes = [p for b in boxes for p in b.children] + [p for p in bare if p is not leaf]
-        if not planes or any(p.polynomial.degree != 1 or p.inverse or p.clipped_by for p in planes):
-            continue
+        if len(planes) < 6 or any(p.polynomial.degree != 1 or p.inverse or p.clipped_by for p in planes):
+            continue  # a box takes six planes
         box = CSG("intersection", [p.copy() for p in planes])
         if planes_box(box.transformed(transforms.affine_inverse(leaf.transform))) is None:
             continue

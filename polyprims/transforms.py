@@ -70,11 +70,13 @@ def to_pov_matrix(m):
     return np.vstack([m[:3, :3].T, m[:3, 3]]).ravel().tolist()
 
 
+_CORNERS = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=bool)
+
+
 def transform_bounds(bounds, m):
     """Axis-aligned box around the image of a box under an affine matrix (its 8 corners)."""
     lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
-    corners = np.array(np.meshgrid(*zip(lo, hi, strict=True), indexing="ij")).reshape(3, -1).T
-    world = corners @ m[:3, :3].T + m[:3, 3]
+    world = np.where(_CORNERS, hi, lo) @ m[:3, :3].T + m[:3, 3]
     return world.min(axis=0), world.max(axis=0)
 
 
