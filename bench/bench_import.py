@@ -186,7 +186,8 @@ def write_report(rows, resolution, repeat, tree, path):
         lines += [
             "",
             f"`mesh_tree` on chess2's union of 510 pieces' primitives at resolution {resolution} (bounds "
-            "<-32, -3.5, -33> to <32, 13.5, 33>, no cache), the older tree and this one alternating:",
+            "<-32, -3.5, -33> to <32, 13.5, 33>, no cache), the older tree (`--before`, each in its own "
+            "process) and this one alternating:",
             "",
             "| tree | total | of which leaves | triangles |",
             "| --- | ---: | ---: | ---: |",
