@@ -117,7 +117,7 @@ def _extent(shape, memo):
 
 def _leaf_extent(leaf):
     """Box of a leaf: its own finite bounds, or a half-space's side; clipped_by and bounded_by come later."""
-    own = leaf._own_bounds() if not leaf.inverse else None
+    own = leaf.finite_bounds()  # spheres, tori, ellipsoids (clipped_by and bounded_by are met again later)
     if own is not None:
         return _box(*own)
     plane = _half_space(leaf, complement=False)
@@ -125,7 +125,7 @@ def _leaf_extent(leaf):
     if plane is not None:
         n, d = plane
         axis = int(np.argmax(np.abs(n)))
-        if np.count_nonzero(n) == 1:  # n_a x_a <= d
+        if np.sum(np.abs(n)) - abs(n[axis]) <= 1e-12 * abs(n[axis]):  # n_a x_a <= d (rounding aside)
             box[1 if n[axis] > 0 else 0, axis] = d / n[axis]
     return box
 
@@ -194,14 +194,14 @@ def _intersection_extent(members, subtracted, memo):
             break
         m = leaf.transform
         local_planes = [(m[:3, :3].T @ n, d - n @ m[:3, 3]) for n, d in planes]
-        q, g, c = _quadric(replace_transform(leaf, np.eye(4)), complement=k)
+        q, g, c = _quadric(_with_transform(leaf, np.eye(4)), complement=k)
         local = _slab_box(local_planes, [(q, g, c)], _EVERYWHERE.copy(), cut=False)
         if is_finite(local) and np.all(local[1] >= local[0]):
             box = _meet(box, _box(*transforms.transform_bounds(local, m)))
     return box
 
 
-def replace_transform(leaf, matrix):
+def _with_transform(leaf, matrix):
     """Return a shallow copy of a leaf with another transform (its polynomial shared)."""
     out = _copy.copy(leaf)
     out.transform = matrix

@@ -294,8 +294,9 @@ class Plan:
         self.items = []
         self.local_names = set(local_names)
         self._declared = self._signatures(scene.declared)
+        self._texts = {}  # declared name -> its SDL text, written when first compared
         self._extents = {}
-        labels = [shape.name or type(shape).__name__.lower() for shape in scene.objects]
+        labels = [_label(shape) for shape in scene.objects]
         self.scene_box = scene_box(
             scene.objects, camera=getattr(scene, "camera", None), labels=labels, memo=self._extents
         )
@@ -335,7 +336,9 @@ class Plan:
             return fallback
         text = _text(shape)
         for name, declared in candidates:
-            if text is not None and _text(declared) == text:
+            if name not in self._texts:
+                self._texts[name] = _text(declared)
+            if text is not None and self._texts[name] == text:
                 return name
         # The same primitive moved or scaled: named after a declaration of this file, or of an include
         # when it is no generic primitive (so a sphere is not called after shapes.inc's Ellipsoid).
@@ -350,7 +353,7 @@ class Plan:
 
         ``outer_box`` (world, finite) is the box the enclosing CSG and the scene leave for it.
         """
-        label = "/".join([*path, shape.name or getattr(shape, "op", None) or shape.kind])
+        label = "/".join([*path, _label(shape)])
         if isinstance(shape, CSG) and shape.inverse:
             shape = complement(shape)
         own = _padded(extent(shape, memo=self._extents))
@@ -465,6 +468,11 @@ def unpack(text):
         fields = {k: row[k] for k in ("name", "kind", "order", "coefficients", "inverse", "sturm", "label")}
         items.append(LeafItem(bounds=bounds, transform=transform, pigment=pigment, **fields))
     return items
+
+
+def _label(shape):
+    """Return a shape's name in messages: its own, or its operation or kind."""
+    return shape.name or getattr(shape, "op", None) or shape.kind
 
 
 def _text(shape):

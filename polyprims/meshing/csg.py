@@ -17,11 +17,12 @@ Boxes. The result is exact within the root box (the user's bounds, cut down to t
 :func:`polyprims.extents.extent`, each side on its own). Every leaf is meshed on one lattice, anchored at
 the user's lower corner with step = the longest side / (resolution - 1) (so a subtree meshed with the same
 bounds and resolution gets the same leaf boxes, hence the same cached leaves), within its limit (the root
-box cut down by the padded extents on its path) snapped outwards to the lattice and grown by one more step. So each operand, subtracted and inverted ones included, covers the
-whole region it acts on and its box faces lie strictly outside it; the faces beyond the root box are cut
-off by one final intersection with the exact root box. Equal leaves under equal limits get the same box,
-hence (from the cache) bit-identical meshes, which manifold3d resolves exactly: ``A ∪ A`` is ``A`` and
-``A − A`` is empty, without slivers.
+box cut down by the padded extents on its path) snapped outwards to the lattice and grown by one more
+step. So each operand, subtracted and inverted ones included, covers the whole region it acts on and its
+box faces lie strictly outside it; the faces beyond the root box are cut off by one final intersection
+with the exact root box. Equal leaves under equal limits get the same box, hence (from the cache)
+bit-identical meshes, which manifold3d resolves exactly: ``A ∪ A`` is ``A`` and ``A − A`` is empty,
+without slivers.
 
 Sources. manifold3d keeps, for every output triangle, the id of the input mesh it came from (we reserve
 one per leaf) and its triangle index there, so each output face knows its leaf, hence its primitive
@@ -126,7 +127,7 @@ def _box_manifold(box):
 class _Walk:
     """State of one :func:`mesh_tree` call: boxes, leaf uses, messages and timings."""
 
-    def __init__(self, root, step, cache, options, *, anchor):
+    def __init__(self, root, step, cache, options, *, anchor, extents):
         self.root = root
         self.step = step
         self.origin = anchor  # the lattice: the same for every tree meshed with the same bounds and resolution
@@ -140,7 +141,7 @@ class _Walk:
         self.reused = 0
         self.seen_keys = set()
         self.time_leaves = 0.0
-        self.extents = {}  # id(shape) -> extents.extent box
+        self.extents = extents  # extents.extent's memo of the tree's subtrees
 
     def leaf_box(self, limit):
         """Return the box the leaves under ``limit`` are meshed in.
@@ -467,8 +468,7 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
     # the lattice is anchored at the user's corner, not at the cut-down root: an operand meshed on its own
     # with its result's bounds then gets the very same leaf boxes, hence the same cached leaf meshes
     anchor = root[0] if bounds is None else check_bounds(bounds)[0]
-    walk = _Walk(root, step, cache, options, anchor=anchor)
-    walk.extents = memo
+    walk = _Walk(root, step, cache, options, anchor=anchor, extents=memo)
     if is_empty_box(root):
         result = manifold3d.Manifold()
         walk.messages.append(Message("bounds-miss", "the bounds do not meet the shape's finite bounds; empty result"))
