@@ -6,16 +6,23 @@ all its ancestors composed into it; the tree is then applied with manifold3d: ``
 ``intersection`` intersects, ``difference`` subtracts all later children from the first, ``inverse`` is
 the complement within the node's box, ``clipped_by`` intersects with the clipping solids and afterwards
 drops the faces that came from them (an open surface, as POV-Ray renders it), and ``bounded_by`` only
-limits the boxes.
+limits the boxes (a bounded leaf is cut to its limit).
 
-Boxes. The result is exact within the root box (the user's bounds, cut down to the tree's finite bounds).
-Every leaf is meshed on one lattice, the root box's grid (step = its longest side / (resolution - 1)),
-within its limit (the root box cut down by the padded finite bounds on its path) snapped outwards to the
-lattice and grown by one more step. So each operand, subtracted and inverted ones included, covers the
-whole region it acts on and its box faces lie strictly outside it; the faces beyond the root box are cut
-off by one final intersection with the exact root box. Equal leaves under equal limits get the same box,
-hence (from the cache) bit-identical meshes, which manifold3d resolves exactly: ``A ∪ A`` is ``A`` and
-``A − A`` is empty, without slivers.
+Planes need no grid: the planes of an intersection (or a lone plane leaf) are one exact convex polyhedron,
+the leaf box cut by their half-spaces (every triple of planes solved, the hull of the feasible vertices,
+each face given the plane it lies on), cut also to the limits of the intersection's bounded leaves, so a
+``box { }`` is twelve triangles and a capped cylinder one boolean.
+
+Boxes. The result is exact within the root box (the user's bounds, cut down to the tree's extent,
+:func:`polyprims.extents.extent`, each side on its own). Every leaf is meshed on one lattice, anchored at
+the user's lower corner with step = the longest side / (resolution - 1) (so a subtree meshed with the same
+bounds and resolution gets the same leaf boxes, hence the same cached leaves), within its limit (the root
+box cut down by the padded extents on its path) snapped outwards to the lattice and grown by one more
+step. So each operand, subtracted and inverted ones included, covers the whole region it acts on and its
+box faces lie strictly outside it; the faces beyond the root box are cut off by one final intersection
+with the exact root box. Equal leaves under equal limits get the same box, hence (from the cache)
+bit-identical meshes, which manifold3d resolves exactly: ``A ∪ A`` is ``A`` and ``A − A`` is empty,
+without slivers.
 
 Sources. manifold3d keeps, for every output triangle, the id of the input mesh it came from (we reserve
 one per leaf) and its triangle index there, so each output face knows its leaf, hence its primitive
@@ -45,13 +52,15 @@ Bad parameters and a grid over the mesher's memory budget still raise :class:`Po
 """
 
 from dataclasses import dataclass, replace
+from itertools import combinations
 from time import perf_counter
 
 import manifold3d
 import numpy as np
 
 from ..errors import PolyprimsError
-from ..limits import check_resolution
+from ..extents import extent, half_space
+from ..limits import check_bounds, check_resolution
 from ..meshdata import Mesh, vertex_owners, vertex_sources
 from ..shapes import CSG, Poly
 from . import leaf
@@ -118,10 +127,10 @@ def _box_manifold(box):
 class _Walk:
     """State of one :func:`mesh_tree` call: boxes, leaf uses, messages and timings."""
 
-    def __init__(self, root, step, cache, options):
+    def __init__(self, root, step, cache, options, *, anchor, extents):
         self.root = root
         self.step = step
-        self.origin = root[0]
+        self.origin = anchor  # the lattice: the same for every tree meshed with the same bounds and resolution
         self.pad = PAD_STEPS * self.step
         self.cache = cache
         self.options = options  # a MeshOptions: hashable, part of every leaf's cache key
@@ -132,6 +141,7 @@ class _Walk:
         self.reused = 0
         self.seen_keys = set()
         self.time_leaves = 0.0
+        self.extents = extents  # extents.extent's memo of the tree's subtrees
 
     def leaf_box(self, limit):
         """Return the box the leaves under ``limit`` are meshed in.
@@ -207,21 +217,104 @@ class _Walk:
         self.time_leaves += perf_counter() - t0
         return _LeafEntry(mesh, man, oid, status)
 
+    def planes_solid(self, planes, limit, *, clip, labels, cut=None):
+        """Return the exact convex polyhedron where every plane leaf (world) is inside, within the leaf box.
+
+        Half-spaces need no grid: the vertices of the box cut by the planes are solved for, their hull is
+        the solid, and each face is given the plane it lies on (faces on the leaf box are cut faces, -1).
+        ``cut``, a box, cuts it further (without planes, the solid is that box).
+        """
+        t0 = perf_counter()
+        box = self.leaf_box(limit) if cut is None else intersect(self.leaf_box(limit), cut)
+        if not planes:
+            return self.box_solid(box)
+        for p in planes:  # a bounded leaf is cut to its limit (solid() below); planes exactly to the bounds
+            if p.bounded_by is not None:
+                box = intersect(box, extent(p.bounded_by, memo=self.extents))
+        self.meshed += len(planes)
+        for plane, label in zip(planes, labels, strict=True):
+            degenerate = _degenerate(plane)
+            if degenerate:
+                self.messages.append(Message("leaf-degenerate", f"{degenerate}; treated as empty", label))
+                return manifold3d.Manifold()
+        spaces = [half_space(p) for p in planes]  # inside where n·p < d
+        normals, offsets = np.array([n for n, _ in spaces]).reshape(-1, 3), np.array([d for _, d in spaces])
+        eye = np.eye(3)
+        normals = np.vstack([normals, -eye, eye])
+        offsets = np.concatenate([offsets, -box[0], box[1]])
+        scale = np.linalg.norm(normals, axis=1)
+        normals, offsets = normals / scale[:, None], offsets / scale
+        size = float(np.max(box[1] - box[0]))
+        vertices = _polyhedron_vertices(normals, offsets, 1e-12 * size)
+        man = manifold3d.Manifold()
+        if len(vertices) >= 4:
+            man = self._polyhedron(vertices, normals, offsets, planes, clip, labels, 1e-9 * size)
+        if man.is_empty():
+            self.messages.append(Message("leaf-empty", "empty within its box", labels[0]))
+        self.time_leaves += perf_counter() - t0
+        return man
+
+    def _polyhedron(self, vertices, normals, offsets, planes, clip, labels, tol):
+        """Manifold of the hull of ``vertices``, one run (original id) per plane its faces lie on, one for the box."""
+        hull = manifold3d.Manifold.hull_points(vertices).to_mesh64()
+        verts = np.array(np.asarray(hull.vert_properties)[:, :3], dtype=np.float64)  # a writable copy
+        tri = np.array(hull.tri_verts, dtype=np.int64).reshape(-1, 3)
+        if not len(tri):
+            return manifold3d.Manifold()
+        residual = np.abs(verts[tri] @ normals.T - offsets).max(axis=1)  # (F, planes + 6)
+        on = residual <= tol
+        # the first plane a face lies on; planes beyond len(planes) are the box's faces (cut faces)
+        which = np.where(on[:, : len(planes)].any(axis=1), np.argmax(on[:, : len(planes)], axis=1), len(planes))
+        order = np.argsort(which, kind="stable")
+        tri, which = tri[order], which[order]
+        runs = np.flatnonzero(np.r_[True, which[1:] != which[:-1]])
+        ids = manifold3d.Manifold.reserve_ids(len(runs))
+        for oid, start in zip(range(ids, ids + len(runs)), runs, strict=True):
+            j = int(which[start])
+            if j == len(planes):
+                self.uses[oid] = _Use(None, None, False, -1, "box")
+                continue
+            source = -1
+            if not clip:
+                source = len(self.sources)
+                self.sources.append(planes[j])
+            error = float(np.max(residual[which == j, j]))
+            self.uses[oid] = _Use(planes[j], Mesh.empty(stats=Stats(max_vertex_error=error)), clip, source, labels[j])
+        mesh = manifold3d.Mesh64(
+            verts,
+            np.ascontiguousarray(tri, dtype=np.uint64),
+            run_index=np.array([*(3 * runs), 3 * len(tri)], dtype=np.uint64),
+            run_original_id=np.arange(ids, ids + len(runs), dtype=np.uint32),
+            face_id=np.arange(len(tri), dtype=np.uint64),
+        )
+        man = manifold3d.Manifold(mesh)
+        if man.status() != _OK:
+            self.messages.append(
+                Message("leaf-rejected", f"manifold3d rejected the planes' solid ({man.status().name})", labels[0])
+            )
+            return manifold3d.Manifold()
+        return man
+
     # -------------------------------------------------------------- tree
-    def solid(self, shape, matrix, limit, *, clip, path, pigment=None):
+    def solid(self, shape, matrix, limit, *, clip, path, pigment=None, cut=True):
         """Manifold equal to ``shape``'s solid within ``limit`` (``shape`` in the frame ``matrix`` maps to world).
 
-        ``limit`` is the root box cut down by the (padded) finite bounds on the path from the root.
+        ``limit`` is the root box cut down by the (padded) finite bounds on the path from the root. With
+        ``bounded_by``, the solid is cut to its limit, unless ``cut`` is False (the caller cuts it).
         """
         label = f"{path} ({shape_label(shape)})"
         world = shape if np.array_equal(matrix, np.eye(4)) else shape.transformed(matrix)
-        fb = world.finite_bounds()
-        if fb is not None:
-            limit = intersect(limit, grow(np.array(fb, dtype=np.float64), self.pad))
+        # each end of each axis on its own: a slab of planes around a hyperboloid bounds it, though no
+        # child is finite; the memo keeps every subtree's box (the shapes live as long as the walk)
+        limit = intersect(limit, grow(extent(world, memo=self.extents), self.pad))
         if is_empty_box(limit):
+            if isinstance(shape, CSG) and not shape.children:
+                self.messages.append(Message("no-children", "no children; empty", label))
             return manifold3d.Manifold()
         pigment = shape.pigment if getattr(shape, "pigment", None) is not None else pigment
-        if isinstance(shape, Poly):
+        if isinstance(shape, Poly) and _is_plane(world):
+            result = self.planes_solid([world], limit, clip=clip, labels=[label])
+        elif isinstance(shape, Poly):
             bare = world.copy()
             bare.clipped_by = []
             bare.bounded_by = None
@@ -230,9 +323,30 @@ class _Walk:
             result = self.leaf(bare, self.leaf_box(limit), clip=clip, label=label)
         elif isinstance(shape, CSG):
             inner = matrix @ np.asarray(shape.transform, dtype=np.float64)
-            parts = [
-                self.solid(child, inner, limit, clip=clip, path=f"{path}.{shape.op}[{i}]", pigment=pigment)
-                for i, child in enumerate(shape.children)
+            paths = [f"{path}.{shape.op}[{i}]" for i in range(len(shape.children))]
+            parts, rest = [], list(range(len(shape.children)))
+            bounded = set()
+            if shape.op == "intersection":
+                # Its planes together are one exact convex polyhedron, and the cuts of its bounded leaves to
+                # their limits are one more cut of that polyhedron (an intersection of intersections), not a
+                # boolean each.
+                world = [c if np.array_equal(inner, np.eye(4)) else c.transformed(inner) for c in shape.children]
+                flat = [i for i in rest if _is_plane(world[i])]
+                bounded = {i for i in rest if i not in flat and _is_bounded_leaf(world[i])}
+                if flat or bounded:
+                    cut_box = limit
+                    for i in bounded:
+                        cut_box = intersect(cut_box, grow(extent(world[i], memo=self.extents), self.pad))
+                    labels = [f"{paths[i]} ({shape_label(shape.children[i])})" for i in flat]
+                    parts.append(
+                        self.planes_solid([world[i] for i in flat], limit, clip=clip, labels=labels, cut=cut_box)
+                    )
+                    rest = [i for i in rest if i not in flat]
+            parts += [
+                self.solid(
+                    shape.children[i], inner, limit, clip=clip, path=paths[i], pigment=pigment, cut=i not in bounded
+                )
+                for i in rest
             ]
             result = _combine(shape.op, parts)
             if not parts:
@@ -243,9 +357,29 @@ class _Walk:
             raise PolyprimsError(f"{label}: cannot mesh a {type(shape).__name__}; expected Poly or CSG")
         for i, clipper in enumerate(getattr(shape, "clipped_by", None) or ()):
             result = result ^ self.solid(clipper, matrix, limit, clip=True, path=f"{path}.clipped_by[{i}]")
-        if getattr(shape, "bounded_by", None) is not None and not _inside(result, limit):
+        if cut and getattr(shape, "bounded_by", None) is not None and not _inside(result, limit):
             result = result ^ self.box_solid(limit)
         return result
+
+
+def _is_plane(shape):
+    """Tell whether ``shape`` is a plane leaf without clipped_by: a half-space, cut to its limit when bounded_by."""
+    return isinstance(shape, Poly) and shape.polynomial.degree == 1 and not shape.clipped_by
+
+
+def _is_bounded_leaf(shape):
+    """Tell whether ``shape`` is a leaf with ``bounded_by`` and no clipped_by (its cut is a box)."""
+    return isinstance(shape, Poly) and shape.bounded_by is not None and not shape.clipped_by
+
+
+def _polyhedron_vertices(normals, offsets, tol):
+    """Return the vertices of ``{n·p <= d}`` (unit normals, rows): every triple of planes solved, the feasible kept."""
+    triples = np.array(list(combinations(range(len(normals)), 3)))
+    a = normals[triples]
+    det = np.linalg.det(a)
+    ok = np.abs(det) > 1e-12
+    points = np.linalg.solve(a[ok], offsets[triples[ok]][..., None])[..., 0]
+    return points[np.all(points @ normals.T <= offsets + tol, axis=1)]
 
 
 def _degenerate(poly):
@@ -327,10 +461,14 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
     """
     options = MeshOptions.from_keywords(options, **keywords)
     resolution = check_resolution(resolution)
-    root, step = root_bounds(shape, bounds, resolution)
+    memo = {}  # extents of the tree's subtrees, for the root box and the walk
+    root, step = root_bounds(shape, bounds, resolution, memo=memo)
     cache = default_cache if cache is None else (None if cache is False else cache)
     t0 = perf_counter()
-    walk = _Walk(root, step, cache, options)
+    # the lattice is anchored at the user's corner, not at the cut-down root: an operand meshed on its own
+    # with its result's bounds then gets the very same leaf boxes, hence the same cached leaf meshes
+    anchor = root[0] if bounds is None else check_bounds(bounds)[0]
+    walk = _Walk(root, step, cache, options, anchor=anchor, extents=memo)
     if is_empty_box(root):
         result = manifold3d.Manifold()
         walk.messages.append(Message("bounds-miss", "the bounds do not meet the shape's finite bounds; empty result"))
