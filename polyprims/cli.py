@@ -10,6 +10,7 @@ import argparse
 import importlib.util
 import sys
 from pathlib import Path
+from time import perf_counter
 
 import numpy as np
 
@@ -50,7 +51,19 @@ def _build_parser():
         metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
         help="meshing box (default: the object's own finite bounds)",
     )
-    sp.add_argument("--resolution", type=int, default=128, help="grid nodes along the longest side (default 128)")
+    sp.add_argument(
+        "--resolution",
+        type=int,
+        default=None,
+        help="grid nodes along the longest side (default 128; with --tolerance the start grid, chosen for the shape)",
+    )
+    sp.add_argument(
+        "--tolerance",
+        type=float,
+        default=None,
+        metavar="T",
+        help="largest distance of any mesh point to the exact surface (POV units): adaptive, certified meshing",
+    )
     sp.add_argument("-o", "--output", required=True, metavar="OUT", help="output file: .ply, .obj or .stl")
     sub.add_parser(
         "bench", help="run the mesher benchmark (bench/bench_mesher.py of the repository; its options pass on)"
@@ -180,15 +193,52 @@ def _cmd_mesh(args, out):
         if not np.all(np.isfinite(b)) or np.any(b[1] <= b[0]):
             raise _UsageError("--bounds must be finite with X0 < X1, Y0 < Y1 and Z0 < Z1")
         bounds = (tuple(b[0]), tuple(b[1]))
-    m = mesh(shape, bounds=bounds, resolution=args.resolution)
+    if args.tolerance is not None and not (np.isfinite(args.tolerance) and args.tolerance > 0):
+        raise _UsageError(f"--tolerance must be a positive number, got {args.tolerance!r}")
+    progress = _Progress(args.stderr)
+    try:
+        m = mesh(shape, bounds=bounds, resolution=args.resolution, tolerance=args.tolerance, progress=progress)
+    finally:
+        progress.close()
     try:
         m.write(args.output)
     except OSError as exc:
         raise _UsageError(f"cannot write {args.output}: {exc.strerror}") from None
     out.write(f"{args.output}: {len(m.vertices)} vertices, {len(m.faces)} faces\n")
+    if args.tolerance is not None and m.stats["tolerance"] is not None:
+        bound, sampled = m.stats["max_deviation"], m.stats["max_deviation_sampled"]
+        out.write(
+            f"deviation: certified {'not met' if bound is None else f'<= {bound:g}'}"
+            + ("" if sampled is None else f", sampled {sampled:.3g}")
+            + "\n"
+        )
     for msg in m.stats["messages"]:
         out.write(f"note: {msg}\n")
     return 0
+
+
+class _Progress:
+    """Progress lines on stderr for meshing that takes more than a second (at most two a second)."""
+
+    def __init__(self, stream):
+        self.stream = stream
+        self.start = self.last = perf_counter()
+        self.shown = False
+
+    def __call__(self, fraction, message):
+        """Show ``fraction`` (0..1) and ``message`` once a second has passed, then at most every half second."""
+        now = perf_counter()
+        if now - self.start < 1.0 or now - self.last < 0.5:
+            return
+        self.last = now
+        self.shown = True
+        self.stream.write(f"\r{100 * fraction:3.0f}% {message[:60]:<60}")
+        self.stream.flush()
+
+    def close(self):
+        """End the progress line (when one was shown)."""
+        if self.shown:
+            self.stream.write("\n")
 
 
 #: The mesher benchmark of the repository (absent from an installed extension or wheel).
@@ -227,6 +277,7 @@ def main(argv=None, *, stdout=None, stderr=None):
         if extra and args.command != "bench":
             parser.parse_args(argv)  # reports the unknown arguments and exits
         args.args = extra
+        args.stderr = err
     except SystemExit as exc:
         return int(exc.code or 0)
     handlers = {"info": _cmd_info, "classify": _cmd_classify, "mesh": _cmd_mesh, "bench": _cmd_bench}

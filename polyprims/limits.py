@@ -29,6 +29,15 @@ DEFAULT_MAX_BYTES = 3 << 30
 DEFAULT_MAX_NODES = 1 << 24
 """Node budget that automatic refinement does not exceed (about 256³)."""
 
+TOLERANCE_MIN_RELATIVE = 1e-9
+"""Smallest tolerance, as a fraction of the box's longest side (float64 geometry certifies no less)."""
+
+TOLERANCE_MAX_FACES = 4_000_000
+"""Triangle budget of tolerance meshing: refinement stops (and says so) before it would exceed it."""
+
+TOLERANCE_MAX_ROUNDS = 60
+"""Round budget of tolerance meshing's certification (next to singular sets failures may not shrink)."""
+
 
 def check_resolution(resolution):
     """Validate ``resolution`` (grid nodes along the longest side) and return it as an int.
@@ -67,6 +76,33 @@ def check_bounds(bounds, what="bounds"):
     if np.any(b[1] <= b[0]):
         raise PolyprimsError(f"{what} must have x0 < x1, y0 < y1 and z0 < z1, got {b.tolist()}")
     return b
+
+
+def check_tolerance(tolerance, size):
+    """Validate ``tolerance`` (world units) for a box whose longest side is ``size``; return it as a float.
+
+    Raises
+    ------
+    PolyprimsError
+        When it is not a positive finite number, or below :data:`TOLERANCE_MIN_RELATIVE` of ``size``.
+
+    Examples
+    --------
+    >>> check_tolerance(1e-3, 2.0)
+    0.001
+    """
+    try:
+        t = float(tolerance)
+    except (TypeError, ValueError):
+        raise PolyprimsError(f"tolerance must be a positive number (world units), got {tolerance!r}") from None
+    if isinstance(tolerance, bool) or not np.isfinite(t) or t <= 0:
+        raise PolyprimsError(f"tolerance must be a positive finite number (world units), got {tolerance!r}")
+    if t < TOLERANCE_MIN_RELATIVE * size:
+        raise PolyprimsError(
+            f"tolerance {t:g} is below {TOLERANCE_MIN_RELATIVE:g} of the box size {size:g}: float64 geometry "
+            "cannot certify it"
+        )
+    return t
 
 
 def check_budget(value, name):

@@ -26,6 +26,13 @@ code                 meaning
 ``bounds-miss``      the bounds do not meet the shape's finite bounds: empty result
 ``boolean-failed``   manifold3d raised or failed on the booleans: empty result
 ``result-empty``     the result is empty (disjoint, cancelling or empty operands)
+``tolerance-unmet``  tolerance meshing: some triangles could not be certified within ``tolerance``
+                     (next to singular points, or the budget ran out): ``uncertified_triangles`` counts
+                     them, ``uncertified_box`` says where, ``max_deviation`` is None
+``tolerance-budget`` tolerance meshing stopped at :data:`polyprims.limits.TOLERANCE_MAX_FACES` triangles
+                     or :data:`polyprims.limits.TOLERANCE_MAX_ROUNDS` rounds
+``tolerance-open``   tolerance meshing: an open result (``clipped_by``) is returned as the uniform mesher
+                     made it, not refined
 ==================== ==================================================================================
 
 Fields
@@ -76,6 +83,37 @@ status : str
 messages : list of Message
     What the user should know, deduplicated (see the codes above).
 
+Tolerance meshing (``polyprims.mesh(..., tolerance=t)``) fills the fields below, for a leaf and a tree
+alike (a tree is refined as one surface after its booleans); without ``tolerance`` they are None (counts 0).
+The fields above then describe the start mesh (``resolution``, ``grid``, ``step``, the hidden crossings),
+except ``vertices``, ``triangles``, ``max_vertex_error`` and ``time``, which are the result's.
+
+tolerance : float or None
+    The asked tolerance, world units.
+max_deviation : float or None
+    The certified bound: every point of every triangle lies within it of the surface the triangle stands
+    for (both surfaces along creases; cap triangles lie in their box plane). It is ``tolerance`` when every
+    triangle was certified, else None (see ``tolerance-unmet``).
+max_deviation_sampled : float or None
+    An independent sampled figure: the largest distance to the surface found at every edge midpoint and at
+    one interior point of every surface triangle (second order accurate), world units.
+uncertified_triangles : int
+    Triangles no certificate passed.
+uncertified_box : tuple or None
+    The box ``((x0, y0, z0), (x1, y1, z1))`` around them.
+certified_by_vertex : int
+    Triangles certified through an on-surface vertex (tiny triangles at singular points).
+min_angle_20 : float or None
+    The fraction of triangles whose smallest angle is at least 20 degrees.
+min_angle : float or None
+    The smallest angle of any triangle, degrees.
+zero_area_triangles : int
+    Triangles of zero area (always 0 for tolerance meshing; counted, not assumed).
+start_triangles : int
+    Triangles of the start mesh.
+rounds : int
+    Refinement and certification rounds.
+
 Examples
 --------
 >>> s = Stats(messages=merge_messages([Message("leaf-empty", "empty within its box", "root.union[0]")] * 2))
@@ -103,6 +141,9 @@ CODES = (
     "bounds-miss",
     "boolean-failed",
     "result-empty",
+    "tolerance-unmet",
+    "tolerance-budget",
+    "tolerance-open",
 )
 """Every message code (the table in the module docstring says what each means)."""
 
@@ -180,6 +221,17 @@ class Stats(Mapping):
     genus: int | None = None
     status: str = "NoError"
     messages: list = field(default_factory=list)
+    tolerance: float | None = None
+    max_deviation: float | None = None
+    max_deviation_sampled: float | None = None
+    uncertified_triangles: int = 0
+    uncertified_box: tuple | None = None
+    certified_by_vertex: int = 0
+    min_angle_20: float | None = None
+    min_angle: float | None = None
+    zero_area_triangles: int = 0
+    start_triangles: int = 0
+    rounds: int = 0
 
     def __getitem__(self, key):
         """Return the field ``key``; KeyError for anything else."""

@@ -1,0 +1,28 @@
+"""Row-wise vector helpers for (N, 3) arrays, column by column (NumPy's cross and norm are slow on short rows)."""
+
+import numpy as np
+
+
+def cross(a, b):
+    """Row-wise cross product of (N, 3) arrays."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def dot(a, b):
+    """Row-wise dot product (N,)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def norm(a):
+    """Row-wise length (N,)."""
+    return np.sqrt(dot(a, a))
+
+
+def unit(a):
+    """Rows scaled to unit length (zero rows stay zero)."""
+    n = norm(a)
+    return a / np.where(n > 0, n, 1.0)[..., None]

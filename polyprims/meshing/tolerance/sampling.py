@@ -1,0 +1,89 @@
+"""Figures of a finished mesh: sampled distance to the surfaces and triangle quality.
+
+The sampled deviation is measured at every edge midpoint and at an interior point of every triangle (halfway
+between the centroid and one corner, which cycles from face to face). A Newton step
+along the exact gradient moves a sample ``p`` to ``q`` near the surface; the closest point is then taken on
+the surface's linearisation at ``q`` (the foot of ``p`` on the tangent plane at ``q``, moved along the gradient
+onto the linearised surface), and the figure is the distance from ``p`` to it (second-order accurate; one
+Newton step alone overestimates by about ``d |grad^2 f| / |grad f|`` relatively). Cap faces lie in their
+planes and are skipped.
+"""
+
+import numpy as np
+
+from .geometry import cross, dot, norm
+
+
+def sample_points(mesh):
+    """(points (3, N), source (N,)): the sample points of the surface faces (see module docstring)."""
+    surf = np.flatnonzero(mesh.face_source >= 0)
+    f = mesh.faces[surf]
+    src = mesh.face_source[surf]
+    v = mesh.vertices
+    # edge midpoints, each edge once (from its half-edge with the smaller vertex first)
+    tail, head = f.ravel(), f[:, [1, 2, 0]].ravel()
+    own = tail < head
+    mids = 0.5 * (v[tail[own]] + v[head[own]])
+    # one interior point a face, halfway between the centroid and a corner (the corner cycles): barycentric
+    # (4, 1, 1) / 6 rotated
+    k = np.arange(len(f)) % 3
+    w = np.full((len(f), 3), 1.0 / 6.0)
+    w[np.arange(len(f)), k] = 4.0 / 6.0
+    inner = w[:, 0, None] * v[f[:, 0]] + w[:, 1, None] * v[f[:, 1]] + w[:, 2, None] * v[f[:, 2]]
+    return np.concatenate([mids, inner]).T.copy(), np.concatenate([np.repeat(src, 3)[own], src])
+
+
+def sampled_deviation(mesh, value_gradient, *, chunk=1 << 16):
+    """Largest distance (world units) from the sample points to their surfaces (module docstring).
+
+    ``value_gradient(s, p)`` gives the value (N,) and gradient (3, N) of source ``s`` at points ``p`` (3, N).
+    """
+    pts, src = sample_points(mesh)
+    worst = 0.0
+    for s in np.unique(src).tolist():
+        mine = pts[:, src == s]
+        for start in range(0, mine.shape[1], chunk):
+            p = mine[:, start : start + chunk]
+            f, g = value_gradient(s, p)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                q = p - (f / _dot(g, g)) * g
+                f2, g2 = value_gradient(s, q)
+                gg2 = _dot(g2, g2)
+                # the foot of p on the tangent plane at q, moved along the gradient onto the linearised surface
+                foot = p - (_dot(p - q, g2) / gg2) * g2
+                closest = foot - ((f2 + _dot(g2, foot - q)) / gg2) * g2
+                d = _dot(closest - p, closest - p)
+            d = d[np.isfinite(d)]
+            worst = max(worst, float(np.sqrt(d.max())) if d.size else 0.0)
+    return worst
+
+
+def _dot(a, b):
+    """Column-wise dot product of (3, N) arrays."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def min_angles(mesh):
+    """Smallest angle of every triangle, degrees (F,)."""
+    tri = [mesh.vertices[mesh.faces[:, k]] for k in range(3)]
+    out = np.full(len(mesh.faces), np.pi)
+    for k in range(3):
+        u = tri[(k + 1) % 3] - tri[k]
+        w = tri[(k + 2) % 3] - tri[k]
+        out = np.minimum(out, np.arctan2(norm(cross(u, w)), dot(u, w)))
+    return np.degrees(out)
+
+
+def quality(mesh):
+    """Measure ``min_angle_20``, ``min_angle`` (degrees) and ``zero_area_triangles``.
+
+    ``min_angle_20`` is the fraction of triangles with every angle at least 20 degrees.
+    """
+    if not len(mesh.faces):
+        return {"min_angle_20": 1.0, "min_angle": None, "zero_area_triangles": 0}
+    a = min_angles(mesh)
+    return {
+        "min_angle_20": float(np.mean(a >= 20.0)),
+        "min_angle": float(a.min()),
+        "zero_area_triangles": int(np.count_nonzero(a == 0)),
+    }

@@ -1,0 +1,267 @@
+"""Meshing to a tolerance (polyprims.meshing.tolerance, issue 14): every point of every triangle within t.
+
+The distance check here is independent of the mesher's certificate (Bernstein bounds on offset triangles)
+and of its projections (Newton's method): samples inside every triangle, edge midpoints included, are
+moved along straight lines (the exact gradient's direction at the sample, then the face normal) to the
+nearest root of the primitive's restriction to that line, found by the certified univariate solver. The
+distance to that root bounds the distance to the surface from above, so a sample is proven within t when
+the bound is. At singular points no line need change sign (a cone's apex); there a sample is bounded by its
+distance to the nearest corner of its triangle plus that corner's distance, shown by two points within
+``t / 20`` of it (among the 26 around it) with opposite signs of ``f`` beyond rounding.
+"""
+
+import numpy as np
+import pytest
+
+import polyprims
+from polyprims import presets
+from polyprims.errors import PolyprimsError
+from polyprims.roots import real_roots
+from polyprims.shapes import CSG, Poly
+from tests.mesher_helpers import ONE, X, Y, Z, sphere, tight, torus
+
+
+def _cases():
+    kummer = presets.get("KUMMER")
+    return {
+        "sphere": (Poly(sphere(), "quadric"), ((-1.2,) * 3, (1.2,) * 3), 0, 1),
+        "torus": (Poly(torus(), "quartic"), ((-1.5,) * 3, (1.5,) * 3), 1, 1),
+        "cylinder": (Poly(tight(X**2 + Z**2 - ONE * 0.25), "quadric"), ((-1.0,) * 3, (1.0,) * 3), 0, 1),
+        "sextic": (Poly(tight(X**6 + Y**6 + Z**6 - ONE), "poly"), ((-1.2,) * 3, (1.2,) * 3), 0, 1),
+        "kummer": (Poly(kummer.polynomial, "quartic"), kummer.bounds, None, None),  # nodes: no genus expected
+        "csg": (
+            CSG("difference", [Poly(sphere(), "quadric"), Poly(torus(), "quartic").rotated((90, 0, 0))]),
+            ((-1.2,) * 3, (1.2,) * 3),
+            0,
+            1,
+        ),
+    }
+
+
+CASES = _cases()
+SMOOTH = ("sphere", "torus", "cylinder", "sextic")
+
+# barycentric samples: the lattice i/6 without the corners (edge midpoints among them) for small meshes; edge
+# midpoints, the centroid and six more interior points for large ones; edge midpoints and the centroid for
+# the largest
+_LATTICE = np.array([(i, j, 6 - i - j) for i in range(7) for j in range(7 - i)], float) / 6
+_LATTICE = _LATTICE[(_LATTICE < 1).all(axis=1)]
+_SPARSE = (
+    np.array(
+        [
+            [3, 3, 0],
+            [0, 3, 3],
+            [3, 0, 3],
+            [2, 2, 2],
+            [4, 1, 1],
+            [1, 4, 1],
+            [1, 1, 4],
+            [3, 1.5, 1.5],
+            [1.5, 3, 1.5],
+            [1.5, 1.5, 3],
+        ]
+    )
+    / 6
+)
+
+
+def independent_deviation(mesh, t):
+    """Bound the distance from the samples of the surface triangles to their surfaces (module docstring).
+
+    Returns the largest bound (world units); ``inf`` where no root lies within ``2 t`` along either line.
+    """
+    weights = _LATTICE if len(mesh.faces) <= 20_000 else _SPARSE if len(mesh.faces) <= 300_000 else _SPARSE[:4]
+    worst = 0.0
+    for s in np.unique(mesh.face_source[mesh.face_source >= 0]).tolist():
+        source = mesh.sources[s]
+        tri = mesh.vertices[mesh.faces[mesh.face_source == s]]
+        pts = np.einsum("pk,fkd->fpd", weights, tri).reshape(-1, 3)
+        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        normal = np.repeat(normal / np.linalg.norm(normal, axis=1, keepdims=True), len(weights), axis=0)
+        gradient = source.world_value_gradient(pts, value=False)[1].T
+        dist = np.full(len(pts), np.inf)
+        for direction in (gradient, normal):
+            todo = np.flatnonzero(dist > t)
+            if not todo.size:
+                break
+            d = direction[todo] / np.linalg.norm(direction[todo], axis=1, keepdims=True)
+            affine = source.world_to_object
+            coeffs = source.polynomial.restrict(pts[todo] @ affine[:, :3].T + affine[:, 3], d @ affine[:, :3].T)
+            roots, offsets = real_roots(coeffs, -2 * t, 2 * t)
+            row = np.repeat(np.arange(len(todo)), np.diff(offsets))
+            near = np.full(len(todo), np.inf)
+            np.minimum.at(near, row, np.abs(roots))
+            dist[todo] = np.minimum(dist[todo], near)
+        lost = np.flatnonzero(dist > t)
+        if lost.size:
+            corner = tri[lost // len(weights)]
+            gap = np.linalg.norm(corner - pts[lost, None, :], axis=2) + _corner_distance(source, corner, t / 20)
+            dist[lost] = np.minimum(dist[lost], gap.min(axis=1))
+        worst = max(worst, float(dist.max()))
+    return worst
+
+
+_AROUND = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)])
+_AROUND = _AROUND / np.linalg.norm(_AROUND, axis=1, keepdims=True)
+
+
+def _corner_distance(source, corners, radius):
+    """Bound the distance of corners (N, 3, 3) to the surface by ``radius``, else ``inf``.
+
+    The bound holds where f changes sign (beyond 1e-12 of its magnitude) among 26 points at that distance.
+    """
+    pts = corners[:, :, None, :] + radius * _AROUND
+    value = source.evaluate(pts.reshape(-1, 3)).reshape(pts.shape[:3])
+    scale = np.abs(value).max(axis=2, keepdims=True)
+    pos = (value > 1e-12 * scale).any(axis=2)
+    neg = (value < -1e-12 * scale).any(axis=2)
+    return np.where(pos & neg, radius, np.inf)
+
+
+def _mesh(name, rel):
+    shape, bounds, _, _ = CASES[name]
+    size = float(np.max(np.subtract(bounds[1], bounds[0])))
+    return polyprims.mesh(shape, bounds=bounds, tolerance=rel * size), rel * size
+
+
+def _check(name, rel):
+    m, t = _mesh(name, rel)
+    st = m.stats
+    assert st["uncertified_triangles"] == 0, [str(m) for m in st["messages"]]
+    assert st["max_deviation"] == t
+    assert st["max_deviation_sampled"] <= t
+    assert independent_deviation(m, t) <= t
+    # a valid solid: closed, manifold3d's own status, no zero-area triangle
+    assert m.is_closed()
+    assert m.to_manifold().status().name == "NoError"
+    assert not m.degenerate_faces().any()
+    assert np.isfinite(m.normals).all() and np.allclose(np.linalg.norm(m.normals, axis=1), 1.0)
+    _, _, genus, parts = CASES[name]
+    if genus is not None:
+        assert m.genus() == genus
+        assert m.components() == parts
+    if name in SMOOTH:
+        assert st["min_angle_20"] >= 0.99
+    return m
+
+
+@pytest.mark.parametrize("name", [n for n in CASES if n != "kummer"])
+@pytest.mark.parametrize("rel", [1e-3, 1e-4])
+def test_tolerance_is_met(name, rel):
+    _check(name, rel)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n in CASES if n != "kummer"])
+def test_tolerance_is_met_fine(name):
+    _check(name, 1e-5)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "rel",
+    [
+        1e-3,
+        1e-4,
+        pytest.param(1e-5, marks=pytest.mark.xfail(reason="Kummer's nodes: necks of the start mesh not closed in")),
+    ],
+)
+def test_tolerance_kummer(rel):
+    """Kummer's 16 nodes (the start grid may be refined by the uniform mesher's hidden-crossing scan there)."""
+    _check("kummer", rel)
+
+
+@pytest.mark.slow
+def test_torus_target_count():
+    """The issue's reference case: torus R = 1, r = 0.3 in [-1.5, 1.5]³ at 1e-5 of the box, at most 650 k."""
+    m, t = _mesh("torus", 1e-5)
+    assert m.stats["uncertified_triangles"] == 0
+    assert len(m.faces) <= 650_000
+
+
+def test_same_topology_as_uniform():
+    """Parts and genus of smooth surfaces agree with the uniform mesh."""
+    for name in ("torus", "sextic"):
+        shape, bounds, _, _ = CASES[name]
+        uniform = polyprims.mesh(shape, bounds=bounds, resolution=128)
+        m, _ = _mesh(name, 1e-3)
+        assert (m.genus(), m.components()) == (uniform.genus(), uniform.components())
+
+
+def test_crease_vertices_lie_on_both_surfaces():
+    """CSG: vertices shared by faces of two sources are on both surfaces (to about 1e-12 of the box)."""
+    m, t = _mesh("csg", 1e-4)
+    crease = m.crease_vertices()
+    f = m.face_source
+    both = np.zeros(len(m.vertices), np.int64)
+    for s in range(len(m.sources)):
+        on = np.zeros(len(m.vertices), bool)
+        on[m.faces[f == s].ravel()] = True
+        both += on
+    sel = np.flatnonzero(crease & (both >= 2))
+    assert sel.size
+    for source in m.sources:
+        value, grad = source.world_value_gradient(m.vertices[sel])
+        assert np.max(np.abs(value) / np.linalg.norm(grad, axis=0)) <= 1e-12 * 2.4
+
+
+def test_progress_and_errors():
+    calls = []
+    shape, bounds, _, _ = CASES["sphere"]
+    m = polyprims.mesh(shape, bounds=bounds, tolerance=1e-3, progress=lambda f, msg: calls.append((f, msg)))
+    assert calls and calls[-1][0] == 1.0 and all(0 <= f <= 1 for f, _ in calls)
+    assert m.stats["max_deviation"] == 1e-3
+    for bad in (0, -1, float("nan"), "x", 1e-12):
+        with pytest.raises(PolyprimsError, match="tolerance"):
+            polyprims.mesh(shape, bounds=bounds, tolerance=bad)
+
+
+def test_singular_surface_terminates_and_reports():
+    """Steiner's Roman surface (double lines): refinement stops within its budget and says where t is not met."""
+    roman = presets.get("ROMAN")
+    m = polyprims.mesh(Poly(roman.polynomial, "quartic"), bounds=roman.bounds, tolerance=1e-3 * 1.2)
+    st = m.stats
+    assert m.is_closed()
+    if st["uncertified_triangles"]:
+        assert st["max_deviation"] is None
+        assert "tolerance-unmet" in [msg.code for msg in st["messages"]]
+        assert st["uncertified_box"] is not None
+
+
+def test_cli_tolerance(tmp_path):
+    from polyprims.cli import main
+
+    pov = tmp_path / "ball.pov"
+    pov.write_text("quadric { <1, 1, 1>, <0, 0, 0>, <0, 0, 0>, -1 }\n")
+    out, err = tmp_path / "out.txt", tmp_path / "err.txt"
+    with open(out, "w") as o, open(err, "w") as e:
+        code = main(
+            [
+                "mesh",
+                str(pov),
+                "--bounds",
+                "-2",
+                "-2",
+                "-2",
+                "2",
+                "2",
+                "2",
+                "--tolerance",
+                "1e-3",
+                "-o",
+                str(tmp_path / "b.ply"),
+            ],
+            stdout=o,
+            stderr=e,
+        )
+    assert code == 0
+    assert "certified <= 0.001" in out.read_text()
+    with open(err, "w") as e:
+        assert main(["mesh", str(pov), "--tolerance", "-1", "-o", str(tmp_path / "b.ply")], stdout=e, stderr=e) == 2
+
+
+def test_caps_stay_in_their_planes():
+    """Cap faces stay exactly in their box plane through refinement (their deviation is zero)."""
+    m, _ = _mesh("cylinder", 1e-4)
+    y = m.vertices[m.faces[m.face_source < 0]][:, :, 1]
+    assert np.all((y == -1.0) | (y == 1.0))
