@@ -7,11 +7,15 @@ their right-hand side. Loops, macro recursion and include nesting are bounded so
 hang the parser; every error is a :class:`~polyprims.errors.PovSyntaxError` naming file:line:col.
 """
 
+from __future__ import annotations
+
 import os
+from typing import NoReturn
 
 from ..errors import PovSyntaxError
 from ..shapes import Shape
-from .lexer import EOF, ID, SYM, tokenize
+from .contract import ParserBase, Value
+from .lexer import EOF, ID, SYM, Token, tokenize
 from .values import MacroDef, Opaque, PovArray
 
 __all__ = ["DirectiveEngine", "DEFAULT_INCLUDE_DIRS"]
@@ -80,11 +84,11 @@ class _Cond:
         self.value = value
 
 
-class DirectiveEngine:
+class DirectiveEngine(ParserBase):
     """Token fetching with directives; mixed into :class:`polyprims.pov.parser.Parser`.
 
-    The parser methods it calls back are ``parse_float``, ``parse_expression``, ``parse_string``,
-    ``parse_rvalue`` and ``skip_block``.
+    It implements the token-stream part of :class:`~polyprims.pov.contract.ParserBase` and calls back
+    ``parse_float``, ``parse_expression``, ``parse_string``, ``parse_rvalue`` and ``skip_block``.
     """
 
     max_loop_iterations = 1_000_000
@@ -114,14 +118,14 @@ class DirectiveEngine:
 
     # -- errors and warnings ------------------------------------------------------------------
 
-    def error(self, message, token):
+    def error(self, message: str, token: Token) -> NoReturn:
         """Raise a PovSyntaxError located at ``token`` (naming the macro call it happened in, if any)."""
         calls = [f for f in self.frames if f.kind == "macro"]
         if calls:
             message += f" (in macro {calls[-1].name} called at {calls[-1].call.where()})"
         raise PovSyntaxError(message, token.filename, token.line, token.col)
 
-    def warn(self, message, token):
+    def warn(self, message: str, token: Token) -> None:
         """Record a warning ``file:line:col: message`` once per location and message."""
         key = (token.filename, token.line, token.col, message)
         if key not in self._warned:
@@ -130,13 +134,15 @@ class DirectiveEngine:
 
     # -- symbol tables ------------------------------------------------------------------------
 
-    def lookup(self, name):
+    def lookup(self, name: str) -> Value:
+        """Return the value of identifier ``name`` (innermost scope first), or None."""
         for scope in reversed(self.scopes):
             if name in scope:
                 return scope[name]
         return None
 
-    def is_declared(self, name):
+    def is_declared(self, name: str) -> bool:
+        """Tell whether ``name`` is declared in any scope."""
         return any(name in scope for scope in self.scopes)
 
     # -- raw token access -----------------------------------------------------------------------
@@ -148,7 +154,7 @@ class DirectiveEngine:
             frame.pos += 1
         return tok
 
-    def tok(self, expand=True):
+    def tok(self, expand: bool = True) -> Token:
         """Return the next token, executing directives and expanding macro calls on the way."""
         if self.pushback:
             return self.pushback.pop()
@@ -180,7 +186,7 @@ class DirectiveEngine:
             self._last = (tok, frame, pos_before, frame.pos)
             return tok
 
-    def unget(self, tok):
+    def unget(self, tok: Token) -> None:
         """Put ``tok`` back so that the next :meth:`tok` returns it again."""
         last = self._last
         if last is not None and last[0] is tok and self.frames[-1] is last[1] and last[1].pos == last[3]:
@@ -189,7 +195,8 @@ class DirectiveEngine:
         else:
             self.pushback.append(tok)
 
-    def peek(self):
+    def peek(self) -> Token:
+        """Return the next token without consuming it (directives before it do run)."""
         tok = self.tok()
         self.unget(tok)
         return tok
@@ -303,7 +310,7 @@ class DirectiveEngine:
                 return
 
     def _d_ifdef(self, tok, negate=False):
-        defined = self._parse_defined(tok)
+        defined = self.parse_defined(tok)
         if defined != negate:
             self.conds.append(_Cond("if", self.frames[-1], tok))
         else:
@@ -312,8 +319,8 @@ class DirectiveEngine:
     def _d_ifndef(self, tok):
         self._d_ifdef(tok, negate=True)
 
-    def _parse_defined(self, tok):
-        """Parse ``(NAME)`` or ``(NAME[i]...)`` without expanding it; True if it is defined."""
+    def parse_defined(self, tok: Token) -> bool:
+        """Read ``(NAME)`` or ``(NAME[i]...)`` without expanding it; True if it is defined."""
         self.expect_sym("(")
         name_tok = self.tok(expand=False)
         if name_tok.kind != ID:
@@ -511,19 +518,19 @@ class DirectiveEngine:
             self._last = None
 
     def _raw_peek(self):
-        """The next token, looking without running directives; None at the end of the current frame."""
+        """Return the next token, looking without running directives; None at the end of the current frame."""
         if self.pushback:
             return self.pushback[-1]
         frame = self.frames[-1]
         return frame.tokens[frame.pos] if frame.pos < frame.end else None
 
-    def _raw_next_is_id(self, name):
-        """True if the next token is the identifier ``name``, looking without running directives."""
+    def next_is_id(self, name: str) -> bool:
+        """Tell whether the next token is the identifier ``name``, looking without running directives."""
         t = self._raw_peek()
         return t is not None and t.is_id(name)
 
-    def _raw_next_is_sym(self, symbol):
-        """True if the next token is ``symbol``, looking without running directives."""
+    def next_is_sym(self, symbol: str) -> bool:
+        """Tell whether the next token is ``symbol``, looking without running directives."""
         t = self._raw_peek()
         return t is not None and t.is_sym(symbol)
 
@@ -531,8 +538,10 @@ class DirectiveEngine:
         self._d_declare(tok, local=True)
 
     def _assign(self, name, value, *, local, tok):
-        """``#local`` writes the innermost table; ``#declare`` overwrites the identifier where it is found
-        (the innermost table that has it) or creates it in the global table (as POV-Ray's Parse_Declare).
+        """Store ``value`` under ``name``, as POV-Ray's Parse_Declare.
+
+        ``#local`` writes the innermost table; ``#declare`` overwrites the identifier where it is found
+        (the innermost table that has it) or creates it in the global table.
         """
         scope = self.scopes[-1] if local else self.scopes[0]
         if not local:
@@ -597,19 +606,22 @@ class DirectiveEngine:
         self.tok(expand=False)
 
     def _d_write(self, tok):
-        self._skip_parens(tok)
+        self.skip_parens(tok)
 
     def _d_read(self, tok):
         self.warn("#read skipped: polyprims does no file I/O", tok)
-        self._skip_parens(tok)
+        self.skip_parens(tok)
 
-    def _skip_parens(self, tok):
+    def skip_parens(self, tok: Token) -> None:
+        """Read ``( ... )`` (balanced) after ``tok``, running directives inside."""
         self.expect_sym("(")
         self.skip_balanced("(", ")", f"unbalanced parentheses in #{tok.value}", at=tok)
 
-    def skip_balanced(self, opening, closing, message, *, at=None):
-        """Read tokens (running directives) up to the ``closing`` symbol that balances an ``opening`` one
-        already read; at the end of the input raise ``message`` at ``at`` (by default the end).
+    def skip_balanced(self, opening: str, closing: str, message: str, *, at: Token | None = None) -> None:
+        """Read tokens (running directives) up to the ``closing`` symbol that balances an ``opening`` one.
+
+        The ``opening`` symbol was read already; at the end of the input raise ``message`` at ``at``
+        (by default the end).
         """
         depth = 1
         while depth:
@@ -624,7 +636,7 @@ class DirectiveEngine:
     def _d_include(self, tok):
         name = self.parse_string()
         including = self.frames[-1].tokens[0].filename
-        path = self._resolve_include(name, including)
+        path = self.resolve_include(name, including)
         if path is None:
             self.error(f'cannot find include file "{name}"', tok)
         files = [f.name for f in self.frames if f.kind == "file"]
@@ -643,7 +655,8 @@ class DirectiveEngine:
         self.scopes.append({})
         self.frames.append(_Frame(tokens, 0, len(tokens) - 1, "file", path, True))
 
-    def _resolve_include(self, name, including):
+    def resolve_include(self, name: str, including: str) -> str | None:
+        """Return the path ``#include "name"`` opens from file ``including``, or None if there is none."""
         dirs = []
         if including and including != "<string>":
             dirs.append(os.path.dirname(os.path.abspath(including)))
@@ -734,7 +747,8 @@ class DirectiveEngine:
 
     # -- small helpers used everywhere ------------------------------------------------------------
 
-    def expect_sym(self, symbol):
+    def expect_sym(self, symbol: str) -> Token:
+        """Read the symbol ``symbol`` or raise a located error."""
         t = self.tok()
         if not t.is_sym(symbol):
             self.error(f"expected '{symbol}', found {t.describe()}", t)

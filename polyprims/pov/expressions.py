@@ -11,9 +11,9 @@ import math
 
 import numpy as np
 
-from ..errors import PolyprimsError
-from .lexer import EOF, ID, NUM, STR, SYM
-from ..transforms import rotation
+from .builtins import BUILTINS, STRING_FUNCTIONS, call_builtin
+from .contract import ParserBase, Value
+from .lexer import EOF, ID, NUM, STR, SYM, Token
 from .values import PovArray
 
 __all__ = ["ExpressionParser", "CONSTANTS", "FUNCTIONS"]
@@ -48,36 +48,6 @@ CONSTANTS = {
     "v": np.array([0.0, 1.0]),
 }
 
-_FLOAT1 = {
-    "abs": abs,
-    "acos": math.acos,
-    "acosh": math.acosh,
-    "asin": math.asin,
-    "asinh": math.asinh,
-    "atan": math.atan,
-    "atanh": math.atanh,
-    "ceil": lambda a: float(math.ceil(a)),
-    "cos": math.cos,
-    "cosh": math.cosh,
-    "degrees": math.degrees,
-    "exp": math.exp,
-    "floor": lambda a: float(math.floor(a)),
-    "int": lambda a: float(math.trunc(a)),
-    "ln": math.log,
-    "log": math.log10,
-    "radians": math.radians,
-    "sin": math.sin,
-    "sinh": math.sinh,
-    "sqrt": math.sqrt,
-    "tan": math.tan,
-    "tanh": math.tanh,
-}
-_FLOAT2 = {
-    "atan2": math.atan2,
-    "pow": math.pow,
-    "mod": math.fmod,
-    "div": lambda a, b: float(math.trunc(a / b)),
-}
 _COLOR_WORDS = {
     "color",
     "colour",
@@ -95,37 +65,7 @@ _COLOR_WORDS = {
     "filter",
     "transmit",
 }
-_OTHER_FUNCS = {
-    "max",
-    "min",
-    "select",
-    "vlength",
-    "vdot",
-    "vcross",
-    "vnormalize",
-    "vrotate",
-    "vaxis_rotate",
-    "strlen",
-    "strcmp",
-    "val",
-    "asc",
-    "concat",
-    "str",
-    "chr",
-    "substr",
-    "strupr",
-    "strlwr",
-    "vstr",
-    "seed",
-    "rand",
-    "defined",
-    "dimensions",
-    "dimension_size",
-    "file_exists",
-    "inside",
-}
-FUNCTIONS = set(_FLOAT1) | set(_FLOAT2) | _OTHER_FUNCS
-_STRING_FUNCS = {"concat", "str", "chr", "substr", "strupr", "strlwr", "vstr"}
+FUNCTIONS = frozenset(BUILTINS)
 _COMPONENTS = {
     "x": 0,
     "y": 1,
@@ -161,13 +101,25 @@ def _as_result(v):
     return float(v) if np.ndim(v) == 0 else np.asarray(v, dtype=np.float64)
 
 
-class ExpressionParser:
-    """Expression parsing; mixed into :class:`polyprims.pov.parser.Parser`."""
+_RELATIONS = {
+    "<": np.less,
+    "<=": np.less_equal,
+    "=": lambda a, b: np.abs(a - b) < EPSILON,
+    "!=": lambda a, b: np.abs(a - b) >= EPSILON,
+    ">=": np.greater_equal,
+    ">": np.greater,
+}
+
+
+class ExpressionParser(ParserBase):
+    """Expression parsing; mixed into :class:`polyprims.pov.parser.Parser` (see :mod:`polyprims.pov.contract`)."""
+
+    max_string_length = 1_000_000
 
     # -- entry points -------------------------------------------------------------------------
 
-    def parse_expression(self, first=None):
-        """Full expression: ``c ? a : b`` over ``& |`` over relations over sums (as inside parentheses)."""
+    def parse_expression(self, first: Value = None) -> Value:
+        """Read a full expression: ``c ? a : b`` over ``& |`` over relations over sums (as inside parentheses)."""
         cond = self._logical(first)
         if self.peek().is_sym("?"):
             q = self.tok()
@@ -179,28 +131,30 @@ class ExpressionParser:
             return a if abs(cond) > EPSILON else b
         return cond
 
-    def parse_float(self):
-        """A float expression (POV-Ray's Parse_Float: a sum, no relations outside parentheses)."""
+    def parse_float(self) -> float:
+        """Read a float expression (POV-Ray's Parse_Float: a sum, no relations outside parentheses)."""
         tok = self.peek()
-        value = self._additive()
+        value = self.parse_sum()
         if not isinstance(value, float):
             self.error("expected a float, found a vector, colour or string expression", tok)
         return value
 
-    def parse_int(self, what):
+    def parse_int(self, what: str) -> int:
+        """Read a float expression that must be an integer; ``what`` names it in the error."""
         tok = self.peek()
         value = self.parse_float()
         if not math.isfinite(value) or abs(value - round(value)) > 1e-9:
             self.error(f"{what} must be an integer, found {value:g}", tok)
         return int(round(value))
 
-    def parse_vector(self, n=3, what="vector"):
-        """A vector expression promoted to ``n`` components (a float fills all of them)."""
+    def parse_vector(self, n: int = 3, what: str = "vector") -> np.ndarray:
+        """Read a vector expression promoted to ``n`` components (a float fills all of them)."""
         tok = self.peek()
-        value = self._additive()
+        value = self.parse_sum()
         return self.to_vector(value, n, tok, what)
 
-    def to_vector(self, value, n, tok, what="vector"):
+    def to_vector(self, value: Value, n: int, tok: Token, what: str = "vector") -> np.ndarray:
+        """Promote a float or vector ``value`` to ``n`` components (zeros pad a shorter vector)."""
         if isinstance(value, str):
             self.error(f"expected a {what}, found a string", tok)
         if isinstance(value, float):
@@ -211,32 +165,33 @@ class ExpressionParser:
             value = np.concatenate([value, np.zeros(n - len(value))])
         return value
 
-    def parse_string(self):
-        """A string: a literal, a string function, or an identifier holding a string."""
+    def parse_string(self) -> str:
+        """Read a string: a literal, a string function, or an identifier holding a string."""
         tok = self.tok()
         if tok.kind == STR:
             return tok.value
         if tok.kind == ID:
-            value = self._identifier_value(tok) if self.is_declared(tok.value) else None
+            value = self.identifier_value(tok) if self.is_declared(tok.value) else None
             if isinstance(value, str):
                 return value
-            if value is None and tok.value in _STRING_FUNCS:
-                return self._call(tok)
+            if value is None and tok.value in STRING_FUNCTIONS:
+                return call_builtin(self, tok)
             if tok.value == "input_file_name":
                 return self.main_name
         self.error(f"expected a string, found {tok.describe()}", tok)
 
-    def starts_string(self, tok):
+    def starts_string(self, tok: Token) -> bool:
+        """Tell whether ``tok`` can begin a string expression."""
         if tok.kind == STR:
             return True
         if tok.kind != ID:
             return False
         if self.is_declared(tok.value):
             return isinstance(self.lookup(tok.value), str)
-        return tok.value in _STRING_FUNCS or tok.value == "input_file_name"
+        return tok.value in STRING_FUNCTIONS or tok.value == "input_file_name"
 
-    def starts_expression(self, tok):
-        """True if ``tok`` can begin a float/vector/colour expression."""
+    def starts_expression(self, tok: Token) -> bool:
+        """Tell whether ``tok`` can begin a float/vector/colour expression."""
         if tok.kind == NUM:
             return True
         if tok.kind == SYM:
@@ -266,27 +221,20 @@ class ExpressionParser:
             )
 
     def _relation(self, first=None):
-        left = self._additive(first)
+        left = self.parse_sum(first)
         while True:
             t = self.peek()
             if not (t.kind == SYM and t.value in ("<", "<=", "=", "!=", ">=", ">")):
                 return left
             self.tok()
-            right = self._additive()
+            right = self.parse_sum()
             if isinstance(left, str) and isinstance(right, str):
                 c = (left > right) - (left < right)
                 left = float({"<": c < 0, "<=": c <= 0, "=": c == 0, "!=": c != 0, ">=": c >= 0, ">": c > 0}[t.value])
                 continue
             a, b = self._numeric_pair(left, right, t)
             with np.errstate(invalid="ignore"):
-                r = {
-                    "<": lambda: a < b,
-                    "<=": lambda: a <= b,
-                    "=": lambda: np.abs(a - b) < EPSILON,
-                    "!=": lambda: np.abs(a - b) >= EPSILON,
-                    ">=": lambda: a >= b,
-                    ">": lambda: a > b,
-                }[t.value]()
+                r = _RELATIONS[t.value](a, b)
             left = np.asarray(r, dtype=np.float64) if isinstance(a, np.ndarray) else float(r)
 
     def _numeric_pair(self, a, b, tok):
@@ -294,7 +242,8 @@ class ExpressionParser:
             self.error(f"operator '{tok.value}' cannot take a string here", tok)
         return _promote(a, b)
 
-    def _additive(self, first=None):
+    def parse_sum(self, first: Value = None) -> Value:
+        """Read a sum, POV-Ray's bare expression level (no relations outside parentheses)."""
         left = self._term(first)
         while True:
             t = self.peek()
@@ -367,9 +316,7 @@ class ExpressionParser:
 
     def _primary(self):
         t = self.tok()
-        if t.kind == NUM:
-            return t.value
-        if t.kind == STR:
+        if t.kind == NUM or t.kind == STR:
             return t.value
         if t.is_sym("("):
             value = self.parse_expression()
@@ -378,35 +325,39 @@ class ExpressionParser:
         if t.is_sym("<"):
             return self._vector_literal(t)
         if t.kind == ID:
-            if self.is_declared(t.value):
-                value = self._identifier_value(t)
-                if isinstance(value, (float, str)):
-                    return value
-                if isinstance(value, np.ndarray):
-                    return value.copy()
-                self.error(f"'{t.value}' is {_describe(value)}, not a float, vector, colour or string", t)
-            if t.value in _COLOR_WORDS:
-                self.unget(t)
-                return self.parse_color()
-            if t.value in CONSTANTS:
-                value = CONSTANTS[t.value]
-                return value.copy() if isinstance(value, np.ndarray) else value
-            if t.value == "version":
-                return float(self.version)
-            if t.value == "input_file_name":
-                return self.main_name
-            if t.value in FUNCTIONS:
-                return self._call(t)
-            if t.value in self.reserved_words:
-                self.error(f"expected an expression, found keyword '{t.value}'", t)
-            self.error(f"undeclared identifier '{t.value}'", t)
+            return self._identifier_primary(t)
         if t.kind == EOF:
             self.error("unexpected end of file in an expression", t)
         self.error(f"expected an expression, found {t.describe()}", t)
 
-    def float_list(self, open_tok, unterminated):
-        """Floats up to and including the closing ``>`` (commas optional); ``unterminated`` is the EOF error."""
-        values = []
+    def _identifier_primary(self, t):
+        """Return the value of an identifier starting a factor: declared, a colour, a constant or a built-in call."""
+        if self.is_declared(t.value):
+            value = self.identifier_value(t)
+            if isinstance(value, (float, str)):
+                return value
+            if isinstance(value, np.ndarray):
+                return value.copy()
+            self.error(f"'{t.value}' is {_describe(value)}, not a float, vector, colour or string", t)
+        if t.value in _COLOR_WORDS:
+            self.unget(t)
+            return self.parse_color()
+        if t.value in CONSTANTS:
+            value = CONSTANTS[t.value]
+            return value.copy() if isinstance(value, np.ndarray) else value
+        if t.value == "version":
+            return float(self.version)
+        if t.value == "input_file_name":
+            return self.main_name
+        if t.value in FUNCTIONS:
+            return call_builtin(self, t)
+        if t.value in self.reserved_words:
+            self.error(f"expected an expression, found keyword '{t.value}'", t)
+        self.error(f"undeclared identifier '{t.value}'", t)
+
+    def float_list(self, open_tok: Token, unterminated: str) -> list[float]:
+        """Read floats up to and including the closing ``>`` (commas optional); ``unterminated``: the EOF error."""
+        values: list[float] = []
         while True:
             t = self.peek()
             if t.is_sym(">"):
@@ -424,12 +375,12 @@ class ExpressionParser:
             self.error(f"a vector needs 2 to 5 components, found {len(values)}", open_tok)
         return np.array(values, dtype=np.float64)
 
-    def _identifier_value(self, tok):
-        """The value of a declared identifier, with array subscripts ``[i]`` applied."""
+    def identifier_value(self, tok: Token) -> Value:
+        """Return the value of a declared identifier, with array subscripts ``[i]`` read and applied."""
         value = self.lookup(tok.value)
         if isinstance(value, PovArray):
             indices = []
-            while self._raw_next_is_sym("["):
+            while self.next_is_sym("["):
                 self.tok()
                 indices.append(self.parse_int("an array index"))
                 self.expect_sym("]")
@@ -444,8 +395,8 @@ class ExpressionParser:
             return element
         return value
 
-    def parse_color(self):
-        """A colour: ``color``/``rgb``/``rgbf``/``rgbt``/``rgbft``/``red``... items or a colour expression."""
+    def parse_color(self) -> np.ndarray:
+        """Read a colour: ``color``/``rgb``/``rgbf``/``rgbt``/``rgbft``/``red``... items or a colour expression."""
         c = np.zeros(5)
         have = False
         while True:
@@ -475,215 +426,13 @@ class ExpressionParser:
                         c[3:] = v[3:]
                 have = True
             elif not have and self.starts_expression(t):
-                value = self._additive()
+                value = self.parse_sum()
                 c = self.to_vector(value, 5, t, "colour")
                 have = True
             else:
                 if not have:
                     self.error(f"expected a colour, found {t.describe()}", t)
                 return c
-
-    # -- built-in functions -------------------------------------------------------------------
-
-    max_string_length = 1_000_000
-
-    def _string_result(self, text, tok):
-        if len(text) > self.max_string_length:
-            self.error(f"string longer than {self.max_string_length} characters", tok)
-        return text
-
-    def _args(self, name_tok, kinds):
-        """Parse ``(a, b, ...)``; ``kinds`` has one letter per argument: 'f' float, 'v' vector, 's' string,
-        'e' any expression; a trailing '*' lets the letter before it repeat (any number of times).
-        """
-        variadic = kinds.endswith("*")
-        fixed = kinds.rstrip("*")
-        self.expect_sym("(")
-        values = []
-        if self.peek().is_sym(")"):
-            t = self.tok()
-        else:
-            while True:
-                if len(values) < len(fixed):
-                    kind = fixed[len(values)]
-                elif variadic:
-                    kind = fixed[-1]
-                else:
-                    self.error(f"too many arguments for {name_tok.value}()", self.peek())
-                arg_tok = self.peek()
-                if kind == "s":
-                    values.append(self.parse_string())
-                else:
-                    value = self.parse_expression()
-                    if kind == "f" and not isinstance(value, float):
-                        self.error(f"{name_tok.value}() needs a float here", arg_tok)
-                    if kind == "v":
-                        value = self.to_vector(value, 3, arg_tok)
-                    values.append(value)
-                t = self.tok()
-                if t.is_sym(")"):
-                    break
-                if not t.is_sym(","):
-                    self.error(f"expected ',' or ')' in {name_tok.value}(), found {t.describe()}", t)
-        needed = len(fixed) - (1 if variadic else 0)
-        if len(values) < needed:
-            self.error(f"too few arguments for {name_tok.value}()", t)
-        return values
-
-    def _call(self, t):
-        name = t.value
-        try:
-            return self._call_inner(t, name)
-        except PolyprimsError:
-            raise
-        except OverflowError as exc:
-            if name in _FLOAT1 or name in _FLOAT2:
-                self.warn(f"{name}(): overflow, the result is infinite", t)
-                return math.inf
-            self.error(f"{name}(): {exc}", t)
-        except (ValueError, ZeroDivisionError) as exc:
-            if name in _FLOAT1 or name in _FLOAT2:  # as C and POV-Ray: a domain error gives NaN
-                self.warn(f"{name}(): {exc}; the result is NaN", t)
-                return math.nan
-            self.error(f"{name}(): {exc}", t)
-
-    def _call_inner(self, t, name):
-        if name in _FLOAT1:
-            (a,) = self._args(t, "f")
-            return float(_FLOAT1[name](a))
-        if name in _FLOAT2:
-            a, b = self._args(t, "ff")
-            return float(_FLOAT2[name](a, b))
-        if name in ("max", "min"):
-            values = self._args(t, "f*")
-            if not values:
-                self.error(f"{name}() needs at least one argument", t)
-            return float(max(values) if name == "max" else min(values))
-        if name == "select":
-            values = self._args(t, "fee*")
-            if len(values) not in (3, 4):
-                self.error("select() takes 3 or 4 arguments", t)
-            a = values[0]
-            if len(values) == 3:
-                return values[1] if a < 0 else values[2]
-            return values[1] if a < 0 else (values[2] if a == 0 else values[3])
-        if name == "vlength":
-            (a,) = self._args(t, "v")
-            return float(np.linalg.norm(a))
-        if name == "vdot":
-            a, b = self._args(t, "vv")
-            return float(a @ b)
-        if name == "vcross":
-            a, b = self._args(t, "vv")
-            return np.cross(a, b).astype(np.float64)
-        if name == "vnormalize":
-            (a,) = self._args(t, "v")
-            n = np.linalg.norm(a)
-            if n == 0.0:
-                self.error("vnormalize() of a zero vector", t)
-            return a / n
-        if name == "vrotate":
-            a, b = self._args(t, "vv")
-            return rotation(b)[:3, :3] @ a
-        if name == "vaxis_rotate":
-            a, axis, angle = self._args(t, "vvf")
-            if np.linalg.norm(axis) == 0.0:
-                self.error("vaxis_rotate() about a zero axis", t)
-            return axis_rotation(axis, angle)[:3, :3] @ a
-        if name == "strlen":
-            (s,) = self._args(t, "s")
-            return float(len(s))
-        if name == "strcmp":
-            a, b = self._args(t, "ss")
-            return float((a > b) - (a < b))
-        if name == "val":
-            (s,) = self._args(t, "s")
-            try:
-                return float(s.strip() or "0")
-            except ValueError:
-                self.error(f'val(): "{s}" is not a number', t)
-        if name == "asc":
-            (s,) = self._args(t, "s")
-            return float(ord(s[0])) if s else 0.0
-        if name == "concat":
-            return self._string_result("".join(self._args(t, "s*")), t)
-        if name == "str":
-            value, width, prec = self._args(t, "fff")
-            return _format_float(value, width, prec)
-        if name == "vstr":
-            n, v, sep, width, prec = self._args(t, "fesff")
-            v = self.to_vector(v, max(1, min(5, int(n))), t)
-            return self._string_result(sep.join(_format_float(c, width, prec) for c in v), t)
-        if name == "chr":
-            (a,) = self._args(t, "f")
-            return chr(int(a)) if 0 <= int(a) < 0x110000 else ""
-        if name == "substr":
-            s, p, n = self._args(t, "sff")
-            p, n = int(p), int(n)
-            if p < 1 or n < 0 or p - 1 + n > len(s):
-                self.error(f"substr(): position {p} and length {n} do not fit a string of {len(s)}", t)
-            return s[p - 1 : p - 1 + n]
-        if name in ("strupr", "strlwr"):
-            (s,) = self._args(t, "s")
-            return s.upper() if name == "strupr" else s.lower()
-        if name == "seed":
-            (a,) = self._args(t, "f")
-            self.rand_streams.append(np.random.default_rng(abs(int(a))))
-            return float(len(self.rand_streams) - 1)
-        if name == "rand":
-            (a,) = self._args(t, "f")
-            i = int(a)
-            if not 0 <= i < len(self.rand_streams):
-                self.error("rand() needs a stream made by seed()", t)
-            return float(self.rand_streams[i].random())
-        if name == "defined":
-            return float(self._parse_defined(t))
-        if name in ("dimensions", "dimension_size"):
-            self.expect_sym("(")
-            at = self.tok(expand=False)
-            array = self.lookup(at.value) if at.kind == ID else None
-            if not isinstance(array, PovArray):
-                self.error(f"{name}() needs an array identifier", at)
-            if name == "dimensions":
-                self.expect_sym(")")
-                return float(len(array.dims))
-            self.expect_sym(",")
-            d = self.parse_int("the dimension")
-            self.expect_sym(")")
-            if not 1 <= d <= len(array.dims):
-                self.error(f"dimension_size(): dimension {d} out of range 1..{len(array.dims)}", t)
-            return float(array.dims[d - 1])
-        if name == "file_exists":
-            (s,) = self._args(t, "s")
-            return float(self._resolve_include(s, self.frames[-1].name) is not None)
-        if name == "inside":
-            return self._inside_call(t)
-        self.error(f"function {name}() is not supported", t)
-
-
-def axis_rotation(axis, degrees):
-    """4x4 matrix turning ``degrees`` about the unit ``axis`` (3,), as POV-Ray's ``vaxis_rotate``."""
-    a = np.asarray(axis, dtype=np.float64)
-    a = a / np.linalg.norm(a)
-    t = np.radians(degrees)
-    c, s = np.cos(t), np.sin(t)
-    k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-    m = np.eye(4)
-    m[:3, :3] = c * np.eye(3) + s * k + (1.0 - c) * np.outer(a, a)
-    return m
-
-
-def _format_float(value, width, prec):
-    width = int(max(-1000.0, min(1000.0, width))) if math.isfinite(width) else 0
-    prec = int(max(-1.0, min(60.0, prec))) if math.isfinite(prec) else 6
-    if prec < 0:
-        prec = 6
-    text = f"{value:.{prec}f}"
-    if width < 0:
-        text = text.rjust(-width, "0") if value >= 0 else "-" + text[1:].rjust(-width - 1, "0")
-    elif width > 0:
-        text = text.rjust(width)
-    return text
 
 
 def _describe(value):

@@ -5,7 +5,10 @@ every later error can name its location.  Handles ``//`` comments, nested ``/* *
 strings with POV-Ray's backslash escapes, numbers, identifiers and POV-Ray's operators.
 """
 
+from __future__ import annotations
+
 import re
+from typing import NoReturn
 
 from ..errors import PovSyntaxError
 
@@ -53,16 +56,20 @@ class Token:
         self.line = line
         self.col = col
 
-    def is_sym(self, symbol):
+    def is_sym(self, symbol: str) -> bool:
+        """Tell whether this is the symbol ``symbol``."""
         return self.kind == SYM and self.value == symbol
 
-    def is_id(self, name=None):
+    def is_id(self, name: str | None = None) -> bool:
+        """Tell whether this is an identifier (named ``name``, if given)."""
         return self.kind == ID and (name is None or self.value == name)
 
-    def where(self):
+    def where(self) -> str:
+        """Return ``file:line:col``."""
         return f"{self.filename}:{self.line}:{self.col}"
 
-    def describe(self):
+    def describe(self) -> str:
+        """Return the token as an error message names it."""
         if self.kind == EOF:
             return "end of file"
         if self.kind == STR:
@@ -70,10 +77,11 @@ class Token:
         return f"'{self.value}'"
 
     def __repr__(self):
+        """Show kind, value and position."""
         return f"Token({self.kind}, {self.value!r}, {self.where()})"
 
 
-def tokenize(text, filename="<string>"):
+def tokenize(text: str, filename: str = "<string>") -> list[Token]:
     """Split SDL text into tokens.
 
     Parameters
@@ -96,69 +104,81 @@ def tokenize(text, filename="<string>"):
     if text.startswith("\ufeff"):  # a UTF-8 byte order mark
         text = " " + text[1:]
     tokens = []
-    line_starts = [0] + [m.end() for m in re.finditer("\n", text)]
-    line_index = 0
+    where = _Positions(text, filename)
     n = len(text)
     pos = 0
-
-    def position(offset):
-        nonlocal line_index
-        while line_index + 1 < len(line_starts) and line_starts[line_index + 1] <= offset:
-            line_index += 1
-        while line_starts[line_index] > offset:
-            line_index -= 1
-        return line_index + 1, offset - line_starts[line_index] + 1
-
     match = _TOKEN_RE.match
     while pos < n:
         m = match(text, pos)
         if m is None:
-            line, col = position(pos)
-            raise PovSyntaxError(f"unexpected character {text[pos]!r}", filename, line, col)
+            where.error(f"unexpected character {text[pos]!r}", pos)
         kind = m.lastgroup
         if kind == "ws" or kind == "line":
             pos = m.end()
         elif kind == "block":
-            depth, i = 1, m.end()
-            while depth:
-                j = text.find("*/", i)
-                k = text.find("/*", i)
-                if j < 0:
-                    line, col = position(pos)
-                    raise PovSyntaxError("unterminated /* comment", filename, line, col)
-                if 0 <= k < j:
-                    depth, i = depth + 1, k + 2
-                else:
-                    depth, i = depth - 1, j + 2
-            pos = i
+            pos = _block_comment_end(text, pos, m.end(), where)
         elif kind == "str":
-            line, col = position(pos)
-            chars, i = [], m.end()
-            while True:
-                if i >= n or text[i] == "\n":
-                    raise PovSyntaxError("unterminated string", filename, line, col)
-                c = text[i]
-                if c == '"':
-                    i += 1
-                    break
-                if c == "\\" and i + 1 < n:
-                    chars.append(_ESCAPES.get(text[i + 1], "\\" + text[i + 1]))
-                    i += 2
-                else:
-                    chars.append(c)
-                    i += 1
-            tokens.append(Token(STR, "".join(chars), filename, line, col))
-            pos = i
+            value, end = _string(text, pos, m.end(), where)
+            tokens.append(Token(STR, value, filename, *where(pos)))
+            pos = end
         else:
-            line, col = position(pos)
             value = m.group()
             if kind == "num":
-                tokens.append(Token(NUM, float(value), filename, line, col))
-            elif kind == "id":
-                tokens.append(Token(ID, value, filename, line, col))
+                tokens.append(Token(NUM, float(value), filename, *where(pos)))
             else:
-                tokens.append(Token(SYM, value, filename, line, col))
+                tokens.append(Token(ID if kind == "id" else SYM, value, filename, *where(pos)))
             pos = m.end()
-    line, col = position(n)
-    tokens.append(Token(EOF, None, filename, line, col))
+    tokens.append(Token(EOF, None, filename, *where(n)))
     return tokens
+
+
+class _Positions:
+    """Line and column of text offsets, for offsets that mostly increase (a moving line index)."""
+
+    def __init__(self, text, filename):
+        self.starts = [0] + [m.end() for m in re.finditer("\n", text)]
+        self.index = 0
+        self.filename = filename
+
+    def __call__(self, offset):
+        starts = self.starts
+        while self.index + 1 < len(starts) and starts[self.index + 1] <= offset:
+            self.index += 1
+        while starts[self.index] > offset:
+            self.index -= 1
+        return self.index + 1, offset - starts[self.index] + 1
+
+    def error(self, message: str, offset: int) -> NoReturn:
+        raise PovSyntaxError(message, self.filename, *self(offset))
+
+
+def _block_comment_end(text, start, pos, where):
+    """Return the offset past the ``*/`` closing the (nestable) comment opened at ``start`` (``pos``: past ``/*``)."""
+    depth = 1
+    while depth:
+        j = text.find("*/", pos)
+        k = text.find("/*", pos)
+        if j < 0:
+            where.error("unterminated /* comment", start)
+        if 0 <= k < j:
+            depth, pos = depth + 1, k + 2
+        else:
+            depth, pos = depth - 1, j + 2
+    return pos
+
+
+def _string(text, start, pos, where):
+    """Return the decoded string opened by the quote at ``start`` and the offset past its closing quote."""
+    chars, n = [], len(text)
+    while True:
+        if pos >= n or text[pos] == "\n":
+            where.error("unterminated string", start)
+        c = text[pos]
+        if c == '"':
+            return "".join(chars), pos + 1
+        if c == "\\" and pos + 1 < n:
+            chars.append(_ESCAPES.get(text[pos + 1], "\\" + text[pos + 1]))
+            pos += 2
+        else:
+            chars.append(c)
+            pos += 1

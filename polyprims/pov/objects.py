@@ -10,13 +10,17 @@ such a leaf is marked ``pov_solid_clips = 2`` because POV-Ray's ``inside()`` sti
 their location.
 """
 
+from __future__ import annotations
+
 import numpy as np
 
 from .. import transforms
 from ..errors import PolyprimsError
-from ..polynomial import MAX_ORDER, Polynomial, term_count
+from ..limits import MAX_ORDER
+from ..polynomial import Polynomial, term_count
 from ..shapes import CSG, Poly, Shape
-from .lexer import EOF, ID
+from .contract import ParserBase, Value
+from .lexer import EOF, ID, Token
 from .semantics import povray_difference, povray_invert
 from .values import Pigment, PovArray, SkippedObject, Texture, TransformValue
 
@@ -76,6 +80,16 @@ _FLAG_MODS = {
     "split_union",
 }
 _BLOCK_MODS = {"finish", "normal", "interior", "photons", "radiosity"}
+_MODIFIERS = {  # modifier word -> ObjectParser method applying it
+    "inverse": "_m_inverse",
+    "sturm": "_m_sturm",
+    "clipped_by": "_m_clipped_by",
+    "bounded_by": "_m_bounded_by",
+    "pigment": "_m_pigment",
+    "texture": "_m_texture",
+    "material": "_m_texture",
+    "interior_texture": "_m_texture",
+}
 
 
 def _y_to(axis):
@@ -100,24 +114,25 @@ def _unit(n):
     return np.eye(3)[n]
 
 
-class ObjectParser:
-    """Object parsing; mixed into :class:`polyprims.pov.parser.Parser`."""
+class ObjectParser(ParserBase):
+    """Object parsing; mixed into :class:`polyprims.pov.parser.Parser` (see :mod:`polyprims.pov.contract`)."""
 
-    def starts_object(self, tok):
+    def starts_object(self, tok: Token) -> bool:
+        """Tell whether ``tok`` begins an object statement (a keyword, or a declared object)."""
         if tok.kind != ID:
             return False
         if self.is_declared(tok.value):
             value = self.lookup(tok.value)
             if isinstance(value, PovArray):  # an array element may be an object
-                return self._raw_next_is_sym("[") and any(isinstance(v, (Shape, SkippedObject)) for v in value.data)
+                return self.next_is_sym("[") and any(isinstance(v, (Shape, SkippedObject)) for v in value.data)
             return isinstance(value, (Shape, SkippedObject))
         return tok.value in MODELLED_OBJECTS or tok.value in SKIPPED_OBJECTS
 
-    def parse_object(self, tok):
-        """Parse the object that starts with ``tok`` (already read); a Shape or a SkippedObject."""
+    def parse_object(self, tok: Token) -> Value:
+        """Read the object that starts with ``tok`` (already read); a Shape or a SkippedObject."""
         kw = tok.value
         if self.is_declared(kw):
-            value = self._identifier_value(tok)
+            value = self.identifier_value(tok)
             if not isinstance(value, (Shape, SkippedObject)):
                 self.error(f"'{kw}' is not an object", tok)
             return value.copy() if isinstance(value, Shape) else value
@@ -137,8 +152,8 @@ class ObjectParser:
             self.error(f"{kw}: {exc}", tok)
         return self._modifiers(shape, tok)
 
-    def _use(self, value, tok, context):
-        """A parsed child/operand: the Shape, or None (with a warning) for a skipped object."""
+    def use_object(self, value: Value, tok: Token, context: str) -> Value:
+        """Return a parsed child or operand: the Shape, or None (with a warning) for a skipped object."""
         if isinstance(value, SkippedObject):
             origin = "" if value.where == tok.where() else f" (defined at {value.where})"
             why = "" if value.kind == "light_source" else ": not a polynomial object"
@@ -323,7 +338,7 @@ class ObjectParser:
         while True:
             t = self.tok()
             if self.starts_object(t):
-                child = self._use(self.parse_object(t), t, f" in {op}")
+                child = self.use_object(self.parse_object(t), t, f" in {op}")
                 if child is None:
                     skipped_first = skipped_first or not children
                     if op == "intersection":
@@ -364,8 +379,8 @@ class ObjectParser:
                 self.error(f"missing '}}' to close {open_tok.value} {{ opened at {open_tok.where()}", t)
             shape = self._modifier(shape, t)
 
-    def parse_transform_item(self, t):
-        """The 4x4 matrix of one transformation item starting with ``t``, or None if ``t`` is not one."""
+    def parse_transform_item(self, t: Token) -> np.ndarray | None:
+        """Read one transformation item starting with ``t``: its 4x4 matrix, or None if ``t`` is not one."""
         if not t.kind == ID:
             return None
         w = t.value
@@ -389,8 +404,8 @@ class ObjectParser:
             return self.parse_transform()
         return None
 
-    def parse_transform(self):
-        """After ``transform``: ``{ items [inverse] }`` or a declared transform identifier."""
+    def parse_transform(self) -> np.ndarray:
+        """Read what follows ``transform`` (``{ items [inverse] }`` or a declared transform); the 4x4 matrix."""
         t = self.tok()
         if t.kind == ID and isinstance(self.lookup(t.value), TransformValue):
             m = self.lookup(t.value).matrix.copy()
@@ -432,27 +447,9 @@ class ObjectParser:
         if m is not None:
             return shape.transformed(m)
         w = t.value if t.kind == ID else None
-        if w == "inverse":
-            shape = povray_invert(shape)
-        elif w == "sturm":
-            flag = self._optional_bool()
-            for leaf in [shape] if isinstance(shape, Poly) else shape.leaves():
-                leaf.sturm = flag
-        elif w == "clipped_by":
-            shape.clipped_by.extend(self._object_block("clipped_by", t, shape))
-        elif w == "bounded_by":
-            found = self._object_block("bounded_by", t, shape)
-            if found:
-                shape.bounded_by = found[0] if len(found) == 1 else CSG("intersection", found)
-        elif w == "pigment":
-            color = self.parse_pigment_block()
-            if color is not None:
-                shape.pigment = tuple(float(c) for c in color)
-        elif w in ("texture", "material", "interior_texture"):
-            color = self.parse_texture_block()
-            if color is not None and w != "interior_texture":
-                shape.pigment = tuple(float(c) for c in color)
-        elif w in _BLOCK_MODS:
+        if w in _MODIFIERS:
+            return getattr(self, _MODIFIERS[w])(shape, t)
+        if w in _BLOCK_MODS:
             self.skip_block()
         elif w in _FLAG_MODS:
             self._optional_bool()
@@ -462,6 +459,37 @@ class ObjectParser:
             if self.starts_object(t):
                 self.error(f"an object cannot go here: {t.describe()} (only CSG holds several objects)", t)
             self.error(f"expected an object modifier or '}}', found {t.describe()}", t)
+        return shape
+
+    def _m_inverse(self, shape, t):
+        return povray_invert(shape)
+
+    def _m_sturm(self, shape, t):
+        flag = self._optional_bool()
+        for leaf in [shape] if isinstance(shape, Poly) else shape.leaves():
+            leaf.sturm = flag
+        return shape
+
+    def _m_clipped_by(self, shape, t):
+        shape.clipped_by.extend(self._object_block("clipped_by", t, shape))
+        return shape
+
+    def _m_bounded_by(self, shape, t):
+        found = self._object_block("bounded_by", t, shape)
+        if found:
+            shape.bounded_by = found[0] if len(found) == 1 else CSG("intersection", found)
+        return shape
+
+    def _m_pigment(self, shape, t):
+        color = self.parse_pigment_block()
+        if color is not None:
+            shape.pigment = tuple(float(c) for c in color)
+        return shape
+
+    def _m_texture(self, shape, t):
+        color = self.parse_texture_block()
+        if color is not None and t.value != "interior_texture":
+            shape.pigment = tuple(float(c) for c in color)
         return shape
 
     def _object_block(self, what, t, shape):
@@ -483,14 +511,14 @@ class ObjectParser:
                 continue
             if not self.starts_object(c):
                 self.error(f"expected an object in {what} {{ }}, found {c.describe()}", c)
-            obj = self._use(self.parse_object(c), c, f" in {what}")
+            obj = self.use_object(self.parse_object(c), c, f" in {what}")
             if obj is not None:
                 found.append(obj)
 
     # -- pigments and textures (only a plain colour is kept) --------------------------------------
 
-    def parse_pigment_block(self):
-        """``{ ... }`` of a pigment: its plain colour (5,) or None for a pattern; the rest is skipped."""
+    def parse_pigment_block(self) -> np.ndarray | None:
+        """Read ``{ ... }`` of a pigment: its plain colour (5,) or None for a pattern; the rest is skipped."""
         self.expect_sym("{")
         t = self.peek()
         color = None
@@ -502,8 +530,8 @@ class ObjectParser:
         self.skip_block(opened=True)
         return color
 
-    def parse_texture_block(self):
-        """``{ ... }`` of a texture or material: the colour of its plain pigment, or None."""
+    def parse_texture_block(self) -> np.ndarray | None:
+        """Read ``{ ... }`` of a texture or material: the colour of its plain pigment, or None."""
         open_tok = self.expect_sym("{")
         color = None
         t = self.peek()

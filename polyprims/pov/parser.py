@@ -2,19 +2,24 @@
 
 The parser is assembled from three mixins: :class:`~polyprims.pov.directives.DirectiveEngine` (tokens
 with directives applied), :class:`~polyprims.pov.expressions.ExpressionParser` and
-:class:`~polyprims.pov.objects.ObjectParser`. Parsing either returns a complete
+:class:`~polyprims.pov.objects.ObjectParser`, which call each other only through the contract of
+:class:`~polyprims.pov.contract.ParserBase`. Parsing either returns a complete
 :class:`~polyprims.pov.scene.Scene` or raises one :class:`~polyprims.errors.PovSyntaxError`; nothing
 half-built escapes.
 """
 
+from __future__ import annotations
+
 import gzip
 import os
 import sys
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from ..errors import PolyprimsError, PovSyntaxError
 from ..shapes import Shape
+from .contract import Value
 from .directives import DirectiveEngine
 from .expressions import CONSTANTS, FUNCTIONS, ExpressionParser
 from .lexer import EOF, ID, Token
@@ -23,6 +28,8 @@ from .scene import Scene
 from .values import Opaque, Pigment, PovArray, SkippedObject, Texture, TransformValue
 
 __all__ = ["Parser", "loads", "load"]
+
+_EXPRESSION = object()  # "this right-hand side is an expression": parse_rvalue's helpers return it
 
 _SKIPPED_STATEMENTS = {
     "camera",
@@ -180,7 +187,8 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
 
     # -- top level ----------------------------------------------------------------------------
 
-    def parse_scene(self):
+    def parse_scene(self) -> Scene:
+        """Read the whole text; the scene, or a located :class:`~polyprims.errors.PovSyntaxError`."""
         objects = []
         while True:
             t = self.tok()
@@ -189,7 +197,7 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
             if t.is_sym(";"):
                 continue
             if self.starts_object(t):
-                obj = self._use(self.parse_object(t), t, "")
+                obj = self.use_object(self.parse_object(t), t, "")
                 if obj is not None:
                     objects.append(obj)
             elif t.kind == ID and t.value in _SKIPPED_STATEMENTS:
@@ -205,8 +213,8 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
 
     # -- declarations -------------------------------------------------------------------------
 
-    def parse_rvalue(self, name):
-        """The right-hand side of ``#declare``/``#local`` or a macro argument."""
+    def parse_rvalue(self, name: str | None) -> Value:
+        """Read the right-hand side of ``#declare``/``#local`` or a macro argument."""
         t = self.tok()
         if t.kind == EOF:
             self.error("unexpected end of file: a value is missing", t)
@@ -214,53 +222,63 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
             self.unget(t)
             return self.parse_string()
         if t.kind == ID:
-            w = t.value
-            if self.is_declared(w):
-                value = self.lookup(w)
-                if isinstance(value, Shape):
-                    return value.copy()
-                if isinstance(value, (Pigment, Opaque, SkippedObject, TransformValue)):
-                    return value
-                if isinstance(value, PovArray):
-                    element = self._identifier_value(t)
-                    if isinstance(element, (float, np.ndarray)):
-                        return self._additive(first=element)
-                    if element is value:
-                        copy = PovArray(value.dims)
-                        copy.data = list(value.data)
-                        return copy
-                    return element.copy() if isinstance(element, Shape) else element
-            elif w in MODELLED_OBJECTS or w in SKIPPED_OBJECTS:
-                return self.parse_object(t)
-            elif w == "pigment":
-                return Pigment(self.parse_pigment_block())
-            elif w in ("texture", "material"):
-                color = self.parse_texture_block()
-                while w == "texture" and self._raw_next_is_id("texture"):  # layered textures
-                    self.tok()
-                    layer = self.parse_texture_block()
-                    color = color if color is not None else layer
-                return Texture(color)
-            elif w == "transform":
-                return TransformValue(self.parse_transform())
-            elif w == "array":
-                return self._parse_array(t)
-            elif w == "function":
-                if self.peek().is_sym("("):
-                    self._skip_parens(t)
-                self.skip_block()
-                return Opaque("function")
-            elif w in _OPAQUE_BLOCKS:
-                self.skip_block()
-                return Opaque(w)
+            value = self._declared_rvalue(t) if self.is_declared(t.value) else self._keyword_rvalue(t)
+            if value is not _EXPRESSION:
+                return value
         self.unget(t)
-        return self._additive()
+        return self.parse_sum()
+
+    def _declared_rvalue(self, t):
+        """Return what a declared identifier gives as a right-hand side (_EXPRESSION: an expression starts)."""
+        value = self.lookup(t.value)
+        if isinstance(value, Shape):
+            return value.copy()
+        if isinstance(value, (Pigment, Opaque, SkippedObject, TransformValue)):
+            return value
+        if isinstance(value, PovArray):
+            element = self.identifier_value(t)
+            if isinstance(element, (float, np.ndarray)):
+                return self.parse_sum(first=element)
+            if element is value:
+                copy = PovArray(value.dims)
+                copy.data = list(value.data)
+                return copy
+            return element.copy() if isinstance(element, Shape) else element
+        return _EXPRESSION
+
+    def _keyword_rvalue(self, t):
+        """Return the right-hand side starting with keyword ``t`` (_EXPRESSION: an expression starts)."""
+        w = t.value
+        if w in MODELLED_OBJECTS or w in SKIPPED_OBJECTS:
+            return self.parse_object(t)
+        if w == "pigment":
+            return Pigment(self.parse_pigment_block())
+        if w in ("texture", "material"):
+            color = self.parse_texture_block()
+            while w == "texture" and self.next_is_id("texture"):  # layered textures
+                self.tok()
+                layer = self.parse_texture_block()
+                color = color if color is not None else layer
+            return Texture(color)
+        if w == "transform":
+            return TransformValue(self.parse_transform())
+        if w == "array":
+            return self._parse_array(t)
+        if w == "function":
+            if self.peek().is_sym("("):
+                self.skip_parens(t)
+            self.skip_block()
+            return Opaque("function")
+        if w in _OPAQUE_BLOCKS:
+            self.skip_block()
+            return Opaque(w)
+        return _EXPRESSION
 
     def _parse_array(self, tok):
         if self.peek().is_id("mixed"):
             self.tok()
         dims = []
-        while self._raw_next_is_sym("["):
+        while self.next_is_sym("["):
             self.tok()
             dims.append(self.parse_int("an array size"))
             self.expect_sym("]")
@@ -274,7 +292,7 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
         if size > 1_000_000:
             self.error(f"array of {size} elements is too large", tok)
         array = PovArray(dims)
-        if self._raw_next_is_sym("{"):
+        if self.next_is_sym("{"):
             array.data = self._array_init(dims, tok)
         return array
 
@@ -301,26 +319,19 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
 
     # -- helpers ----------------------------------------------------------------------------------
 
-    def skip_block(self, opened=False):
+    def skip_block(self, opened: bool = False) -> None:
         """Skip a ``{ ... }`` block (``opened``: the '{' was read already), running directives inside."""
         open_tok = self.peek() if opened else self.expect_sym("{")
         self.skip_balanced("{", "}", f"missing '}}' to close the block opened at {open_tok.where()}")
 
-    def _inside_call(self, t):
-        self.expect_sym("(")
-        o = self.tok()
-        if not self.starts_object(o):
-            self.error("inside() needs an object first", o)
-        obj = self.parse_object(o)
-        if not isinstance(obj, Shape):
-            self.error(f"inside(): {obj.kind} is not a polynomial object", o)
-        self.expect_sym(",")
-        p = self.to_vector(self.parse_expression(), 3, t)
-        self.expect_sym(")")
-        return float(obj.inside(p[None, :])[0])
 
-
-def loads(text, filename=None, include_path=(), *, constants=None):
+def loads(
+    text: str,
+    filename: str | None = None,
+    include_path: Sequence[str | os.PathLike[str]] | str | os.PathLike[str] = (),
+    *,
+    constants: Mapping[str, float | Sequence[float]] | None = None,
+) -> Scene:
     """Parse POV-Ray SDL text.
 
     Parameters
@@ -374,7 +385,12 @@ def _current_token(parser):
     return frame.tokens[max(0, min(frame.pos, len(frame.tokens)) - 1)]
 
 
-def load(path, include_path=(), *, constants=None):
+def load(
+    path: str | os.PathLike[str],
+    include_path: Sequence[str | os.PathLike[str]] | str | os.PathLike[str] = (),
+    *,
+    constants: Mapping[str, float | Sequence[float]] | None = None,
+) -> Scene:
     """Parse a POV-Ray scene file (``.gz`` too); see :func:`loads`. An unreadable file is a PovSyntaxError at 0:0."""
     path = os.fspath(path)
     try:

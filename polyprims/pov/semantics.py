@@ -21,7 +21,7 @@ _DE_MORGAN = {"union": "intersection", "merge": "intersection", "intersection": 
 
 
 def has_clips(shape):
-    """True if ``shape`` or anything below it has ``clipped_by``."""
+    """Tell whether ``shape`` or anything below it has ``clipped_by``."""
     return bool(shape.clipped_by) or (isinstance(shape, CSG) and any(has_clips(c) for c in shape.children))
 
 
@@ -56,8 +56,10 @@ def povray_invert(shape):
 
 
 def povray_difference(children):
-    """``difference { A B C ... }`` as POV-Ray evaluates it: a CSG difference, or, when a subtracted
-    operand is clipped, ``intersection { A B-inverted C-inverted ... }``.
+    """Build ``difference { A B C ... }`` as POV-Ray evaluates it.
+
+    That is a CSG difference, or, when a subtracted operand is clipped,
+    ``intersection { A B-inverted C-inverted ... }``.
     """
     if any(has_clips(c) for c in children[1:]):
         return CSG("intersection", [children[0]] + [povray_invert(c) for c in children[1:]])
@@ -65,7 +67,7 @@ def povray_difference(children):
 
 
 def complement(shape):
-    """A new tree, keeping the invariant, that is inside exactly where ``shape`` (which keeps it) is not."""
+    """Return a new tree, keeping the invariant, that is inside exactly where ``shape`` (which keeps it) is not."""
     if shape.clipped_by:
         core = shape.copy()
         core.clipped_by = []
@@ -84,7 +86,7 @@ def complement(shape):
 
 
 def povray_safe(shape):
-    """An equivalent copy of ``shape`` (same ``inside`` everywhere) that keeps the invariant."""
+    """Return an equivalent copy of ``shape`` (same ``inside`` everywhere) that keeps the invariant."""
     s = shape.copy()
     s.clipped_by = [povray_safe(c) for c in s.clipped_by]
     if s.bounded_by is not None:

@@ -61,10 +61,11 @@ class PovArray:
         self.data = [None] * size
 
     def flat_index(self, indices):
+        """Return the position in ``data`` of the element at ``indices`` (IndexError if out of range)."""
         if len(indices) != len(self.dims):
             raise IndexError(f"array has {len(self.dims)} dimension(s), {len(indices)} index(es) given")
         flat = 0
-        for i, d in zip(indices, self.dims):
+        for i, d in zip(indices, self.dims, strict=True):
             if not 0 <= i < d:
                 raise IndexError(f"array index {i} out of range 0..{d - 1}")
             flat = flat * d + i

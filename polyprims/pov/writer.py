@@ -9,6 +9,7 @@ meaning of ``inverse`` and ``difference`` gives the same solid.
 """
 
 import re
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -32,7 +33,7 @@ def _f(v):
 
 
 def sdl_vector(values):
-    """``<a, b, ...>`` with round-trip floats; :class:`PolyprimsError` for a NaN or an infinity."""
+    """Write ``<a, b, ...>`` with round-trip floats; :class:`PolyprimsError` for a NaN or an infinity."""
     return "<" + ", ".join(_f(v) for v in values) + ">"
 
 
@@ -115,29 +116,30 @@ def _shape(shape, indent):
         for clip in shape.clipped_by:
             lines.extend(_shape(clip, indent + 4))
         lines.append(pad + "  }")
-    if shape.bounded_by is not None:
-        lines.append(pad + "  bounded_by {")
-        lines.extend(_shape(shape.bounded_by, indent + 4))
-        lines.append(pad + "  }")
-    elif shape.local_bounds is not None and box is None:
-        lo, hi = shape.local_bounds
-        if isinstance(shape, Poly):
-            lo, hi = transforms.transform_bounds((lo, hi), shape.transform)
-        if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo):
-            lines += [
-                pad + "  bounded_by {",
-                pad + f"    box {{ {sdl_vector(lo)}, {sdl_vector(hi)}",
-                pad + "    }",
-                pad + "  }",
-            ]
+    lines += _bounded_by(shape, box, indent)
     if shape.pigment is not None:
         lines.append(pad + f"  pigment {{ color rgbft {sdl_vector(shape.pigment)} }}")
     lines.append(pad + "}")
     return lines
 
 
-def dumps(obj):
-    """POV-Ray SDL text for a shape, a list of shapes, or a :class:`Scene`.
+def _bounded_by(shape, box, indent):
+    """Return the ``bounded_by`` lines of ``shape``: its own, or a box for known finite ``local_bounds``."""
+    pad = " " * indent
+    if shape.bounded_by is not None:
+        return [pad + "  bounded_by {", *_shape(shape.bounded_by, indent + 4), pad + "  }"]
+    if shape.local_bounds is None or box is not None:
+        return []
+    lo, hi = shape.local_bounds
+    if isinstance(shape, Poly):
+        lo, hi = transforms.transform_bounds((lo, hi), shape.transform)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+        return []
+    return [pad + "  bounded_by {", pad + f"    box {{ {sdl_vector(lo)}, {sdl_vector(hi)}", pad + "    }", pad + "  }"]
+
+
+def dumps(obj: Shape | Scene | Iterable[Shape]) -> str:
+    """Write POV-Ray SDL text for a shape, a list of shapes, or a :class:`Scene`.
 
     Parameters
     ----------
