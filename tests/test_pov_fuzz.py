@@ -1,7 +1,7 @@
 """Fuzzing the SDL reader: random token soups and mutated scenes only ever raise the project's own errors.
 
 Any outcome is allowed except an exception that is not a :class:`~polyprims.errors.PolyprimsError`
-(PovSyntaxError is one) or a hang; the parser's loop/token limits are lowered so a runaway input
+(PovSyntaxError is one) or a hang; the parser's loop and time limits are lowered so a runaway input
 is stopped quickly (the defaults behave the same, only later).
 """
 
@@ -126,13 +126,12 @@ VOCAB = [
 @pytest.fixture(autouse=True)
 def small_limits(monkeypatch):
     monkeypatch.setattr(Parser, "max_loop_iterations", 2000)
-    monkeypatch.setattr(Parser, "max_tokens", 200_000)
     monkeypatch.setattr(Parser, "max_string_length", 10_000)
 
 
 def parse_or_own_error(text):
     try:
-        scene = polyprims.loads(text, filename="fuzz.pov")
+        scene = polyprims.loads(text, filename="fuzz.pov", time_limit=2.0)
     except PolyprimsError as exc:
         assert str(exc)  # the message renders
         return None

@@ -154,8 +154,12 @@ class ParserBase(ABC):
         """Read a colour, as (5,) r, g, b, filter, transmit."""
 
     @abstractmethod
-    def float_list(self, open_tok: Token, unterminated: str) -> list[float]:
-        """Read floats up to and including ``>`` (commas optional)."""
+    def float_list(self, open_tok: Token, unterminated: str) -> list:
+        """Read floats (or Unknown values) up to and including ``>`` (commas optional)."""
+
+    @abstractmethod
+    def need_known(self, value: Value, tok: Token) -> None:
+        """Raise a located error if ``value`` is Unknown (a kept object or a condition needs it)."""
 
     @abstractmethod
     def starts_expression(self, tok: Token) -> bool:

@@ -10,7 +10,8 @@ hang the parser; every error is a :class:`~polyprims.errors.PovSyntaxError` nami
 from __future__ import annotations
 
 import os
-from typing import NoReturn
+import time
+from typing import NamedTuple, NoReturn
 
 from ..errors import PovSyntaxError
 from ..shapes import Shape
@@ -18,7 +19,7 @@ from .contract import ParserBase, Value
 from .lexer import EOF, ID, SYM, Token, tokenize
 from .values import MacroDef, Opaque, PovArray
 
-__all__ = ["DirectiveEngine", "DEFAULT_INCLUDE_DIRS"]
+__all__ = ["DirectiveEngine", "DEFAULT_INCLUDE_DIRS", "ParseProgress", "Reference"]
 
 DEFAULT_INCLUDE_DIRS = (
     "/usr/share/povray-3.7/include",
@@ -50,6 +51,43 @@ _DIRECTIVES = _OPENERS | {
     "render",
     "statistics",
 }
+
+
+class ParseProgress(NamedTuple):
+    """What a progress callback of :func:`polyprims.loads` receives, every few ten thousand tokens.
+
+    Attributes
+    ----------
+    seconds : float
+        Time since parsing began.
+    tokens : int
+        Tokens read so far (directives, macro bodies and loop repetitions included).
+    filename : str
+        File being read.
+    line : int
+        Line being read.
+    """
+
+    seconds: float
+    tokens: int
+    filename: str
+    line: int
+
+
+BY_VALUE = (MacroDef,)  # what a lone identifier argument passes by value (POV-Ray: functions); extended below
+
+
+class Reference:
+    """A macro parameter passed by reference: the argument was a lone identifier (as in POV-Ray).
+
+    Reading the parameter reads ``table[name]``; ``#declare`` of the parameter writes there.
+    """
+
+    __slots__ = ("table", "name")
+
+    def __init__(self, table, name):
+        self.table = table
+        self.name = name
 
 
 class _Frame:
@@ -91,10 +129,11 @@ class DirectiveEngine(ParserBase):
     ``parse_float``, ``parse_expression``, ``parse_string``, ``parse_rvalue`` and ``skip_block``.
     """
 
-    max_loop_iterations = 1_000_000
+    max_loop_iterations: int | None = None  # no cap by default (POV-Ray has none): the time limit stops runaways
     max_macro_depth = 200
     max_include_depth = 32
-    max_tokens = 20_000_000
+    time_limit: float | None = 600.0  # seconds; loads(time_limit=...) sets it per parse
+    progress_every = 1 << 16  # tokens between two looks at the clock (and progress reports)
 
     def _init_stream(self, text, filename, include_path):
         if isinstance(include_path, (str, os.PathLike)):
@@ -112,6 +151,10 @@ class DirectiveEngine(ParserBase):
         self.token_count = 0
         self.macro_depth = 0
         self.version = 3.7
+        self.macro_names = set()  # every name ever bound to a macro: tok() looks further only for these
+        self.progress = None
+        self.started = time.monotonic()
+        self.next_tick = self.progress_every
         main = tokenize(text, filename)
         self.main_name = filename
         self.frames.append(_Frame(main, 0, len(main) - 1, "file", filename, False))
@@ -138,12 +181,18 @@ class DirectiveEngine(ParserBase):
         """Return the value of identifier ``name`` (innermost scope first), or None."""
         for scope in reversed(self.scopes):
             if name in scope:
-                return scope[name]
+                value = scope[name]
+                while type(value) is Reference:  # a macro parameter passed by reference
+                    value = value.table.get(value.name)
+                return value
         return None
 
     def is_declared(self, name: str) -> bool:
         """Tell whether ``name`` is declared in any scope."""
-        return any(name in scope for scope in self.scopes)
+        for scope in self.scopes:
+            if name in scope:
+                return True
+        return False
 
     # -- raw token access -----------------------------------------------------------------------
 
@@ -160,36 +209,33 @@ class DirectiveEngine(ParserBase):
             return self.pushback.pop()
         while True:
             frame = self.frames[-1]
-            if frame.pos >= frame.end and frame.kind == "macro":
-                self._end_frame(frame)
-                continue
-            tok = frame.tokens[frame.pos]
-            if tok.kind == EOF:
+            pos = frame.pos
+            if pos >= frame.end:  # the end of a macro body, or an end of file
                 if len(self.frames) == 1:
                     self._check_conds_closed(frame)
-                    return tok
+                    return frame.tokens[frame.end]
                 self._end_frame(frame)
                 continue
-            pos_before = frame.pos
-            frame.pos += 1
+            tok = frame.tokens[pos]
+            frame.pos = pos + 1
             self.token_count += 1
-            if self.token_count > self.max_tokens:
-                self.error(f"scene too long: more than {self.max_tokens} tokens processed", tok)
-            if tok.kind == SYM and tok.value == "#":
+            if self.token_count >= self.next_tick:
+                self._tick(tok)
+            if tok.sym == "#":
                 self._directive(tok)
                 continue
-            if expand and tok.kind == ID:
+            if expand and tok.kind == ID and tok.value in self.macro_names:
                 value = self.lookup(tok.value)
                 if isinstance(value, MacroDef):
                     self._invoke_macro(value, tok)
                     continue
-            self._last = (tok, frame, pos_before, frame.pos)
+            self._last = (tok, frame, pos)
             return tok
 
     def unget(self, tok: Token) -> None:
         """Put ``tok`` back so that the next :meth:`tok` returns it again."""
         last = self._last
-        if last is not None and last[0] is tok and self.frames[-1] is last[1] and last[1].pos == last[3]:
+        if last is not None and last[0] is tok and self.frames[-1] is last[1] and last[1].pos == last[2] + 1:
             last[1].pos = last[2]
             self._last = None
         else:
@@ -197,9 +243,31 @@ class DirectiveEngine(ParserBase):
 
     def peek(self) -> Token:
         """Return the next token without consuming it (directives before it do run)."""
+        if self.pushback:
+            return self.pushback[-1]
+        frame = self.frames[-1]
+        if frame.pos < frame.end:  # the common case: a plain token, nothing to run before it
+            tok = frame.tokens[frame.pos]
+            if tok.sym != "#" and not (tok.kind == ID and tok.value in self.macro_names):
+                return tok
         tok = self.tok()
         self.unget(tok)
         return tok
+
+    def _tick(self, tok):
+        """Every ``progress_every`` tokens: stop at the time limit, report progress."""
+        self.next_tick = self.token_count + self.progress_every
+        elapsed = time.monotonic() - self.started
+        if self.progress is not None:
+            self.progress(ParseProgress(elapsed, self.token_count, tok.filename, tok.line))
+        if self.time_limit is not None and elapsed > self.time_limit:
+            loops = [c for c in self.conds if c.kind in ("while", "for")]
+            running = f" (in the #{loops[-1].kind} loop at {loops[-1].token.where()})" if loops else ""
+            self.error(
+                f"parsing took longer than the time limit of {self.time_limit:g} s{running}; "
+                "a longer limit can be given (time_limit=... in polyprims.loads/load)",
+                tok,
+            )
 
     def _end_frame(self, frame):
         self._check_conds_closed(frame)
@@ -258,14 +326,15 @@ class DirectiveEngine(ParserBase):
     def _directive(self, hash_tok):
         frame = self.frames[-1]
         name_tok = frame.tokens[frame.pos]
-        if name_tok.kind != ID or name_tok.value not in _DIRECTIVES:
+        if name_tok.kind == ID and name_tok.value in _DIRECTIVES:
+            frame.pos += 1
+            getattr(self, "_d_" + name_tok.value)(name_tok)
+        elif name_tok.kind == EOF or (name_tok.kind == ID and not self.is_declared(name_tok.value)):
             self.error(
-                f"unknown directive #{name_tok.value if name_tok.kind in (ID, SYM) else ''}".rstrip(),
+                f"unknown directive #{name_tok.value if name_tok.kind == ID else ''}".rstrip(),
                 name_tok if name_tok.kind != EOF else hash_tok,
             )
-        frame.pos += 1
-        name = name_tok.value
-        getattr(self, "_d_" + name)(name_tok)
+        # else: as in POV-Ray, a '#' before anything that is not a directive is dropped (`look_at 0#`, `#Macro()`)
 
     def _cond_top(self):
         frame = self.frames[-1]
@@ -368,7 +437,7 @@ class DirectiveEngine(ParserBase):
     def _while_test(self, cond):
         if self._parse_condition(cond.token):
             cond.count += 1
-            if cond.count > self.max_loop_iterations:
+            if self.max_loop_iterations is not None and cond.count > self.max_loop_iterations:
                 self.error(f"#while loop ran more than {self.max_loop_iterations} times", cond.token)
             self.conds.append(cond)
         else:
@@ -397,7 +466,7 @@ class DirectiveEngine(ParserBase):
     def _for_test(self, cond):
         if (cond.step > 0 and cond.value <= cond.stop + 1e-10) or (cond.step < 0 and cond.value >= cond.stop - 1e-10):
             cond.count += 1
-            if cond.count > self.max_loop_iterations:
+            if self.max_loop_iterations is not None and cond.count > self.max_loop_iterations:
                 self.error(f"#for loop ran more than {self.max_loop_iterations} times", cond.token)
             self._assign(cond.var, float(cond.value), local=True, tok=cond.token)  # local, as POV-Ray
             self.conds.append(cond)
@@ -483,6 +552,11 @@ class DirectiveEngine(ParserBase):
 
     def _d_declare(self, tok, local=False):
         name_tok = self.tok(expand=False)
+        if name_tok.is_id("deprecated"):  # `#declare deprecated [once] "message" Name = ...` (glass_old.inc)
+            if self.peek().is_id("once"):
+                self.tok()
+            self.parse_string()
+            name_tok = self.tok(expand=False)
         if name_tok.kind != ID:
             self.error(f"expected an identifier after #{tok.value}, found {name_tok.describe()}", name_tok)
         if name_tok.value in self.reserved_words:
@@ -549,6 +623,11 @@ class DirectiveEngine(ParserBase):
                 if name in table:
                     scope = table
                     break
+            while type(scope.get(name)) is Reference:  # a parameter passed by reference: write the caller's
+                ref = scope[name]
+                scope, name = ref.table, ref.name
+        if isinstance(value, MacroDef):
+            self.macro_names.add(name)
         if isinstance(value, Shape):
             value.name = name
             self.declared_in[name] = tok.filename
@@ -625,13 +704,45 @@ class DirectiveEngine(ParserBase):
         """
         depth = 1
         while depth:
+            depth = self._skip_plain(opening, closing, depth)
+            if not depth:
+                return
             t = self.tok()
             if t.kind == EOF:
                 self.error(message, at or t)
-            if t.is_sym(opening):
+            if t.sym == opening:
                 depth += 1
-            elif t.is_sym(closing):
+            elif t.sym == closing:
                 depth -= 1
+
+    def _skip_plain(self, opening, closing, depth):
+        """Skip raw tokens of the current frame up to the next directive or macro call; the new depth.
+
+        The fast path of :meth:`skip_balanced` (long skipped blocks such as generated meshes): it stops
+        before anything :meth:`tok` would have to run, and where the depth reaches 0.
+        """
+        if self.pushback:
+            return depth
+        frame = self.frames[-1]
+        tokens, pos, end, macros = frame.tokens, frame.pos, frame.end, self.macro_names
+        start = pos
+        while pos < end:
+            t = tokens[pos]
+            sym = t.sym
+            if sym == "#" or (sym is None and t.kind == ID and t.value in macros):
+                break
+            pos += 1
+            if sym == opening:
+                depth += 1
+            elif sym == closing:
+                depth -= 1
+                if not depth:
+                    break
+        frame.pos = pos
+        self.token_count += pos - start
+        if self.token_count >= self.next_tick:
+            self._tick(tokens[pos - 1] if pos > start else tokens[pos])
+        return depth
 
     def _d_include(self, tok):
         name = self.parse_string()
@@ -708,42 +819,52 @@ class DirectiveEngine(ParserBase):
         self.scopes[0][name_tok.value] = MacroDef(
             name_tok.value, params, optional, frame.tokens, start, end, tok.where()
         )
+        self.macro_names.add(name_tok.value)
 
     def _invoke_macro(self, macro, tok):
+        """Read the arguments of a macro call and push the macro's body (as POV-Ray's Invoke_Macro).
+
+        Each parameter takes one right-hand side; commas between arguments are optional, a missing
+        optional argument leaves its parameter undefined, and a lone identifier is passed by reference.
+        """
         if self.macro_depth >= self.max_macro_depth:
             self.error(f"macro recursion deeper than {self.max_macro_depth} (in {macro.name})", tok)
         open_tok = self.tok()
         if not open_tok.is_sym("("):
             self.error(f"expected '(' after macro name {macro.name}", open_tok)
-        args = []
-        if self.peek().is_sym(")"):
-            self.tok()
-        else:
-            while True:
-                if self.peek().is_sym(",") or self.peek().is_sym(")"):
-                    args.append(None)
-                else:
-                    args.append(self.parse_rvalue(None))
-                t = self.tok()
-                if t.is_sym(")"):
-                    break
-                if not t.is_sym(","):
-                    self.error(f"expected ',' or ')' in the arguments of {macro.name}, found {t.describe()}", t)
-        if len(args) == 1 and args[0] is None and not macro.params:
-            args = []
-        if len(args) > len(macro.params):
-            self.error(f"macro {macro.name} takes {len(macro.params)} argument(s), {len(args)} given", tok)
         scope = {}
-        for i, name in enumerate(macro.params):
-            value = args[i] if i < len(args) else None
-            if value is None:
-                if not macro.optional[i]:
-                    self.error(f"macro {macro.name}: missing argument '{name}'", tok)
-                continue
-            scope[name] = value
+        for name, optional in zip(macro.params, macro.optional, strict=True):
+            t = self.peek()
+            if t.is_sym(",") or t.is_sym(")"):
+                if not optional:
+                    self.error(f"macro {macro.name}: missing argument '{name}'", tok if t.is_sym(")") else t)
+            else:
+                scope[name] = self._macro_argument()
+            if self.peek().is_sym(","):
+                self.tok()
+        t = self.tok()
+        if not t.is_sym(")"):
+            self.error(
+                f"expected ')' after the {len(macro.params)} argument(s) of macro {macro.name}, found {t.describe()}", t
+            )
         self.scopes.append(scope)
         self.macro_depth += 1
         self.frames.append(_Frame(macro.tokens, macro.start, macro.end, "macro", macro.name, True, tok))
+
+    def _macro_argument(self):
+        """One macro argument: a :class:`Reference` for a lone declared identifier, else its value."""
+        t = self.tok()
+        if t.kind == ID and (self.next_is_sym(",") or self.next_is_sym(")")):
+            for table in reversed(self.scopes):
+                if t.value in table:
+                    value = table[t.value]
+                    if type(value) is Reference:
+                        return value
+                    if not isinstance(value, BY_VALUE):
+                        return Reference(table, t.value)
+                    break
+        self.unget(t)
+        return self.parse_rvalue(None)
 
     # -- small helpers used everywhere ------------------------------------------------------------
 

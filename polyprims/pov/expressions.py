@@ -14,7 +14,7 @@ import numpy as np
 from .builtins import BUILTINS, STRING_FUNCTIONS, call_builtin
 from .contract import ParserBase, Value
 from .lexer import EOF, ID, NUM, STR, SYM, Token
-from .values import PovArray
+from .values import PovArray, Unknown
 
 __all__ = ["ExpressionParser", "CONSTANTS", "FUNCTIONS"]
 
@@ -121,8 +121,10 @@ class ExpressionParser(ParserBase):
     def parse_expression(self, first: Value = None) -> Value:
         """Read a full expression: ``c ? a : b`` over ``& |`` over relations over sums (as inside parentheses)."""
         cond = self._logical(first)
-        if self.peek().is_sym("?"):
+        if self.peek().sym == "?":
             q = self.tok()
+            if type(cond) is Unknown:
+                self.error(f"the condition of '?:' depends on {cond.describe()}, which polyprims cannot compute", q)
             if not isinstance(cond, float):
                 self.error("the condition of '?:' must be a float", q)
             a = self.parse_expression()
@@ -135,7 +137,8 @@ class ExpressionParser(ParserBase):
         """Read a float expression (POV-Ray's Parse_Float: a sum, no relations outside parentheses)."""
         tok = self.peek()
         value = self.parse_sum()
-        if not isinstance(value, float):
+        if type(value) is not float:
+            self.need_known(value, tok)
             self.error("expected a float, found a vector, colour or string expression", tok)
         return value
 
@@ -155,15 +158,21 @@ class ExpressionParser(ParserBase):
 
     def to_vector(self, value: Value, n: int, tok: Token, what: str = "vector") -> np.ndarray:
         """Promote a float or vector ``value`` to ``n`` components (zeros pad a shorter vector)."""
-        if isinstance(value, str):
-            self.error(f"expected a {what}, found a string", tok)
-        if isinstance(value, float):
+        if type(value) is float:
             return np.full(n, value)
+        if not isinstance(value, np.ndarray):
+            self.need_known(value, tok)
+            self.error(f"expected a {what}, found {_describe(value)}", tok)
         if len(value) > n:
             self.error(f"expected a {what} of {n} components, found {len(value)}", tok)
         if len(value) < n:
             value = np.concatenate([value, np.zeros(n - len(value))])
         return value
+
+    def need_known(self, value: Value, tok: Token) -> None:
+        """Raise a located error if ``value`` is :class:`~polyprims.pov.values.Unknown` (something needs it)."""
+        if type(value) is Unknown:
+            self.error(f"this value depends on {value.describe()}, which polyprims cannot compute", tok)
 
     def parse_string(self) -> str:
         """Read a string: a literal, a string function, or an identifier holding a string."""
@@ -208,38 +217,54 @@ class ExpressionParser(ParserBase):
         left = self._relation(first)
         while True:
             t = self.peek()
-            if not (t.is_sym("&") or t.is_sym("|")):
+            op = t.sym
+            if op != "&" and op != "|":
                 return left
             self.tok()
             right = self._relation()
+            if type(left) is float and type(right) is float:
+                a, b = abs(left) > EPSILON, abs(right) > EPSILON
+                left = float((a and b) if op == "&" else (a or b))
+                continue
             left, right = self._numeric_pair(left, right, t)
+            if type(left) is Unknown:
+                continue
             a, b = np.abs(left) > EPSILON, np.abs(right) > EPSILON
-            left = (
-                _as_result((a & b) if t.value == "&" else (a | b)).astype(np.float64)
-                if isinstance(left, np.ndarray)
-                else float((a & b) if t.value == "&" else (a | b))
-            )
+            left = _as_result(((a & b) if op == "&" else (a | b)).astype(np.float64))
 
     def _relation(self, first=None):
         left = self.parse_sum(first)
         while True:
             t = self.peek()
-            if not (t.kind == SYM and t.value in ("<", "<=", "=", "!=", ">=", ">")):
+            op = t.sym
+            if op not in _RELATIONS:
                 return left
             self.tok()
             right = self.parse_sum()
             if isinstance(left, str) and isinstance(right, str):
                 c = (left > right) - (left < right)
-                left = float({"<": c < 0, "<=": c <= 0, "=": c == 0, "!=": c != 0, ">=": c >= 0, ">": c > 0}[t.value])
+                left = float({"<": c < 0, "<=": c <= 0, "=": c == 0, "!=": c != 0, ">=": c >= 0, ">": c > 0}[op])
                 continue
             a, b = self._numeric_pair(left, right, t)
+            if type(a) is Unknown:
+                left = a
+                continue
             with np.errstate(invalid="ignore"):
-                r = _RELATIONS[t.value](a, b)
+                r = _RELATIONS[op](a, b)
             left = np.asarray(r, dtype=np.float64) if isinstance(a, np.ndarray) else float(r)
 
     def _numeric_pair(self, a, b, tok):
-        if isinstance(a, str) or isinstance(b, str):
-            self.error(f"operator '{tok.value}' cannot take a string here", tok)
+        """Promote two operands to a common shape; an Unknown operand makes both that Unknown."""
+        if type(a) is Unknown or type(b) is Unknown:
+            u = a if type(a) is Unknown else b
+            if isinstance(a, str) or isinstance(b, str):
+                self.error(f"operator '{tok.value}' cannot take a string here", tok)
+            return u, u
+        if not isinstance(a, (float, np.ndarray)) or not isinstance(b, (float, np.ndarray)):
+            if isinstance(a, str) or isinstance(b, str):
+                self.error(f"operator '{tok.value}' cannot take a string here", tok)
+            bad = a if not isinstance(a, (float, np.ndarray)) else b
+            self.error(f"operator '{tok.value}' cannot take {_describe(bad)}", tok)
         return _promote(a, b)
 
     def parse_sum(self, first: Value = None) -> Value:
@@ -247,23 +272,36 @@ class ExpressionParser(ParserBase):
         left = self._term(first)
         while True:
             t = self.peek()
-            if not (t.is_sym("+") or t.is_sym("-")):
+            op = t.sym
+            if op != "+" and op != "-":
                 return left
             self.tok()
             right = self._term()
+            if type(left) is float and type(right) is float:
+                left = left + right if op == "+" else left - right
+                continue
             a, b = self._numeric_pair(left, right, t)
-            left = _as_result(a + b if t.value == "+" else a - b)
+            left = a if type(a) is Unknown else _as_result(a + b if op == "+" else a - b)
 
     def _term(self, first=None):
         left = self._unary(first)
         while True:
             t = self.peek()
-            if not (t.is_sym("*") or t.is_sym("/")):
+            op = t.sym
+            if op != "*" and op != "/":
                 return left
             self.tok()
             right = self._unary()
+            if type(left) is float and type(right) is float and (op == "*" or right != 0.0):
+                try:
+                    left = left * right if op == "*" else left / right
+                    continue
+                except OverflowError:
+                    pass
             a, b = self._numeric_pair(left, right, t)
-            if t.value == "*":
+            if type(a) is Unknown:
+                left = a
+            elif op == "*":
                 with np.errstate(over="ignore", invalid="ignore"):
                     left = _as_result(np.multiply(a, b))
             else:
@@ -274,28 +312,35 @@ class ExpressionParser(ParserBase):
 
     def _unary(self, first=None):
         if first is not None:
-            return self._postfix(first)
+            return self._postfix(first) if self.peek().sym == "." else first
         t = self.tok()
-        if t.is_sym("-") or t.is_sym("+") or t.is_sym("!"):
+        op = t.sym
+        if op == "-" or op == "+" or op == "!":
             value = self._unary()
+            if type(value) is float:
+                return -value if op == "-" else (value if op == "+" else float(abs(value) <= EPSILON))
             if isinstance(value, str):
                 self.error(f"operator '{t.value}' cannot take a string", t)
-            if t.value == "-":
-                return _as_result(-np.asarray(value)) if isinstance(value, np.ndarray) else -value
-            if t.value == "!":
-                return (
-                    _as_result((np.abs(value) <= EPSILON).astype(np.float64))
-                    if isinstance(value, np.ndarray)
-                    else float(abs(value) <= EPSILON)
-                )
-            return value
-        self.unget(t)
-        return self._postfix(self._primary())
+            if type(value) is Unknown or op == "+":
+                return value
+            if not isinstance(value, np.ndarray):
+                self.error(f"operator '{t.value}' cannot take {_describe(value)}", t)
+            if op == "-":
+                return -value
+            return (np.abs(value) <= EPSILON).astype(np.float64)
+        if t.kind == NUM:
+            value = t.value
+        else:
+            self.unget(t)
+            value = self._primary()
+        return self._postfix(value) if self.peek().sym == "." else value
 
     def _postfix(self, value):
-        while self.peek().is_sym("."):
+        while self.peek().sym == ".":
             dot = self.tok()
             name = self.tok(expand=False)
+            if type(value) is Unknown:
+                continue
             if not isinstance(value, np.ndarray):
                 self.error("'.' component access needs a vector or colour", dot)
             if name.is_id("gray") or name.is_id("grey"):
@@ -332,13 +377,15 @@ class ExpressionParser(ParserBase):
 
     def _identifier_primary(self, t):
         """Return the value of an identifier starting a factor: declared, a colour, a constant or a built-in call."""
-        if self.is_declared(t.value):
-            value = self.identifier_value(t)
-            if isinstance(value, (float, str)):
+        value = self.lookup(t.value)
+        if value is not None:
+            if type(value) is PovArray:
+                value = self.identifier_value(t)
+            if type(value) is float or type(value) is str or type(value) is Unknown:
                 return value
-            if isinstance(value, np.ndarray):
+            if type(value) is np.ndarray:
                 return value.copy()
-            self.error(f"'{t.value}' is {_describe(value)}, not a float, vector, colour or string", t)
+            return self.value_of_identifier(value, t)
         if t.value in _COLOR_WORDS:
             self.unget(t)
             return self.parse_color()
@@ -355,24 +402,40 @@ class ExpressionParser(ParserBase):
             self.error(f"expected an expression, found keyword '{t.value}'", t)
         self.error(f"undeclared identifier '{t.value}'", t)
 
-    def float_list(self, open_tok: Token, unterminated: str) -> list[float]:
-        """Read floats up to and including the closing ``>`` (commas optional); ``unterminated``: the EOF error."""
-        values: list[float] = []
+    def value_of_identifier(self, value: Value, t: Token) -> Value:
+        """Return what a declared identifier holding ``value`` (not a float, vector or string) gives in an expression.
+
+        Here it is an error; the parser overrides this for functions and splines (called like ``F(x, y, z)``).
+        """
+        self.error(f"'{t.value}' is {_describe(value)}, not a float, vector, colour or string", t)
+
+    def float_list(self, open_tok: Token, unterminated: str) -> list:
+        """Read floats up to and including the closing ``>`` (commas optional); ``unterminated``: the EOF error.
+
+        An element may be :class:`~polyprims.pov.values.Unknown`; the caller decides what that means.
+        """
+        values: list = []
         while True:
             t = self.peek()
-            if t.is_sym(">"):
+            if t.sym == ">":
                 self.tok()
                 return values
             if t.kind == EOF:
                 self.error(unterminated, open_tok)
-            values.append(self.parse_float())
-            if self.peek().is_sym(","):
+            value = self.parse_sum()
+            if type(value) is not float and type(value) is not Unknown:
+                self.error("expected a float, found a vector, colour or string expression", t)
+            values.append(value)
+            if self.peek().sym == ",":
                 self.tok()
 
     def _vector_literal(self, open_tok):
         values = self.float_list(open_tok, "unterminated vector '<'")
         if not 2 <= len(values) <= 5:
             self.error(f"a vector needs 2 to 5 components, found {len(values)}", open_tok)
+        for v in values:
+            if type(v) is Unknown:
+                return v
         return np.array(values, dtype=np.float64)
 
     def identifier_value(self, tok: Token) -> Value:

@@ -45,9 +45,11 @@ class Token:
         Name of the file the token came from (``"<string>"`` for text without a file).
     line, col : int
         1-based position of the token's first character.
+    sym : str or None
+        The symbol for a symbol token, None for any other (one comparison tells a symbol in hot loops).
     """
 
-    __slots__ = ("kind", "value", "filename", "line", "col")
+    __slots__ = ("kind", "value", "filename", "line", "col", "sym")
 
     def __init__(self, kind, value, filename, line, col):
         self.kind = kind
@@ -55,10 +57,11 @@ class Token:
         self.filename = filename
         self.line = line
         self.col = col
+        self.sym = value if kind == SYM else None
 
     def is_sym(self, symbol: str) -> bool:
         """Tell whether this is the symbol ``symbol``."""
-        return self.kind == SYM and self.value == symbol
+        return self.sym == symbol
 
     def is_id(self, name: str | None = None) -> bool:
         """Tell whether this is an identifier (named ``name``, if given)."""

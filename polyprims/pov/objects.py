@@ -166,6 +166,8 @@ class ObjectParser(ParserBase):
     def _coefficients(self, what, count):
         open_tok = self.expect_sym("<")
         values = self.float_list(open_tok, f"unterminated coefficient list of {what}")
+        for v in values:
+            self.need_known(v, open_tok)
         if len(values) != count:
             self.error(f"{what} needs {count} coefficients, found {len(values)}", open_tok)
         return self._finite(values, open_tok)

@@ -13,14 +13,14 @@ from __future__ import annotations
 import gzip
 import os
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
 from ..errors import PolyprimsError, PovSyntaxError
 from ..shapes import Shape
 from .contract import Value
-from .directives import DirectiveEngine
+from .directives import DirectiveEngine, ParseProgress
 from .expressions import CONSTANTS, FUNCTIONS, ExpressionParser
 from .lexer import EOF, ID, Token
 from .objects import MODELLED_OBJECTS, SKIPPED_OBJECTS, ObjectParser
@@ -162,6 +162,8 @@ _KEYWORDS = {
     "version",
     "input_file_name",
     "optional",
+    "default",
+    "deprecated",
 }
 
 
@@ -202,6 +204,8 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
                     objects.append(obj)
             elif t.kind == ID and t.value in _SKIPPED_STATEMENTS:
                 self.warn(f"skipped {t.value}", t)
+                self.skip_block()
+            elif t.is_id("default"):  # the old statement form of #default
                 self.skip_block()
             elif t.kind == ID and not self.is_declared(t.value) and t.value not in self.reserved_words:
                 self.error(f"undeclared identifier '{t.value}'", t)
@@ -331,6 +335,8 @@ def loads(
     include_path: Sequence[str | os.PathLike[str]] | str | os.PathLike[str] = (),
     *,
     constants: Mapping[str, float | Sequence[float]] | None = None,
+    time_limit: float | None = 600.0,
+    progress: Callable[[ParseProgress], None] | None = None,
 ) -> Scene:
     """Parse POV-Ray SDL text.
 
@@ -345,6 +351,12 @@ def loads(
     constants : dict, optional, keyword-only
         Extra predeclared floats or vectors, such as ``{"frame_number": 5}`` (default built-ins:
         ``clock = 0``, ``frame_number = 0``, ``image_width = 320``, ``image_height = 240``).
+    time_limit : float or None, optional, keyword-only
+        Seconds the parse may take (default 600) before it stops with a located error, the guard
+        against runaway loops; None: no limit.
+    progress : callable, optional, keyword-only
+        Called with a :class:`~polyprims.pov.directives.ParseProgress` (seconds, tokens, file, line)
+        every 65,536 tokens, for long parses.
 
     Returns
     -------
@@ -364,6 +376,8 @@ def loads(
     sys.setrecursionlimit(max(old_limit, 20000))
     try:
         parser = Parser(text, filename, include_path, constants)
+        parser.time_limit = time_limit
+        parser.progress = progress
         scene = parser.parse_scene()
     except RecursionError:
         tok = _current_token(parser)
@@ -390,6 +404,8 @@ def load(
     include_path: Sequence[str | os.PathLike[str]] | str | os.PathLike[str] = (),
     *,
     constants: Mapping[str, float | Sequence[float]] | None = None,
+    time_limit: float | None = 600.0,
+    progress: Callable[[ParseProgress], None] | None = None,
 ) -> Scene:
     """Parse a POV-Ray scene file (``.gz`` too); see :func:`loads`. An unreadable file is a PovSyntaxError at 0:0."""
     path = os.fspath(path)
@@ -402,4 +418,6 @@ def load(
                 text = fh.read()
     except (OSError, EOFError) as exc:
         raise PovSyntaxError(f"cannot read file: {getattr(exc, 'strerror', None) or exc}", path, 0, 0) from None
-    return loads(text, filename=path, include_path=include_path, constants=constants)
+    return loads(
+        text, filename=path, include_path=include_path, constants=constants, time_limit=time_limit, progress=progress
+    )

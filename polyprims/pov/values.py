@@ -2,7 +2,7 @@
 
 import numpy as np
 
-__all__ = ["Pigment", "Texture", "Opaque", "SkippedObject", "TransformValue", "PovArray", "MacroDef"]
+__all__ = ["Pigment", "Texture", "Opaque", "SkippedObject", "TransformValue", "PovArray", "MacroDef", "Unknown"]
 
 
 class Pigment:
@@ -85,3 +85,29 @@ class MacroDef:
         self.start = start
         self.end = end
         self.where = where
+
+
+class Unknown:
+    """A value polyprims cannot compute (``trace()`` of a lathe, the extent of a text, a pattern function...).
+
+    It spreads through arithmetic, vectors and function calls; where a kept object (its parameters,
+    coefficients, transform) or a condition needs it, the parse stops with a located error naming
+    ``reason`` and ``where``.
+
+    Attributes
+    ----------
+    reason : str
+        What could not be computed, e.g. ``"trace() of a lathe"``.
+    where : str
+        ``file:line:col`` of that construct.
+    """
+
+    __slots__ = ("reason", "where")
+
+    def __init__(self, reason, where):
+        self.reason = reason
+        self.where = where
+
+    def describe(self):
+        """Return ``reason at where``, as messages name it."""
+        return f"{self.reason} at {self.where}"
