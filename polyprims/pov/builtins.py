@@ -16,13 +16,42 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import PolyprimsError
-from ..shapes import Shape
 from ..transforms import rotation
 from .contract import ParserBase, Value
 from .lexer import ID, Token
-from .values import PovArray
+from .queries import QUERIES
+from .values import PovArray, Unknown
 
-__all__ = ["Builtin", "BUILTINS", "STRING_FUNCTIONS", "MATH1", "MATH2", "call_builtin", "axis_rotation"]
+__all__ = ["Builtin", "BUILTINS", "CONSTANTS", "STRING_FUNCTIONS", "MATH1", "MATH2", "call_builtin", "axis_rotation"]
+
+CONSTANTS: dict[str, float | np.ndarray] = {
+    "pi": math.pi,
+    "tau": 2 * math.pi,
+    "true": 1.0,
+    "yes": 1.0,
+    "on": 1.0,
+    "false": 0.0,
+    "no": 0.0,
+    "off": 0.0,
+    "clock": 0.0,
+    "clock_delta": 0.0,
+    "clock_on": 0.0,
+    "frame_number": 0.0,
+    "initial_frame": 0.0,
+    "final_frame": 0.0,
+    "initial_clock": 0.0,
+    "final_clock": 0.0,
+    "image_width": 320.0,
+    "image_height": 240.0,
+    "now": 0.0,
+    "x": np.array([1.0, 0.0, 0.0]),
+    "y": np.array([0.0, 1.0, 0.0]),
+    "z": np.array([0.0, 0.0, 1.0]),
+    "t": np.array([0.0, 0.0, 0.0, 1.0]),
+    "u": np.array([1.0, 0.0]),
+    "v": np.array([0.0, 1.0]),
+}
+"""POV-Ray's predeclared constants (``clock`` and the image size as a still render of 320x240 sees them)."""
 
 
 class Builtin(NamedTuple):
@@ -113,6 +142,8 @@ def _argument(parser: ParserBase, name_tok: Token, kind: str) -> Value:
     if kind == "s":
         return parser.parse_string()
     value = parser.parse_expression()
+    if type(value) is Unknown:
+        return value
     if kind == "f" and not isinstance(value, float):
         parser.error(f"{name_tok.value}() needs a float here", arg_tok)
     if kind == "v":
@@ -130,6 +161,9 @@ def call_builtin(parser: ParserBase, tok: Token) -> Value:
     entry = BUILTINS[name]
     try:
         args = () if entry.kinds is None else read_arguments(parser, tok, entry.kinds)
+        for a in args:
+            if type(a) is Unknown:  # an unknown argument makes the result unknown
+                return a
         return entry.run(parser, tok, *args)
     except PolyprimsError:
         raise
@@ -165,8 +199,9 @@ def _select(parser: ParserBase, tok: Token, *values: Value) -> Value:
 
 def _vnormalize(parser: ParserBase, tok: Token, a: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(a)
-    if n == 0.0:
-        parser.error("vnormalize() of a zero vector", tok)
+    if n == 0.0:  # POV-Ray 3.7: a warning, and the zero vector
+        parser.warn("vnormalize() of a zero vector gives <0, 0, 0>", tok)
+        return np.zeros(3)
     return a / n
 
 
@@ -189,17 +224,19 @@ def axis_rotation(axis: np.ndarray, degrees: float) -> np.ndarray:
 
 
 def _seed(parser: ParserBase, tok: Token, a: float) -> float:
-    streams = parser.rand_streams
-    streams.append(np.random.default_rng(abs(int(a))))
-    return float(len(streams) - 1)
+    """``seed(n)``: a new stream of POV-Ray's generator, numbered from 0."""
+    parser.rand_streams.append(int(a) & 0xFFFFFFFF)  # C's (unsigned int)(int)n
+    return float(len(parser.rand_streams) - 1)
 
 
 def _rand(parser: ParserBase, tok: Token, a: float) -> float:
+    """``rand(stream)``: POV-Ray's own linear congruential generator, so scenes place objects as POV-Ray does."""
     streams = parser.rand_streams
     i = int(a)
     if not 0 <= i < len(streams):
         parser.error("rand() needs a stream made by seed()", tok)
-    return float(streams[i].random())
+    streams[i] = (streams[i] * 1812433253 + 12345) & 0xFFFFFFFF
+    return streams[i] / 0xFFFFFFFF
 
 
 # -- strings ----------------------------------------------------------------------------------------
@@ -273,18 +310,24 @@ def _file_exists(parser: ParserBase, tok: Token, s: str) -> float:
     return float(parser.resolve_include(s, tok.filename) is not None)
 
 
-def _inside(parser: ParserBase, tok: Token) -> float:
-    parser.expect_sym("(")
-    o = parser.tok()
-    if not parser.starts_object(o):
-        parser.error("inside() needs an object first", o)
-    obj = parser.parse_object(o)
-    if not isinstance(obj, Shape):
-        parser.error(f"inside(): {obj.kind} is not a polynomial object", o)
-    parser.expect_sym(",")
-    p = parser.to_vector(parser.parse_expression(), 3, tok)
-    parser.expect_sym(")")
-    return float(obj.inside(p[None, :])[0])
+def _vturbulence(parser: ParserBase, tok: Token, lam: float, omega: float, octaves: float, p: np.ndarray):
+    """``vturbulence()``: POV-Ray's noise, which polyprims does not reproduce; the value is Unknown."""
+    parser.warn("vturbulence(): POV-Ray's noise is not computed by polyprims (objects that need it are skipped)", tok)
+    return Unknown("vturbulence() (POV-Ray's noise)", tok.where())
+
+
+def _bitwise(parser: ParserBase, tok: Token, *values: float) -> float:
+    if not values:
+        parser.error(f"{tok.value}() needs at least one argument", tok)
+    result = int(values[0])
+    for v in values[1:]:
+        if tok.value == "bitwise_and":
+            result &= int(v)
+        elif tok.value == "bitwise_or":
+            result |= int(v)
+        else:
+            result ^= int(v)
+    return float(result)
 
 
 def _math1(fn: Callable[[float], float]) -> Builtin:
@@ -324,7 +367,12 @@ BUILTINS: dict[str, Builtin] = {
     "dimensions": Builtin(None, _array_dimensions),
     "dimension_size": Builtin(None, _array_dimensions),
     "file_exists": Builtin("s", _file_exists),
-    "inside": Builtin(None, _inside),
+    "vturbulence": Builtin("fffv", _vturbulence),
+    "sqr": Builtin("f", lambda parser, tok, a: a * a, math=True),
+    "bitwise_and": Builtin("f*", _bitwise),
+    "bitwise_or": Builtin("f*", _bitwise),
+    "bitwise_xor": Builtin("f*", _bitwise),
+    **{name: Builtin(None, handler) for name, handler in QUERIES.items()},
 }
 """Every built-in function of SDL expressions, by name."""
 

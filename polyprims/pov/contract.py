@@ -46,10 +46,12 @@ class ParserBase(ABC):
         The name of the file being parsed (``input_file_name``).
     reserved_words, pattern_words : set of str
         Words that cannot be declared; pigment pattern names.
-    rand_streams : list of numpy.random.Generator
-        The streams made by ``seed()``, by number.
+    rand_streams : list of int
+        The states (unsigned 32-bit) of the random streams made by ``seed()``, by number.
     max_string_length : int
         Longest string an expression may build.
+    brace_depth : int
+        ``{`` read minus ``}`` read so far (directives and skipped text not counted).
     """
 
     scopes: list[dict[str, Value]]
@@ -58,8 +60,9 @@ class ParserBase(ABC):
     main_name: str
     reserved_words: frozenset[str] | set[str]
     pattern_words: frozenset[str] | set[str]
-    rand_streams: list[np.random.Generator]
+    rand_streams: list[int]
     max_string_length: int
+    brace_depth: int
 
     # -- the token stream (DirectiveEngine) --------------------------------------------------------
 
@@ -108,12 +111,20 @@ class ParserBase(ABC):
         """Raise a :class:`~polyprims.errors.PovSyntaxError` located at ``token``."""
 
     @abstractmethod
+    def macro_context(self) -> str:
+        """Return `` (in macro M called at file:line:col)`` for the innermost running macro, or ``""``."""
+
+    @abstractmethod
     def warn(self, message: str, token: Token) -> None:
         """Record a warning ``file:line:col: message`` (once per location and message)."""
 
     @abstractmethod
     def lookup(self, name: str) -> Value:
         """Return the value of identifier ``name`` (innermost scope first), or None."""
+
+    @abstractmethod
+    def assign_existing(self, name: str, value: Value) -> None:
+        """Write ``value`` into the declared identifier ``name`` where it is found (``#declare``'s rule)."""
 
     @abstractmethod
     def is_declared(self, name: str) -> bool:
@@ -204,6 +215,10 @@ class ParserBase(ABC):
     @abstractmethod
     def parse_rvalue(self, name: str | None) -> Value:
         """Read the right-hand side of ``#declare``/``#local`` or a macro argument."""
+
+    @abstractmethod
+    def skip_to_depth(self, depth: int) -> None:
+        """Read tokens until only ``depth`` braces are open (``brace_depth``: braces opened and not closed)."""
 
     @abstractmethod
     def skip_block(self, opened: bool = False) -> None:

@@ -17,7 +17,7 @@ from ..errors import PovSyntaxError
 from ..shapes import Shape
 from .contract import ParserBase, Value
 from .lexer import EOF, ID, SYM, Token, tokenize
-from .values import MacroDef, Opaque, PovArray
+from .values import FunctionValue, MacroDef, Opaque, PovArray, Unknown
 
 __all__ = ["DirectiveEngine", "DEFAULT_INCLUDE_DIRS", "ParseProgress", "Reference"]
 
@@ -74,7 +74,7 @@ class ParseProgress(NamedTuple):
     line: int
 
 
-BY_VALUE = (MacroDef,)  # what a lone identifier argument passes by value (POV-Ray: functions); extended below
+BY_VALUE = (MacroDef, FunctionValue)  # what a lone identifier argument passes by value (POV-Ray: functions)
 
 
 class Reference:
@@ -153,6 +153,7 @@ class DirectiveEngine(ParserBase):
         self.version = 3.7
         self.macro_names = set()  # every name ever bound to a macro: tok() looks further only for these
         self.progress = None
+        self.brace_depth = 0
         self.started = time.monotonic()
         self.next_tick = self.progress_every
         main = tokenize(text, filename)
@@ -163,10 +164,14 @@ class DirectiveEngine(ParserBase):
 
     def error(self, message: str, token: Token) -> NoReturn:
         """Raise a PovSyntaxError located at ``token`` (naming the macro call it happened in, if any)."""
-        calls = [f for f in self.frames if f.kind == "macro"]
-        if calls:
-            message += f" (in macro {calls[-1].name} called at {calls[-1].call.where()})"
-        raise PovSyntaxError(message, token.filename, token.line, token.col)
+        raise PovSyntaxError(message + self.macro_context(), token.filename, token.line, token.col)
+
+    def macro_context(self) -> str:
+        """Return `` (in macro M called at file:line:col)`` for the innermost running macro, or ``""``."""
+        for frame in reversed(self.frames):
+            if frame.kind == "macro":
+                return f" (in macro {frame.name} called at {frame.call.where()})"
+        return ""
 
     def warn(self, message: str, token: Token) -> None:
         """Record a warning ``file:line:col: message`` once per location and message."""
@@ -206,7 +211,10 @@ class DirectiveEngine(ParserBase):
     def tok(self, expand: bool = True) -> Token:
         """Return the next token, executing directives and expanding macro calls on the way."""
         if self.pushback:
-            return self.pushback.pop()
+            tok = self.pushback.pop()
+            if tok.sym == "{" or tok.sym == "}":
+                self.brace_depth += 1 if tok.sym == "{" else -1
+            return tok
         while True:
             frame = self.frames[-1]
             pos = frame.pos
@@ -229,11 +237,17 @@ class DirectiveEngine(ParserBase):
                 if isinstance(value, MacroDef):
                     self._invoke_macro(value, tok)
                     continue
+            elif tok.sym == "{":
+                self.brace_depth += 1
+            elif tok.sym == "}":
+                self.brace_depth -= 1
             self._last = (tok, frame, pos)
             return tok
 
     def unget(self, tok: Token) -> None:
         """Put ``tok`` back so that the next :meth:`tok` returns it again."""
+        if tok.sym == "{" or tok.sym == "}":
+            self.brace_depth -= 1 if tok.sym == "{" else -1
         last = self._last
         if last is not None and last[0] is tok and self.frames[-1] is last[1] and last[1].pos == last[2] + 1:
             last[1].pos = last[2]
@@ -343,6 +357,12 @@ class DirectiveEngine(ParserBase):
         return None
 
     def _truth(self, value, tok):
+        if type(value) is Unknown:
+            self.error(
+                f"this condition depends on {value.describe()}, which polyprims cannot compute, so what the scene "
+                "contains cannot be decided",
+                tok,
+            )
         if not isinstance(value, float):
             self.error("condition must be a float", tok)
         return abs(value) > 1e-10
@@ -352,6 +372,8 @@ class DirectiveEngine(ParserBase):
         open_tok = self.expect_sym("(")
         value = self.parse_expression()
         self.expect_sym(")")
+        if type(value) is Unknown:
+            self._truth(value, open_tok)
         if not isinstance(value, float):
             self.error("expected a float in the directive's parentheses", open_tok)
         return value
@@ -510,6 +532,8 @@ class DirectiveEngine(ParserBase):
         return lo, hi
 
     def _float_of(self, value, tok):
+        if type(value) is Unknown:
+            self._truth(value, tok)
         if not isinstance(value, float):
             self.error(f"#{tok.value} needs a float", tok)
         return value
@@ -567,6 +591,7 @@ class DirectiveEngine(ParserBase):
             indices.append(self.parse_int("an array index"))
             self.expect_sym("]")
         self.expect_sym("=")
+        tables = len(self.scopes)  # the target table is fixed here (a macro in the value may push and pop tables)
         value = self.parse_rvalue(name_tok.value)
         self._take_semicolon()
         if indices:
@@ -578,7 +603,7 @@ class DirectiveEngine(ParserBase):
             except IndexError as exc:
                 self.error(str(exc), name_tok)
             return
-        self._assign(name_tok.value, value, local=local, tok=name_tok)
+        self._assign(name_tok.value, value, local=local, tok=name_tok, tables=tables)
 
     def _take_semicolon(self):
         """Consume a ';' if it comes next, without running a directive that may follow instead."""
@@ -611,15 +636,17 @@ class DirectiveEngine(ParserBase):
     def _d_local(self, tok):
         self._d_declare(tok, local=True)
 
-    def _assign(self, name, value, *, local, tok):
+    def _assign(self, name, value, *, local, tok, tables=None):
         """Store ``value`` under ``name``, as POV-Ray's Parse_Declare.
 
         ``#local`` writes the innermost table; ``#declare`` overwrites the identifier where it is found
-        (the innermost table that has it) or creates it in the global table.
+        (the innermost table that has it) or creates it in the global table. ``tables``: how many
+        tables were open when the declaration began (the innermost of those is the local one).
         """
-        scope = self.scopes[-1] if local else self.scopes[0]
+        scopes = self.scopes if tables is None else self.scopes[:tables]
+        scope = scopes[-1] if local else scopes[0]
         if not local:
-            for table in reversed(self.scopes):
+            for table in reversed(scopes):
                 if name in table:
                     scope = table
                     break
@@ -632,6 +659,10 @@ class DirectiveEngine(ParserBase):
             value.name = name
             self.declared_in[name] = tok.filename
         scope[name] = value
+
+    def assign_existing(self, name: str, value: Value) -> None:
+        """Write ``value`` into the declared identifier ``name`` where it is found (``#declare``'s rule)."""
+        self._assign(name, value, local=False, tok=None)
 
     def _d_undef(self, tok):
         name_tok = self.tok(expand=False)
@@ -715,6 +746,11 @@ class DirectiveEngine(ParserBase):
             elif t.sym == closing:
                 depth -= 1
 
+    def skip_to_depth(self, depth: int) -> None:
+        """Read tokens (running directives) until only ``depth`` braces are open."""
+        while self.brace_depth > depth:
+            self.skip_balanced("{", "}", "missing '}' at the end of the input")
+
     def _skip_plain(self, opening, closing, depth):
         """Skip raw tokens of the current frame up to the next directive or macro call; the new depth.
 
@@ -725,13 +761,17 @@ class DirectiveEngine(ParserBase):
             return depth
         frame = self.frames[-1]
         tokens, pos, end, macros = frame.tokens, frame.pos, frame.end, self.macro_names
-        start = pos
+        start, braces = pos, 0
         while pos < end:
             t = tokens[pos]
             sym = t.sym
             if sym == "#" or (sym is None and t.kind == ID and t.value in macros):
                 break
             pos += 1
+            if sym == "{":
+                braces += 1
+            elif sym == "}":
+                braces -= 1
             if sym == opening:
                 depth += 1
             elif sym == closing:
@@ -739,6 +779,7 @@ class DirectiveEngine(ParserBase):
                 if not depth:
                     break
         frame.pos = pos
+        self.brace_depth += braces
         self.token_count += pos - start
         if self.token_count >= self.next_tick:
             self._tick(tokens[pos - 1] if pos > start else tokens[pos])

@@ -11,42 +11,31 @@ import math
 
 import numpy as np
 
-from .builtins import BUILTINS, STRING_FUNCTIONS, call_builtin
+from ..errors import PovSyntaxError
+from .builtins import BUILTINS, CONSTANTS, STRING_FUNCTIONS, call_builtin
 from .contract import ParserBase, Value
 from .lexer import EOF, ID, NUM, STR, SYM, Token
-from .values import PovArray, Unknown
+from .functions import call_function
+from .splines import call_spline
+from .values import FunctionValue, PovArray, SplineValue, Unknown
 
-__all__ = ["ExpressionParser", "CONSTANTS", "FUNCTIONS"]
+__all__ = ["ExpressionParser", "CONSTANTS", "FUNCTIONS", "UnknownValueError"]
+
+
+class UnknownValueError(PovSyntaxError):
+    """A value polyprims cannot compute (an :class:`~polyprims.pov.values.Unknown`) is needed here."""
+
+    def __init__(self, message, filename=None, line=0, col=0, *, unknown=None):
+        super().__init__(message, filename, line, col)
+        self.unknown = unknown
+
+    def __reduce__(self):
+        """Pickle as a plain PovSyntaxError (the Unknown stays behind)."""
+        return (PovSyntaxError, (self.message, self.filename, self.line, self.col))
+
 
 EPSILON = 1e-10
 
-CONSTANTS = {
-    "pi": math.pi,
-    "tau": 2 * math.pi,
-    "true": 1.0,
-    "yes": 1.0,
-    "on": 1.0,
-    "false": 0.0,
-    "no": 0.0,
-    "off": 0.0,
-    "clock": 0.0,
-    "clock_delta": 0.0,
-    "clock_on": 0.0,
-    "frame_number": 0.0,
-    "initial_frame": 0.0,
-    "final_frame": 0.0,
-    "initial_clock": 0.0,
-    "final_clock": 0.0,
-    "image_width": 320.0,
-    "image_height": 240.0,
-    "now": 0.0,
-    "x": np.array([1.0, 0.0, 0.0]),
-    "y": np.array([0.0, 1.0, 0.0]),
-    "z": np.array([0.0, 0.0, 1.0]),
-    "t": np.array([0.0, 0.0, 0.0, 1.0]),
-    "u": np.array([1.0, 0.0]),
-    "v": np.array([0.0, 1.0]),
-}
 
 _COLOR_WORDS = {
     "color",
@@ -170,9 +159,13 @@ class ExpressionParser(ParserBase):
         return value
 
     def need_known(self, value: Value, tok: Token) -> None:
-        """Raise a located error if ``value`` is :class:`~polyprims.pov.values.Unknown` (something needs it)."""
+        """Raise :class:`UnknownValueError` (located) if ``value`` is Unknown (something needs its value).
+
+        Inside an object, the object parser turns it into a skipped object; elsewhere it is the error.
+        """
         if type(value) is Unknown:
-            self.error(f"this value depends on {value.describe()}, which polyprims cannot compute", tok)
+            message = f"this value depends on {value.describe()}, which polyprims cannot compute{self.macro_context()}"
+            raise UnknownValueError(message, tok.filename, tok.line, tok.col, unknown=value)
 
     def parse_string(self) -> str:
         """Read a string: a literal, a string function, or an identifier holding a string."""
@@ -208,7 +201,9 @@ class ExpressionParser(ParserBase):
         if tok.kind != ID:
             return False
         if self.is_declared(tok.value):
-            return isinstance(self.lookup(tok.value), (float, np.ndarray, PovArray))
+            return isinstance(
+                self.lookup(tok.value), (float, np.ndarray, PovArray, FunctionValue, SplineValue, Unknown)
+            )
         return tok.value in CONSTANTS or tok.value in FUNCTIONS or tok.value in _COLOR_WORDS
 
     # -- precedence levels ----------------------------------------------------------------------
@@ -405,8 +400,12 @@ class ExpressionParser(ParserBase):
     def value_of_identifier(self, value: Value, t: Token) -> Value:
         """Return what a declared identifier holding ``value`` (not a float, vector or string) gives in an expression.
 
-        Here it is an error; the parser overrides this for functions and splines (called like ``F(x, y, z)``).
+        A function or spline is called (``F(x, y, z)``, ``S(t)``); anything else is an error.
         """
+        if type(value) is FunctionValue:
+            return call_function(self, value, t)
+        if type(value) is SplineValue:
+            return call_spline(self, value, t)
         self.error(f"'{t.value}' is {_describe(value)}, not a float, vector, colour or string", t)
 
     def float_list(self, open_tok: Token, unterminated: str) -> list:
@@ -499,8 +498,14 @@ class ExpressionParser(ParserBase):
 
 
 def _describe(value):
+    """Return what an error message calls ``value`` ("a string", "a transform"...)."""
     kind = type(value).__name__
     return {
+        "str": "a string",
+        "float": "a float",
+        "ndarray": "a vector",
+        "FunctionValue": "a function",
+        "SplineValue": "a spline",
         "PovArray": "an array",
         "TransformValue": "a transform",
         "Pigment": "a pigment",

@@ -21,8 +21,10 @@ from ..polynomial import Polynomial, term_count
 from ..shapes import CSG, Poly, Shape
 from .contract import ParserBase, Value
 from .lexer import EOF, ID, Token
+from . import bounds
 from .semantics import povray_difference, povray_invert
-from .values import Pigment, PovArray, SkippedObject, Texture, TransformValue
+from .expressions import UnknownValueError
+from .values import Pigment, PovArray, SkippedObject, Texture, TransformValue, Unknown
 
 __all__ = ["ObjectParser", "MODELLED_OBJECTS", "SKIPPED_OBJECTS"]
 
@@ -114,6 +116,20 @@ def _unit(n):
     return np.eye(3)[n]
 
 
+def _skipped_unknown(skipped, context):
+    """Return the Unknown that a shape holding the skipped object ``skipped`` (in ``context``) stands for."""
+    if skipped.unknown is not None:
+        return skipped.unknown
+    return Unknown(f"a {context} holding a {skipped.kind} (not modelled by polyprims)", skipped.where)
+
+
+def _carry_state(old, new):
+    """Give ``new`` (a restructured ``old``) the parse-time state recorded on ``old`` (POV-Ray box, unknowns)."""
+    for name in ("pov_box", "pov_prim", "pov_inverted", "pov_unknown"):
+        if name in old.__dict__:
+            setattr(new, name, getattr(old, name))
+
+
 class ObjectParser(ParserBase):
     """Object parsing; mixed into :class:`polyprims.pov.parser.Parser` (see :mod:`polyprims.pov.contract`)."""
 
@@ -140,23 +156,33 @@ class ObjectParser(ParserBase):
             self.skip_block()
             return SkippedObject(kw, tok.where())
         self.expect_sym("{")
+        depth = self.brace_depth
         try:
             if kw in ("union", "intersection", "difference", "merge"):
                 return self._csg(kw, tok)
             if kw == "object":
                 return self._object_statement(tok)
-            shape = getattr(self, "_p_" + kw)(tok)
-        except PolyprimsError as exc:
-            if hasattr(exc, "col"):
+            try:
+                shape = getattr(self, "_p_" + kw)(tok)
+            except UnknownValueError:
                 raise
-            self.error(f"{kw}: {exc}", tok)
-        return self._modifiers(shape, tok)
+            except PolyprimsError as exc:
+                if hasattr(exc, "col"):
+                    raise
+                self.error(f"{kw}: {exc}", tok)
+            return self._modifiers(shape, tok)
+        except UnknownValueError as exc:  # the object depends on a value polyprims cannot compute: skip it
+            self.skip_to_depth(depth - 1)
+            return SkippedObject(kw, tok.where(), unknown=exc.unknown)
 
     def use_object(self, value: Value, tok: Token, context: str) -> Value:
         """Return a parsed child or operand: the Shape, or None (with a warning) for a skipped object."""
         if isinstance(value, SkippedObject):
             origin = "" if value.where == tok.where() else f" (defined at {value.where})"
-            why = "" if value.kind == "light_source" else ": not a polynomial object"
+            if value.unknown is not None:
+                why = f": it depends on {value.unknown.describe()}, which polyprims cannot compute"
+            else:
+                why = "" if value.kind == "light_source" else ": not a polynomial object"
             self.warn(f"skipped {value.kind}{origin}{why}{context}", tok)
             return None
         return value
@@ -193,13 +219,13 @@ class ObjectParser(ParserBase):
     def _p_poly(self, tok):
         n = self._order(2, "poly")
         values = self._coefficients(f"poly of order {n}", term_count(n))
-        return Poly.from_pov("poly", values, order=n)
+        return bounds.attach(Poly.from_pov("poly", values, order=n), "poly")
 
     def _p_cubic(self, tok):
-        return Poly.from_pov("cubic", self._coefficients("cubic", 20))
+        return bounds.attach(Poly.from_pov("cubic", self._coefficients("cubic", 20)), "poly")
 
     def _p_quartic(self, tok):
-        return Poly.from_pov("quartic", self._coefficients("quartic", 35))
+        return bounds.attach(Poly.from_pov("quartic", self._coefficients("quartic", 35)), "poly")
 
     def _p_quadric(self, tok):
         abc = self.parse_vector()
@@ -209,7 +235,8 @@ class ObjectParser(ParserBase):
         ghi = self.parse_vector()
         self._comma()
         j = self.parse_float()
-        return Poly.from_pov("quadric", self._finite([*abc, *def_, *ghi, j], tok))
+        values = self._finite([*abc, *def_, *ghi, j], tok)
+        return bounds.attach(Poly.from_pov("quadric", values), "quadric", coefficients=values)
 
     def _p_polynomial(self, tok):
         n = self._order(1, "polynomial")
@@ -229,7 +256,7 @@ class ObjectParser(ParserBase):
                 self.error(f"term xyz({i},{j},{k}) does not fit a polynomial of order {n}", at)
             terms[(i, j, k)] = float(self._finite([c], at)[0])
             self._comma()
-        return Poly.from_terms(terms, order=n)
+        return bounds.attach(Poly.from_terms(terms, order=n), "poly")
 
     def _p_plane(self, tok):
         normal = self.parse_vector()
@@ -238,7 +265,7 @@ class ObjectParser(ParserBase):
         values = self._finite([*normal, d], tok)
         if not np.any(values[:3]):
             self.error("degenerate plane normal <0, 0, 0>", tok)
-        return Poly.from_pov("plane", values)
+        return bounds.attach(Poly.from_pov("plane", values), "plane", normal=values[:3], distance=values[3])
 
     # -- primitives that are polynomial solids ------------------------------------------------
 
@@ -252,7 +279,8 @@ class ObjectParser(ParserBase):
         unit = Poly.from_pov(
             "quadric", [1, 1, 1, 0, 0, 0, 0, 0, 0, -1], source="sphere", local_bounds=((-1, -1, -1), (1, 1, 1))
         )
-        return unit.transformed(transforms.translation(centre) @ transforms.scaling(abs(r)))
+        shape = unit.transformed(transforms.translation(centre) @ transforms.scaling(abs(r)))
+        return bounds.attach(shape, "sphere", center=centre, radius=r)
 
     def _p_torus(self, tok):
         big = self.parse_float()
@@ -266,7 +294,7 @@ class ObjectParser(ParserBase):
         s = x * x + y * y + z * z + (1.0 - r * r)
         f = (s * s - (x * x + z * z) * 4.0).padded(4)
         unit = Poly(f, "quartic", source="torus", local_bounds=((-1 - r, -r, -1 - r), (1 + r, r, 1 + r)))
-        return unit.transformed(transforms.scaling(big))
+        return bounds.attach(unit.transformed(transforms.scaling(big)), "torus", major=big, minor=small)
 
     def _p_box(self, tok):
         a = self.parse_vector()
@@ -278,7 +306,7 @@ class ObjectParser(ParserBase):
         for axis in range(3):
             planes.append(Poly.from_pov("plane", [*_unit(axis), hi[axis]]))
             planes.append(Poly.from_pov("plane", [*(-_unit(axis)), -lo[axis]]))
-        return CSG("intersection", planes, local_bounds=(lo, hi))
+        return bounds.attach(CSG("intersection", planes, local_bounds=(lo, hi)), "box", lo=lo, hi=hi)
 
     def _p_cylinder(self, tok):
         base = self.parse_vector()
@@ -289,7 +317,8 @@ class ObjectParser(ParserBase):
         self._finite([*base, *cap, r], tok)
         if r == 0.0:
             self.error("cylinder radius must be nonzero", tok)
-        return self._cone_like(base, abs(r), cap, abs(r), tok, "cylinder")
+        shape = self._cone_like(base, abs(r), cap, abs(r), tok, "cylinder")
+        return bounds.attach(shape, "cylinder", base=base, base_radius=r, apex=cap, apex_radius=r)
 
     def _p_cone(self, tok):
         base = self.parse_vector()
@@ -302,7 +331,8 @@ class ObjectParser(ParserBase):
         self._finite([*base, r1, *cap, r2], tok)
         if r1 == 0.0 and r2 == 0.0:
             self.error("cone radii must not both be zero", tok)
-        return self._cone_like(base, abs(r1), cap, abs(r2), tok, "cone")
+        shape = self._cone_like(base, abs(r1), cap, abs(r2), tok, "cone")
+        return bounds.attach(shape, "cone", base=base, base_radius=r1, apex=cap, apex_radius=r2)
 
     def _cone_like(self, base, r1, cap, r2, tok, kind):
         axis = cap - base
@@ -337,11 +367,15 @@ class ObjectParser(ParserBase):
     def _csg(self, op, open_tok):
         children = []
         skipped_first = False
+        unknown = None
         while True:
             t = self.tok()
             if self.starts_object(t):
-                child = self.use_object(self.parse_object(t), t, f" in {op}")
+                parsed = self.parse_object(t)
+                child = self.use_object(parsed, t, f" in {op}")
                 if child is None:
+                    if parsed.kind != "light_source":
+                        unknown = unknown or _skipped_unknown(parsed, op)
                     skipped_first = skipped_first or not children
                     if op == "intersection":
                         self.warn("intersection operand skipped: the result is larger than in POV-Ray", t)
@@ -354,7 +388,12 @@ class ObjectParser(ParserBase):
             self.warn("difference: its first operand was skipped, so the whole difference is skipped", open_tok)
             self._modifiers(CSG("union", []), open_tok)
             return SkippedObject("difference", open_tok.where())
+        unknown = unknown or next((c.pov_unknown for c in children if getattr(c, "pov_unknown", None)), None)
+        box = None if unknown else bounds.csg_box(op, children)
         node = povray_difference(children) if op == "difference" and children else CSG(op, children)
+        node.pov_box, node.pov_prim, node.pov_inverted = box, None, False
+        if unknown is not None:
+            node.pov_unknown = unknown
         return self._modifiers(node, open_tok)
 
     def _object_statement(self, open_tok):
@@ -376,6 +415,7 @@ class ObjectParser(ParserBase):
         while True:
             t = self.tok()
             if t.is_sym("}"):
+                bounds.finish_modifiers(shape)
                 return shape
             if t.kind == EOF:
                 self.error(f"missing '}}' to close {open_tok.value} {{ opened at {open_tok.where()}", t)
@@ -383,27 +423,32 @@ class ObjectParser(ParserBase):
 
     def parse_transform_item(self, t: Token) -> np.ndarray | None:
         """Read one transformation item starting with ``t``: its 4x4 matrix, or None if ``t`` is not one."""
+        item = self._transform_item(t)
+        return None if item is None else item[2]
+
+    def _transform_item(self, t):
+        """``(kind, vector, matrix)`` of the transformation item starting with ``t`` (kind as POV-Ray applies it)."""
         if not t.kind == ID:
             return None
         w = t.value
         if self.is_declared(w) and isinstance(self.lookup(w), TransformValue):
-            return self.lookup(w).matrix.copy()
+            return "transform", None, self.lookup(w).matrix.copy()
         if w == "translate":
-            return transforms.translation(self.parse_vector())
+            v = self.parse_vector()
+            return w, v, transforms.translation(v)
         if w == "rotate":
-            return transforms.rotation(self.parse_vector())
+            v = self.parse_vector()
+            return w, v, transforms.rotation(v)
         if w == "scale":
             v = self.parse_vector()
             if np.any(v == 0.0):
                 self.warn("scale by 0 changed to 1 (as POV-Ray does)", t)
                 v = np.where(v == 0.0, 1.0, v)
-            return transforms.scaling(v)
+            return w, v, transforms.scaling(v)
         if w == "matrix":
-            values = self._coefficients("matrix", 12)
-            m = transforms.from_pov_matrix(values)
-            return m
+            return "transform", None, transforms.from_pov_matrix(self._coefficients("matrix", 12))
         if w == "transform":
-            return self.parse_transform()
+            return "transform", None, self.parse_transform()
         return None
 
     def parse_transform(self) -> np.ndarray:
@@ -441,13 +486,16 @@ class ObjectParser(ParserBase):
 
     def _modifier(self, shape, t):
         try:
-            m = self.parse_transform_item(t)
+            item = self._transform_item(t)
         except PolyprimsError as exc:
             if hasattr(exc, "col"):
                 raise
             self.error(str(exc), t)
-        if m is not None:
-            return shape.transformed(m)
+        if item is not None:
+            kind, vector, m = item
+            shape = shape.transformed(m)
+            bounds.transformed(shape, kind, vector, m)
+            return shape
         w = t.value if t.kind == ID else None
         if w in _MODIFIERS:
             return getattr(self, _MODIFIERS[w])(shape, t)
@@ -464,7 +512,11 @@ class ObjectParser(ParserBase):
         return shape
 
     def _m_inverse(self, shape, t):
-        return povray_invert(shape)
+        result = povray_invert(shape)
+        if result is not shape:
+            _carry_state(shape, result)
+        bounds.inverted(result)
+        return result
 
     def _m_sturm(self, shape, t):
         flag = self._optional_bool()
@@ -474,6 +526,7 @@ class ObjectParser(ParserBase):
 
     def _m_clipped_by(self, shape, t):
         shape.clipped_by.extend(self._object_block("clipped_by", t, shape))
+        bounds.clipped(shape)
         return shape
 
     def _m_bounded_by(self, shape, t):
@@ -513,9 +566,12 @@ class ObjectParser(ParserBase):
                 continue
             if not self.starts_object(c):
                 self.error(f"expected an object in {what} {{ }}, found {c.describe()}", c)
-            obj = self.use_object(self.parse_object(c), c, f" in {what}")
+            parsed = self.parse_object(c)
+            obj = self.use_object(parsed, c, f" in {what}")
             if obj is not None:
                 found.append(obj)
+            elif parsed.kind != "light_source":  # the clipping or bounds are not fully known
+                shape.pov_unknown = _skipped_unknown(parsed, what)
 
     # -- pigments and textures (only a plain colour is kept) --------------------------------------
 

@@ -23,9 +23,11 @@ from .contract import Value
 from .directives import DirectiveEngine, ParseProgress
 from .expressions import CONSTANTS, FUNCTIONS, ExpressionParser
 from .lexer import EOF, ID, Token
+from .functions import parse_function
 from .objects import MODELLED_OBJECTS, SKIPPED_OBJECTS, ObjectParser
 from .scene import Scene
-from .values import Opaque, Pigment, PovArray, SkippedObject, Texture, TransformValue
+from .splines import SPLINE_KINDS, parse_spline
+from .values import FunctionValue, Opaque, Pigment, PovArray, SkippedObject, SplineValue, Texture, TransformValue
 
 __all__ = ["Parser", "loads", "load"]
 
@@ -60,7 +62,6 @@ _OPAQUE_BLOCKS = {
     "fog",
     "rainbow",
     "sky_sphere",
-    "spline",
     "photons",
     "radiosity",
     "interior_texture",
@@ -164,6 +165,10 @@ _KEYWORDS = {
     "optional",
     "default",
     "deprecated",
+    "spline",
+    "internal",
+    "pattern",
+    *SPLINE_KINDS,
 }
 
 
@@ -226,7 +231,7 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
             self.unget(t)
             return self.parse_string()
         if t.kind == ID:
-            value = self._declared_rvalue(t) if self.is_declared(t.value) else self._keyword_rvalue(t)
+            value = self._declared_rvalue(t) if self.is_declared(t.value) else self._keyword_rvalue(t, name)
             if value is not _EXPRESSION:
                 return value
         self.unget(t)
@@ -239,6 +244,8 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
             return value.copy()
         if isinstance(value, (Pigment, Opaque, SkippedObject, TransformValue)):
             return value
+        if isinstance(value, (FunctionValue, SplineValue)) and not self.next_is_sym("("):
+            return value  # a lone function or spline identifier: the function itself
         if isinstance(value, PovArray):
             element = self.identifier_value(t)
             if isinstance(element, (float, np.ndarray)):
@@ -250,7 +257,7 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
             return element.copy() if isinstance(element, Shape) else element
         return _EXPRESSION
 
-    def _keyword_rvalue(self, t):
+    def _keyword_rvalue(self, t, name):
         """Return the right-hand side starting with keyword ``t`` (_EXPRESSION: an expression starts)."""
         w = t.value
         if w in MODELLED_OBJECTS or w in SKIPPED_OBJECTS:
@@ -269,10 +276,9 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
         if w == "array":
             return self._parse_array(t)
         if w == "function":
-            if self.peek().is_sym("("):
-                self.skip_parens(t)
-            self.skip_block()
-            return Opaque("function")
+            return parse_function(self, t, name)
+        if w == "spline":
+            return parse_spline(self, t)
         if w in _OPAQUE_BLOCKS:
             self.skip_block()
             return Opaque(w)

@@ -30,13 +30,17 @@ class Opaque:
 
 
 class SkippedObject:
-    """A declared object of a type polyprims does not model (blob, mesh, text...); ``where`` is file:line:col."""
+    """An object polyprims does not model: a blob, mesh, text..., or one that depends on an :class:`Unknown`.
 
-    __slots__ = ("kind", "where")
+    ``where`` is file:line:col; ``unknown`` is the Unknown it depends on, if that is why it is skipped.
+    """
 
-    def __init__(self, kind, where):
+    __slots__ = ("kind", "where", "unknown")
+
+    def __init__(self, kind, where, unknown=None):
         self.kind = kind
         self.where = where
+        self.unknown = unknown
 
 
 class TransformValue:
@@ -111,3 +115,56 @@ class Unknown:
     def describe(self):
         """Return ``reason at where``, as messages name it."""
         return f"{self.reason} at {self.where}"
+
+
+class FunctionValue:
+    """A declared ``function { }``: evaluated by :func:`polyprims.pov.functions.evaluate`.
+
+    Attributes
+    ----------
+    kind : str
+        ``"float"`` (an expression), ``"transform"`` (a 3-vector: the transformed point),
+        ``"spline"`` (the spline's value at the first argument), ``"pigment"`` (a colour),
+        ``"pattern"`` or ``"internal"`` (POV-Ray's built-in ``f_*`` functions); the last three are
+        renderer functions whose values polyprims does not compute (they evaluate to Unknown).
+    params : tuple of str
+        Parameter names (``x, y, z`` by default); None where any number of arguments is taken.
+    size : int
+        Components of the result: 0 for a float, else 3 or 5 or the spline's.
+    code : callable or None
+        For a float function: ``code(args)`` with a list of floats returns the float.
+    data : object
+        The transform matrix (4x4), the spline, or the internal function's number.
+    where : str
+        ``file:line:col`` of the definition.
+    """
+
+    __slots__ = ("kind", "params", "size", "code", "data", "where")
+
+    def __init__(self, kind, params, size, code, data, where):
+        self.kind = kind
+        self.params = params
+        self.size = size
+        self.code = code
+        self.data = data
+        self.where = where
+
+
+class SplineValue:
+    """A ``spline { }``: ``kind`` (linear, quadratic, cubic, natural), sorted ``pars`` (N,), ``values`` (N, 5).
+
+    ``terms`` is the number of components its values have (2 to 5), as POV-Ray keeps it.
+    """
+
+    __slots__ = ("kind", "pars", "values", "terms", "coeffs")
+
+    def __init__(self, kind, pars, values, terms):
+        self.kind = kind
+        self.pars = pars
+        self.values = values
+        self.terms = terms
+        self.coeffs = None  # the natural spline's second derivatives, computed on first use
+
+    def copy(self):
+        """Return an independent copy (``spline { S ... }`` extends a copy)."""
+        return SplineValue(self.kind, list(self.pars), [list(v) for v in self.values], self.terms)
