@@ -41,10 +41,7 @@ class Box(NamedTuple):
     @classmethod
     def make(cls, ll, lengths) -> Box:
         """``Make_BBox``: the corner and lengths rounded to single precision."""
-        with np.errstate(over="ignore", invalid="ignore"):
-            return cls(
-                np.asarray(ll, dtype=np.float64).astype(_F32), np.asarray(lengths, dtype=np.float64).astype(_F32)
-            )
+        return cls(np.asarray(ll, dtype=np.float64).astype(_F32), np.asarray(lengths, dtype=np.float64).astype(_F32))
 
     @classmethod
     def from_min_max(cls, lo, hi) -> Box:
@@ -63,14 +60,12 @@ class Box(NamedTuple):
 
     def volume(self) -> float:
         """``BOUNDS_VOLUME``: the product of the lengths in single precision."""
-        with np.errstate(over="ignore"):
-            return float(self.lengths[0] * self.lengths[1] * self.lengths[2])
+        return float(self.lengths[0] * self.lengths[1] * self.lengths[2])
 
 
 INFINITE = Box.make([-HUGE / 2] * 3, [HUGE] * 3)
 
 
-@np.errstate(all="ignore")
 def recompute(box: Box, m: np.ndarray) -> Box:
     """``Recompute_BBox``: the box of the eight corners of ``box`` under ``m`` (4x4, column vectors)."""
     lo, hi = box.min_max()
@@ -325,7 +320,6 @@ def finish_modifiers(shape) -> None:
 # -- CSG -------------------------------------------------------------------------------------------------
 
 
-@np.errstate(all="ignore")
 def csg_box(op: str, children: list) -> Box | None:
     """``CSG::Compute_BBox`` for a new CSG node over ``children``; None when a child has no recorded box.
 
@@ -402,9 +396,8 @@ def _world_quadric(shape) -> np.ndarray:
             [c[1, 0, 0] / 2, c[0, 1, 0] / 2, c[0, 0, 1] / 2, c[0, 0, 0]],
         ]
     )
-    with np.errstate(all="ignore"):
-        inv = np.linalg.inv(shape.transform)
-        w = inv.T @ form @ inv
+    inv = np.linalg.inv(shape.transform)
+    w = inv.T @ form @ inv
     return np.array(
         [
             w[0, 0],
@@ -421,7 +414,6 @@ def _world_quadric(shape) -> np.ndarray:
     )
 
 
-@np.errstate(all="ignore")
 def quadric_box(q: np.ndarray, clip_min: np.ndarray, clip_max: np.ndarray, old: Box) -> Box:
     """``Quadric::Compute_BBox(ClipMin, ClipMax)``: the box of a quadric in normal form, confined to a clip box.
 

@@ -225,12 +225,16 @@ def axis_rotation(axis: np.ndarray, degrees: float) -> np.ndarray:
 
 def _seed(parser: ParserBase, tok: Token, a: float) -> float:
     """``seed(n)``: a new stream of POV-Ray's generator, numbered from 0."""
+    if parser.rand_unknown is not None:  # a skipped construct may have made streams: the numbering is unknown
+        return parser.rand_unknown
     parser.rand_streams.append(int(a) & 0xFFFFFFFF)  # C's (unsigned int)(int)n
     return float(len(parser.rand_streams) - 1)
 
 
 def _rand(parser: ParserBase, tok: Token, a: float) -> float:
     """``rand(stream)``: POV-Ray's own linear congruential generator, so scenes place objects as POV-Ray does."""
+    if parser.rand_unknown is not None:  # a skipped construct may have drawn from the streams
+        return parser.rand_unknown
     streams = parser.rand_streams
     i = int(a)
     if not 0 <= i < len(streams):
@@ -284,8 +288,9 @@ def _substr(parser: ParserBase, tok: Token, s: str, p: float, n: float) -> str:
 # -- functions that read their own arguments ----------------------------------------------------
 
 
-def _defined(parser: ParserBase, tok: Token) -> float:
-    return float(parser.parse_defined(tok))
+def _defined(parser: ParserBase, tok: Token):
+    defined = parser.parse_defined(tok)
+    return defined if type(defined) is Unknown else float(defined)
 
 
 def _array_dimensions(parser: ParserBase, tok: Token) -> float:

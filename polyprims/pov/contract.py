@@ -52,6 +52,10 @@ class ParserBase(ABC):
         Longest string an expression may build.
     brace_depth : int
         ``{`` read minus ``}`` read so far (directives and skipped text not counted).
+    object_depth : int
+        Objects being parsed, innermost last (an unknown condition inside one skips it).
+    rand_unknown : Unknown or None
+        Set when a skipped construct may have drawn random numbers: ``rand()`` is unknown from then on.
     """
 
     scopes: list[dict[str, Value]]
@@ -63,6 +67,8 @@ class ParserBase(ABC):
     rand_streams: list[int]
     max_string_length: int
     brace_depth: int
+    object_depth: int
+    rand_unknown: Any
 
     # -- the token stream (DirectiveEngine) --------------------------------------------------------
 
@@ -99,8 +105,8 @@ class ParserBase(ABC):
         """Read ``( ... )`` (balanced) after ``tok``, running directives inside."""
 
     @abstractmethod
-    def parse_defined(self, tok: Token) -> bool:
-        """Read ``(NAME)`` or ``(NAME[i]...)`` without expanding it; True if it is defined."""
+    def parse_defined(self, tok: Token) -> Any:
+        """Read ``(NAME)`` or ``(NAME[i]...)`` without expanding it; True if it is defined (or an Unknown)."""
 
     @abstractmethod
     def resolve_include(self, name: str, including: str) -> str | None:

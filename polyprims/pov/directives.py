@@ -15,7 +15,9 @@ from typing import NamedTuple, NoReturn
 
 from ..errors import PovSyntaxError
 from ..shapes import Shape
+from . import undecided
 from .contract import ParserBase, Value
+from .expressions import UnknownValueError
 from .lexer import EOF, ID, SYM, Token, tokenize
 from .values import FunctionValue, MacroDef, Opaque, PovArray, Unknown
 
@@ -154,6 +156,8 @@ class DirectiveEngine(ParserBase):
         self.macro_names = set()  # every name ever bound to a macro: tok() looks further only for these
         self.progress = None
         self.brace_depth = 0
+        self.object_depth = 0  # objects being parsed (a construct with an unknown condition skips the innermost)
+        self.rand_unknown = None  # the random streams are unknown from here on (a skipped construct drew)
         self.started = time.monotonic()
         self.next_tick = self.progress_every
         main = tokenize(text, filename)
@@ -358,11 +362,7 @@ class DirectiveEngine(ParserBase):
 
     def _truth(self, value, tok):
         if type(value) is Unknown:
-            self.error(
-                f"this condition depends on {value.describe()}, which polyprims cannot compute, so what the scene "
-                "contains cannot be decided",
-                tok,
-            )
+            self.error(f"this value depends on {value.describe()}, which polyprims cannot compute", tok)
         if not isinstance(value, float):
             self.error("condition must be a float", tok)
         return abs(value) > 1e-10
@@ -372,20 +372,65 @@ class DirectiveEngine(ParserBase):
         open_tok = self.expect_sym("(")
         value = self.parse_expression()
         self.expect_sym(")")
-        if type(value) is Unknown:
-            self._truth(value, open_tok)
-        if not isinstance(value, float):
+        if type(value) is not Unknown and not isinstance(value, float):
             self.error("expected a float in the directive's parentheses", open_tok)
         return value
 
     def _parse_condition(self, tok):
-        return self._truth(self._paren_float(), tok)
+        """Read ``(condition)``: True or False, or None when it is unknown (the construct is then skipped)."""
+        value = self._paren_float()
+        if type(value) is Unknown:
+            self._undecidable(value, tok)
+            return None
+        return self._truth(value, tok)
+
+    def _undecidable(self, value, tok):
+        """Skip the rest of the construct whose condition ``value`` is unknown, and make its effects unknown.
+
+        The raw tokens up to the construct's ``#end`` are skipped; every name it could set becomes an
+        Unknown (see :mod:`polyprims.pov.undecided`), and so do the random streams if it could draw.
+        Inside an object, the object itself depends on the construct: it is skipped.
+        """
+        frame = self.frames[-1]
+        start = frame.pos
+        self._skip((), tok)
+        effects = undecided.scan(frame.tokens, start, frame.pos, self.lookup)
+        if effects.include is not None:
+            self.error(
+                f"#include under a condition that depends on {value.describe()}: its effects cannot be known",
+                effects.include,
+            )
+        through = Unknown(f"{value.reason} (through the #{tok.value} at {tok.where()})", value.where)
+        for name in effects.declared:
+            self._assign(name, self._unknown_for(name, through), local=False, tok=tok)
+        for name in effects.local:
+            self._assign(name, self._unknown_for(name, through), local=True, tok=tok)
+        for name in effects.arrays:
+            array = self.lookup(name)
+            if isinstance(array, PovArray):
+                array.data = [through] * len(array.data)
+        if effects.random:
+            self.rand_unknown = through
+        if self.object_depth:
+            message = f"this object depends on {value.describe()}, which polyprims cannot compute"
+            raise UnknownValueError(message, tok.filename, tok.line, tok.col, unknown=value)
+        if effects.objects is not None:
+            self.warn(
+                f"skipped the objects of this #{tok.value}: its condition depends on {value.describe()}, "
+                "which polyprims cannot compute",
+                tok,
+            )
+
+    def _unknown_for(self, name, through):
+        """Return the Unknown a name gets from a skipped construct (if it did not exist, it may still not)."""
+        return through if self.is_declared(name) else Unknown(through.reason, through.where, maybe_undefined=True)
 
     def _d_if(self, tok):
-        if self._parse_condition(tok):
+        condition = self._parse_condition(tok)
+        if condition:
             self.conds.append(_Cond("if", self.frames[-1], tok))
-            return
-        self._else_chain(tok)
+        elif condition is not None:
+            self._else_chain(tok)
 
     def _else_chain(self, tok):
         """After a false condition: find a true #elseif, an #else, or the #end."""
@@ -396,13 +441,17 @@ class DirectiveEngine(ParserBase):
             if name == "else":
                 self.conds.append(_Cond("else", self.frames[-1], tok))
                 return
-            if self._parse_condition(at):
+            condition = self._parse_condition(at)
+            if condition:
                 self.conds.append(_Cond("if", self.frames[-1], tok))
+            if condition is None or condition:
                 return
 
     def _d_ifdef(self, tok, negate=False):
         defined = self.parse_defined(tok)
-        if defined != negate:
+        if type(defined) is Unknown:
+            self._undecidable(defined, tok)
+        elif defined != negate:
             self.conds.append(_Cond("if", self.frames[-1], tok))
         else:
             self._else_chain(tok)
@@ -410,8 +459,11 @@ class DirectiveEngine(ParserBase):
     def _d_ifndef(self, tok):
         self._d_ifdef(tok, negate=True)
 
-    def parse_defined(self, tok: Token) -> bool:
-        """Read ``(NAME)`` or ``(NAME[i]...)`` without expanding it; True if it is defined."""
+    def parse_defined(self, tok: Token) -> bool | Unknown:
+        """Read ``(NAME)`` or ``(NAME[i]...)`` without expanding it; True if it is defined.
+
+        An Unknown when ``NAME`` was made unknown by a skipped construct that may have created it.
+        """
         self.expect_sym("(")
         name_tok = self.tok(expand=False)
         if name_tok.kind != ID:
@@ -428,9 +480,13 @@ class DirectiveEngine(ParserBase):
             if not isinstance(array, PovArray):
                 return False
             try:
-                return array.data[array.flat_index(indices)] is not None
+                element = array.data[array.flat_index(indices)]
             except IndexError as exc:
                 self.error(str(exc), name_tok)
+            return element if type(element) is Unknown else element is not None
+        value = self.lookup(name_tok.value)
+        if type(value) is Unknown and value.maybe_undefined:
+            return value
         return defined
 
     def _d_else(self, tok):
@@ -457,7 +513,10 @@ class DirectiveEngine(ParserBase):
         self._while_test(cond)
 
     def _while_test(self, cond):
-        if self._parse_condition(cond.token):
+        condition = self._parse_condition(cond.token)
+        if condition is None:
+            return
+        if condition:
             cond.count += 1
             if self.max_loop_iterations is not None and cond.count > self.max_loop_iterations:
                 self.error(f"#while loop ran more than {self.max_loop_iterations} times", cond.token)
@@ -471,19 +530,31 @@ class DirectiveEngine(ParserBase):
         if var_tok.kind != ID:
             self.error(f"expected the loop variable, found {var_tok.describe()}", var_tok)
         self.expect_sym(",")
-        start = self.parse_float()
+        start = self._loop_bound()
         self.expect_sym(",")
-        stop = self.parse_float()
+        stop = self._loop_bound()
         step = 1.0
         if self.peek().is_sym(","):
             self.tok()
-            step = self.parse_float()
+            step = self._loop_bound()
         self.expect_sym(")")
+        unknown = next((v for v in (start, stop, step) if type(v) is Unknown), None)
+        if unknown is not None:
+            self._assign(var_tok.value, unknown, local=True, tok=var_tok)
+            self._undecidable(unknown, tok)
+            return
         if step == 0.0:
             self.error("#for step must not be zero", tok)
         frame = self.frames[-1]
         cond = _Cond("for", frame, tok, pos=frame.pos, var=var_tok.value, stop=stop, step=step, value=start)
         self._for_test(cond)
+
+    def _loop_bound(self):
+        tok = self.peek()
+        value = self.parse_sum()
+        if type(value) is not Unknown and type(value) is not float:
+            self.error("expected a float, found a vector, colour or string expression", tok)
+        return value
 
     def _for_test(self, cond):
         if (cond.step > 0 and cond.value <= cond.stop + 1e-10) or (cond.step < 0 and cond.value >= cond.stop - 1e-10):
@@ -497,6 +568,9 @@ class DirectiveEngine(ParserBase):
 
     def _d_switch(self, tok):
         value = self._paren_float()
+        if type(value) is Unknown:
+            self._undecidable(value, tok)
+            return
         cond = _Cond("case", self.frames[-1], tok, value=value)
         frame = self.frames[-1]
         # Only #case/#range/#else (or #end) may follow a #switch.
@@ -683,6 +757,8 @@ class DirectiveEngine(ParserBase):
 
     def _message(self, tok):
         text = self.parse_string()
+        if type(text) is Unknown:
+            return f"(text that depends on {text.describe()})"
         return text.strip()
 
     def _d_debug(self, tok):
@@ -747,9 +823,17 @@ class DirectiveEngine(ParserBase):
                 depth -= 1
 
     def skip_to_depth(self, depth: int) -> None:
-        """Read tokens (running directives) until only ``depth`` braces are open."""
-        while self.brace_depth > depth:
-            self.skip_balanced("{", "}", "missing '}' at the end of the input")
+        """Read tokens (running directives) until only ``depth`` braces are open.
+
+        The text is skipped, not parsed as objects: a condition that is unknown in it skips its own
+        construct only (:meth:`_undecidable`), whatever objects enclose it.
+        """
+        outer, self.object_depth = self.object_depth, 0
+        try:
+            while self.brace_depth > depth:
+                self.skip_balanced("{", "}", "missing '}' at the end of the input")
+        finally:
+            self.object_depth = outer
 
     def _skip_plain(self, opening, closing, depth):
         """Skip raw tokens of the current frame up to the next directive or macro call; the new depth.

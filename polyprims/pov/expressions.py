@@ -90,6 +90,7 @@ def _as_result(v):
     return float(v) if np.ndim(v) == 0 else np.asarray(v, dtype=np.float64)
 
 
+_PRECEDENCE = {"&": 1, "|": 1, "<": 2, "<=": 2, "=": 2, "!=": 2, ">=": 2, ">": 2, "+": 3, "-": 3, "*": 4, "/": 4}
 _RELATIONS = {
     "<": np.less,
     "<=": np.less_equal,
@@ -112,13 +113,13 @@ class ExpressionParser(ParserBase):
         cond = self._logical(first)
         if self.peek().sym == "?":
             q = self.tok()
-            if type(cond) is Unknown:
-                self.error(f"the condition of '?:' depends on {cond.describe()}, which polyprims cannot compute", q)
-            if not isinstance(cond, float):
+            if type(cond) is not Unknown and not isinstance(cond, float):
                 self.error("the condition of '?:' must be a float", q)
             a = self.parse_expression()
             self.expect_sym(":")
             b = self.parse_expression()
+            if type(cond) is Unknown:
+                return cond
             return a if abs(cond) > EPSILON else b
         return cond
 
@@ -209,44 +210,80 @@ class ExpressionParser(ParserBase):
     # -- precedence levels ----------------------------------------------------------------------
 
     def _logical(self, first=None):
-        left = self._relation(first)
-        while True:
-            t = self.peek()
-            op = t.sym
-            if op != "&" and op != "|":
-                return left
-            self.tok()
-            right = self._relation()
-            if type(left) is float and type(right) is float:
-                a, b = abs(left) > EPSILON, abs(right) > EPSILON
-                left = float((a and b) if op == "&" else (a or b))
-                continue
-            left, right = self._numeric_pair(left, right, t)
-            if type(left) is Unknown:
-                continue
-            a, b = np.abs(left) > EPSILON, np.abs(right) > EPSILON
-            left = _as_result(((a & b) if op == "&" else (a | b)).astype(np.float64))
+        return self._binary(1, first)
 
-    def _relation(self, first=None):
-        left = self.parse_sum(first)
+    def parse_sum(self, first: Value = None) -> Value:
+        """Read a sum, POV-Ray's bare expression level (no relations outside parentheses)."""
+        return self._binary(3, first)
+
+    def _binary(self, level, first=None):
+        """Operators of precedence ``level`` and above, by precedence climbing (one look at each operator)."""
+        left = self._unary(first)
         while True:
             t = self.peek()
-            op = t.sym
-            if op not in _RELATIONS:
+            prec = _PRECEDENCE.get(t.sym)
+            if prec is None or prec < level:
                 return left
             self.tok()
-            right = self.parse_sum()
-            if isinstance(left, str) and isinstance(right, str):
-                c = (left > right) - (left < right)
-                left = float({"<": c < 0, "<=": c <= 0, "=": c == 0, "!=": c != 0, ">=": c >= 0, ">": c > 0}[op])
-                continue
-            a, b = self._numeric_pair(left, right, t)
-            if type(a) is Unknown:
-                left = a
-                continue
-            with np.errstate(invalid="ignore"):
-                r = _RELATIONS[op](a, b)
-            left = np.asarray(r, dtype=np.float64) if isinstance(a, np.ndarray) else float(r)
+            right = self._binary(prec + 1)
+            op = t.sym
+            if type(left) is float and type(right) is float:
+                if op == "+":
+                    left = left + right
+                    continue
+                if op == "-":
+                    left = left - right
+                    continue
+                if op == "*":
+                    left = left * right
+                    continue
+                if op == "/" and right != 0.0:
+                    left = left / right
+                    continue
+            if prec == 1:
+                left = self._logic(t, left, right)
+            elif prec == 2:
+                left = self._compare(t, left, right)
+            else:
+                left = self._arithmetic(t, left, right)
+
+    def _logic(self, t, left, right):
+        if type(left) is float and type(right) is float:
+            a, b = abs(left) > EPSILON, abs(right) > EPSILON
+            return float((a and b) if t.sym == "&" else (a or b))
+        left, right = self._numeric_pair(left, right, t)
+        if type(left) is Unknown:
+            return left
+        a, b = np.abs(left) > EPSILON, np.abs(right) > EPSILON
+        return _as_result(((a & b) if t.sym == "&" else (a | b)).astype(np.float64))
+
+    def _compare(self, t, left, right):
+        op = t.sym
+        if isinstance(left, str) and isinstance(right, str):
+            c = (left > right) - (left < right)
+            return float({"<": c < 0, "<=": c <= 0, "=": c == 0, "!=": c != 0, ">=": c >= 0, ">": c > 0}[op])
+        a, b = self._numeric_pair(left, right, t)
+        if type(a) is Unknown:
+            return a
+        r = _RELATIONS[op](a, b)
+        return np.asarray(r, dtype=np.float64) if isinstance(a, np.ndarray) else float(r)
+
+    def _arithmetic(self, t, left, right):
+        op = t.sym
+        if type(left) is np.ndarray and type(right) is np.ndarray and len(left) == len(right) and op != "/":
+            return left + right if op == "+" else (left - right if op == "-" else left * right)
+        a, b = self._numeric_pair(left, right, t)
+        if type(a) is Unknown:
+            return a
+        if op == "+":
+            return _as_result(a + b)
+        if op == "-":
+            return _as_result(a - b)
+        if op == "*":
+            return _as_result(np.multiply(a, b))
+        if np.any(np.asarray(b) == 0.0):
+            self.warn("division by zero", t)
+        return _as_result(np.where(np.asarray(b) == 0.0, np.inf, np.divide(a, np.where(b == 0.0, 1.0, b))))
 
     def _numeric_pair(self, a, b, tok):
         """Promote two operands to a common shape; an Unknown operand makes both that Unknown."""
@@ -261,49 +298,6 @@ class ExpressionParser(ParserBase):
             bad = a if not isinstance(a, (float, np.ndarray)) else b
             self.error(f"operator '{tok.value}' cannot take {_describe(bad)}", tok)
         return _promote(a, b)
-
-    def parse_sum(self, first: Value = None) -> Value:
-        """Read a sum, POV-Ray's bare expression level (no relations outside parentheses)."""
-        left = self._term(first)
-        while True:
-            t = self.peek()
-            op = t.sym
-            if op != "+" and op != "-":
-                return left
-            self.tok()
-            right = self._term()
-            if type(left) is float and type(right) is float:
-                left = left + right if op == "+" else left - right
-                continue
-            a, b = self._numeric_pair(left, right, t)
-            left = a if type(a) is Unknown else _as_result(a + b if op == "+" else a - b)
-
-    def _term(self, first=None):
-        left = self._unary(first)
-        while True:
-            t = self.peek()
-            op = t.sym
-            if op != "*" and op != "/":
-                return left
-            self.tok()
-            right = self._unary()
-            if type(left) is float and type(right) is float and (op == "*" or right != 0.0):
-                try:
-                    left = left * right if op == "*" else left / right
-                    continue
-                except OverflowError:
-                    pass
-            a, b = self._numeric_pair(left, right, t)
-            if type(a) is Unknown:
-                left = a
-            elif op == "*":
-                with np.errstate(over="ignore", invalid="ignore"):
-                    left = _as_result(np.multiply(a, b))
-            else:
-                if np.any(np.asarray(b) == 0.0):
-                    self.warn("division by zero", t)
-                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                    left = _as_result(np.where(np.asarray(b) == 0.0, np.inf, np.divide(a, np.where(b == 0.0, 1.0, b))))
 
     def _unary(self, first=None):
         if first is not None:
@@ -324,10 +318,9 @@ class ExpressionParser(ParserBase):
                 return -value
             return (np.abs(value) <= EPSILON).astype(np.float64)
         if t.kind == NUM:
-            value = t.value
-        else:
-            self.unget(t)
-            value = self._primary()
+            return t.value
+        self.unget(t)
+        value = self._primary()
         return self._postfix(value) if self.peek().sym == "." else value
 
     def _postfix(self, value):

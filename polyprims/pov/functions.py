@@ -178,8 +178,7 @@ def evaluate(fn: FunctionValue, args: list, where: str = "", name: str = "functi
     if fn.kind == "float":
         env = list(args) + [0.0] * (fn.data - len(args))
         try:
-            with np.errstate(all="ignore"):
-                return float(fn.code(env))
+            return float(fn.code(env))
         except _UnknownResult as exc:
             return exc.unknown
     if fn.kind == "transform":

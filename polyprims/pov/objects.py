@@ -140,8 +140,8 @@ class ObjectParser(ParserBase):
         if self.is_declared(tok.value):
             value = self.lookup(tok.value)
             if isinstance(value, PovArray):  # an array element may be an object
-                return self.next_is_sym("[") and any(isinstance(v, (Shape, SkippedObject)) for v in value.data)
-            return isinstance(value, (Shape, SkippedObject))
+                return self.next_is_sym("[") and any(isinstance(v, (Shape, SkippedObject, Unknown)) for v in value.data)
+            return isinstance(value, (Shape, SkippedObject, Unknown))
         return tok.value in MODELLED_OBJECTS or tok.value in SKIPPED_OBJECTS
 
     def parse_object(self, tok: Token) -> Value:
@@ -149,6 +149,8 @@ class ObjectParser(ParserBase):
         kw = tok.value
         if self.is_declared(kw):
             value = self.identifier_value(tok)
+            if type(value) is Unknown:  # made unknown by a construct whose condition is unknown
+                return SkippedObject("object", tok.where(), unknown=value)
             if not isinstance(value, (Shape, SkippedObject)):
                 self.error(f"'{kw}' is not an object", tok)
             return value.copy() if isinstance(value, Shape) else value
@@ -157,6 +159,7 @@ class ObjectParser(ParserBase):
             return SkippedObject(kw, tok.where())
         self.expect_sym("{")
         depth = self.brace_depth
+        self.object_depth += 1
         try:
             if kw in ("union", "intersection", "difference", "merge"):
                 return self._csg(kw, tok)
@@ -174,6 +177,8 @@ class ObjectParser(ParserBase):
         except UnknownValueError as exc:  # the object depends on a value polyprims cannot compute: skip it
             self.skip_to_depth(depth - 1)
             return SkippedObject(kw, tok.where(), unknown=exc.unknown)
+        finally:
+            self.object_depth -= 1
 
     def use_object(self, value: Value, tok: Token, context: str) -> Value:
         """Return a parsed child or operand: the Shape, or None (with a warning) for a skipped object."""

@@ -332,7 +332,11 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
     def skip_block(self, opened: bool = False) -> None:
         """Skip a ``{ ... }`` block (``opened``: the '{' was read already), running directives inside."""
         open_tok = self.peek() if opened else self.expect_sym("{")
-        self.skip_balanced("{", "}", f"missing '}}' to close the block opened at {open_tok.where()}")
+        outer, self.object_depth = self.object_depth, 0  # skipped text: no object in it is being parsed
+        try:
+            self.skip_balanced("{", "}", f"missing '}}' to close the block opened at {open_tok.where()}")
+        finally:
+            self.object_depth = outer
 
 
 def loads(
@@ -381,10 +385,11 @@ def loads(
     old_limit = sys.getrecursionlimit()
     sys.setrecursionlimit(max(old_limit, 20000))
     try:
-        parser = Parser(text, filename, include_path, constants)
-        parser.time_limit = time_limit
-        parser.progress = progress
-        scene = parser.parse_scene()
+        with np.errstate(all="ignore"):  # SDL arithmetic is IEEE: inf and NaN where C gives them
+            parser = Parser(text, filename, include_path, constants)
+            parser.time_limit = time_limit
+            parser.progress = progress
+            scene = parser.parse_scene()
     except RecursionError:
         tok = _current_token(parser)
         raise PovSyntaxError("expressions or objects nested too deeply", tok.filename, tok.line, tok.col) from None

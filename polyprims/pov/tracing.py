@@ -78,6 +78,34 @@ def _find(node, o, d):
     return best
 
 
+def _reach(shape):
+    """Return a world box (lo, hi) holding the surface of ``shape`` (padded), or None when it is unbounded."""
+    box = shape.finite_bounds()
+    if box is None:
+        return None
+    lo, hi = (np.asarray(b, dtype=np.float64) for b in box)
+    pad = 1e-9 * (1.0 + float(np.max(np.abs(np.concatenate([lo, hi])))))
+    return (lo - pad).tolist(), (hi + pad).tolist()
+
+
+def _slab_reach(reach, o, d) -> bool:
+    """Tell whether the ray (from ``o``, at any depth beyond 0) meets the box ``reach`` (a conservative test)."""
+    lo, hi = reach
+    tmin, tmax = 0.0, math.inf
+    for a in range(3):
+        if d[a] == 0.0:
+            if o[a] < lo[a] or o[a] > hi[a]:
+                return False
+            continue
+        t0, t1 = (lo[a] - o[a]) / d[a], (hi[a] - o[a]) / d[a]
+        if t0 > t1:
+            t0, t1 = t1, t0
+        tmin, tmax = max(tmin, t0), min(tmax, t1)
+        if tmin > tmax:
+            return False
+    return True
+
+
 def _ray_in_bound(bound, o, d) -> bool:
     return _find(bound, o, d) is not None or bound.inside(o)
 
@@ -86,15 +114,19 @@ def _slab(box, o, d) -> bool:
     """``Intersect_BBox``: does the ray meet the box beyond MIN_ISECT_DEPTH (the box in double precision)."""
     lo, hi = box.min_max()
     tmin, tmax = -math.inf, math.inf
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for a in range(3):
-            inv = np.float64(1.0) / np.float64(d[a])
+    for a in range(3):
+        if d[a] == 0.0:  # 1/0 is infinite: the slab holds the whole ray or none of it (NaN: POV-Ray's test fails)
+            if lo[a] == o[a] or hi[a] == o[a]:
+                continue
+            t0, t1 = (-math.inf, math.inf) if lo[a] < o[a] < hi[a] else (math.inf, math.inf)
+        else:
+            inv = 1.0 / d[a]
             t0, t1 = (lo[a] - o[a]) * inv, (hi[a] - o[a]) * inv
             if inv < 0.0:
                 t0, t1 = t1, t0
-            if tmin > t1 or t0 > tmax:
-                return False
-            tmin, tmax = max(tmin, t0), min(tmax, t1)
+        if tmin > t1 or t0 > tmax:
+            return False
+        tmin, tmax = max(tmin, t0), min(tmax, t1)
     return bool(tmax > MIN_ISECT_DEPTH)
 
 
@@ -130,6 +162,9 @@ class _Node(_Common):
         op = "intersection" if shape.op == "difference" else shape.op
         self.op = _MORPH[op] if inv else op
         self.children = [_view(c, f) for c, f in zip(shape.children, flips, strict=True)]
+        self.others = [[c for c in self.children if c is not child] for child in self.children]
+        # a box holding each child's surface (or None): a ray that misses it has no hits there
+        self.reach = [None if f else _reach(c) for c, f in zip(shape.children, flips, strict=True)]
 
     def inside(self, p) -> bool:
         if self.op == "intersection":
@@ -140,10 +175,11 @@ class _Node(_Common):
 
     def hits(self, o, d):
         found = []
-        for child in self.children:
+        for child, others, reach in zip(self.children, self.others, self.reach, strict=True):
+            if reach is not None and not _slab_reach(reach, o, d):
+                continue
             if child.bound is not None and not _ray_in_bound(child.bound, o, d):
                 continue
-            others = [c for c in self.children if c is not child]
             for t, leaf in child.hits(o, d):
                 p = [o[i] + t * d[i] for i in range(3)]
                 if self.op == "intersection" and not all(c.inside(p) for c in others):
@@ -194,8 +230,18 @@ class _Leaf(_Common):
         return ((self.value(p) < 0.0) != self.inverted) and self.clip_ok(p)
 
     def normal(self, p) -> np.ndarray:
-        x = np.array(self._object(p))
-        grad = self.poly.gradient(x[None])[0]
+        x = self._object(p)
+        if self.degree <= 2:
+            q, g = self.q, self.g
+            grad = np.array(
+                [
+                    2.0 * q[0] * x[0] + q[3] * x[1] + q[4] * x[2] + g[0],
+                    2.0 * q[1] * x[1] + q[3] * x[0] + q[5] * x[2] + g[1],
+                    2.0 * q[2] * x[2] + q[4] * x[0] + q[5] * x[1] + g[2],
+                ]
+            )
+        else:
+            grad = self.poly.gradient(np.array([x]))[0]
         world = self.a.T @ grad  # the gradient of f(M^-1 p) in world space
         n = float(np.sqrt(world @ world))
         world = world / n if n > 0.0 else world

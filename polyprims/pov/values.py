@@ -106,11 +106,12 @@ class Unknown:
         ``file:line:col`` of that construct.
     """
 
-    __slots__ = ("reason", "where")
+    __slots__ = ("reason", "where", "maybe_undefined")
 
-    def __init__(self, reason, where):
+    def __init__(self, reason, where, maybe_undefined=False):
         self.reason = reason
         self.where = where
+        self.maybe_undefined = maybe_undefined  # set by a skipped construct that might have created it
 
     def describe(self):
         """Return ``reason at where``, as messages name it."""
