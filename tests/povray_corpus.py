@@ -33,7 +33,8 @@ def scene_files():
     """Every ``.pov`` file of the installed distribution, as paths relative to :data:`SCENES`, sorted."""
     if not SCENES.is_dir():
         return []
-    return sorted(str(p.relative_to(SCENES)) for p in SCENES.resolve().rglob("*.pov"))
+    root = SCENES.resolve()
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*.pov"))
 
 
 def read_verdicts(version="3.7.0.10"):
@@ -50,10 +51,11 @@ def read_verdicts(version="3.7.0.10"):
 
 
 def povray_version():
-    """The installed POV-Ray's version, e.g. ``"3.7.0.10"`` (None without POV-Ray)."""
+    """Return the installed POV-Ray's version, e.g. ``"3.7.0.10"`` (None without POV-Ray)."""
     if shutil.which("povray") is None:
         return None
-    out = subprocess.run(["povray", "--version"], capture_output=True, text=True).stdout
+    proc = subprocess.run(["povray", "--version"], capture_output=True, text=True)
+    out = proc.stdout + proc.stderr
     first = next((line for line in out.splitlines() if line.startswith("POV-Ray")), "")
     return first.split()[1].replace(".unofficial", "") if first else None
 

@@ -8,6 +8,7 @@ Functions
 povray_available() -> bool
 povray_inside(object_sdl, points, include_path=(), prelude="") -> bool array (N,) or (K, N)
 povray_render(scene_sdl, width=32, height=24, include_path=()) -> uint8 array (height, width, 3)
+povray_values(prelude, expressions, include_path=()) -> float array (K, 5)
 """
 
 import os
@@ -17,13 +18,13 @@ import tempfile
 
 import numpy as np
 
-__all__ = ["povray_available", "povray_inside", "povray_render", "POVRAY_SKIP_REASON"]
+__all__ = ["povray_available", "povray_inside", "povray_render", "povray_values", "POVRAY_SKIP_REASON"]
 
 POVRAY_SKIP_REASON = "POV-Ray (the povray executable) is not installed; the POV-Ray oracle tests need it"
 
 
 def povray_available():
-    """True if a ``povray`` executable is on PATH."""
+    """Tell whether a ``povray`` executable is on PATH."""
     return shutil.which("povray") is not None
 
 
@@ -124,3 +125,27 @@ def povray_render(scene_sdl, width=32, height=24, include_path=()):
     if maxval != 255:
         pixels = (pixels.astype(np.float64) * 255.0 / maxval).round().astype(np.uint8)
     return pixels
+
+
+def povray_values(prelude, expressions, include_path=()):
+    """POV-Ray's values of SDL expressions, each written after ``prelude`` in one POV-Ray run.
+
+    Parameters
+    ----------
+    prelude : str
+        SDL run first (declarations, includes).
+    expressions : list of str
+        Float or vector expressions; each is promoted to 5 components (a float fills all five).
+
+    Returns
+    -------
+    ndarray of float, shape (K, 5)
+    """
+    lines = ["#version 3.7;", prelude, '#fopen PP_F "values.txt" write']
+    lines += [f'#write(PP_F, vstr(5, <1, 1, 1, 1, 1> * ({e}), ",", 0, 17), "\\n")' for e in expressions]
+    lines.append("#fclose PP_F")
+    with tempfile.TemporaryDirectory(prefix="polyprims-pov-") as tmp:
+        _run("\n".join(lines) + "\n", tmp, include_path, ["+W1", "+H1", "-F"])
+        with open(os.path.join(tmp, "values.txt")) as fh:
+            rows = fh.read().split()
+    return np.array([[float(v) for v in row.split(",")] for row in rows]).reshape(len(expressions), 5)

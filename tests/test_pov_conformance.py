@@ -87,7 +87,7 @@ def compare_with_povray(shapes, sdl_objects, points, **oracle):
     """Assert full agreement with POV-Ray's inside() away from the band; return per-shape checked counts."""
     theirs = povray_inside(sdl_objects, points, **oracle)
     checked = []
-    for shape, ref, label in zip(shapes, theirs, sdl_objects):
+    for shape, ref, label in zip(shapes, theirs, sdl_objects, strict=False):
         keep = ~near_surface(shape, points)
         ours = shape.inside(points)
         bad = np.flatnonzero((ours != ref) & keep)
@@ -186,7 +186,7 @@ def test_sample_scene_objects_match_povray():
         scene = polyprims.load(path)
         found = top_level_object_texts(path)
         assert len(found) == len(scene.objects), f"{path}: every top-level object statement gives one shape"
-        for k, (shape, text) in enumerate(zip(scene.objects, found)):
+        for k, (shape, text) in enumerate(zip(scene.objects, found, strict=False)):
             shapes.append(shape)
             texts.append(text)
             preludes.append(f'#include "{path}"\n' if k == 0 else "")
@@ -200,7 +200,7 @@ def test_sample_scene_objects_match_povray():
     theirs = povray_inside(
         texts, pts, include_path=sorted({str(Path(p).parent) for p in SCENE_SAMPLES}), object_preludes=preludes
     )
-    for shape, ref, label in zip(shapes, theirs, labels):
+    for shape, ref, label in zip(shapes, theirs, labels, strict=False):
         keep = ~near_surface(shape, pts)
         bad = np.flatnonzero((shape.inside(pts) != ref) & keep)
         assert bad.size == 0, f"{label}: {bad.size} disagreements, first at {pts[bad[0]]}"
@@ -242,7 +242,7 @@ def assert_same_tree(a, b):
     assert a.inverse == b.inverse and a.pigment == b.pigment
     np.testing.assert_array_equal(a.transform, b.transform)
     assert len(a.clipped_by) == len(b.clipped_by)
-    for ca, cb in zip(a.clipped_by, b.clipped_by):
+    for ca, cb in zip(a.clipped_by, b.clipped_by, strict=False):
         assert_same_tree(ca, cb)
     if a.bounded_by is not None:
         assert_same_tree(a.bounded_by, b.bounded_by)
@@ -254,7 +254,7 @@ def assert_same_tree(a, b):
             np.testing.assert_array_equal(a.polynomial.coeffs, b.polynomial.coeffs)
     else:
         assert isinstance(a, CSG) and a.op == b.op and len(a.children) == len(b.children)
-        for ca, cb in zip(a.children, b.children):
+        for ca, cb in zip(a.children, b.children, strict=False):
             assert_same_tree(ca, cb)
 
 
@@ -273,7 +273,7 @@ def test_dumps_round_trips_exactly():
         for name in scene.declared:
             assert_same_tree(scene.declared[name], again.declared[name])
         assert len(again.objects) == len(scene.objects)
-        for a, b in zip(scene.objects, again.objects):
+        for a, b in zip(scene.objects, again.objects, strict=False):
             assert_same_tree(a, b)
         assert polyprims.dumps(again) == text  # a fixed point
 
@@ -289,7 +289,7 @@ def test_povray_reads_dumps_with_the_same_inside():
         [f"object {{ {n} }}" for n in names], pts, include_path=[DATA], prelude='#include "csg.pov"\n'
     )
     again = povray_inside(dumped, pts)
-    for n, a, b in zip(names, originals, again):
+    for n, a, b in zip(names, originals, again, strict=False):
         keep = ~near_surface(scene.declared[n], pts)
         assert np.array_equal(a[keep], b[keep]), n
 

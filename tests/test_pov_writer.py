@@ -90,7 +90,7 @@ def test_scene_with_declared_objects_round_trips():
     again = polyprims.loads(polyprims.dumps(scene))
     assert list(again.declared) == ["Ring"] and len(again.objects) == 2
     assert_same_tree(scene.declared["Ring"], again.declared["Ring"])
-    for a, b in zip(scene.objects, again.objects):
+    for a, b in zip(scene.objects, again.objects, strict=False):
         assert_same_tree(a, b)
     assert "box { <-1.0, -1.0, -1.0>, <1.0, 1.0, 1.0>" in polyprims.dumps(scene)  # boxes stay boxes
 

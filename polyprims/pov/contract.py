@@ -155,6 +155,10 @@ class ParserBase(ABC):
         """Read a float expression that must be an integer; ``what`` names it in the error."""
 
     @abstractmethod
+    def parse_index(self, what: str) -> int:
+        """Read a float truncated to an integer (array subscripts and sizes, as POV-Ray reads them)."""
+
+    @abstractmethod
     def parse_vector(self, n: int = 3, what: str = "vector") -> np.ndarray:
         """Read a vector expression promoted to ``n`` components."""
 

@@ -61,7 +61,7 @@ class ParseProgress(NamedTuple):
     Attributes
     ----------
     seconds : float
-        Time since parsing began.
+        Processor time the parse has used (this thread's, so a busy machine does not count against it).
     tokens : int
         Tokens read so far (directives, macro bodies and loop repetitions included).
     filename : str
@@ -134,7 +134,7 @@ class DirectiveEngine(ParserBase):
     max_loop_iterations: int | None = None  # no cap by default (POV-Ray has none): the time limit stops runaways
     max_macro_depth = 200
     max_include_depth = 32
-    time_limit: float | None = 600.0  # seconds; loads(time_limit=...) sets it per parse
+    time_limit: float | None = 600.0  # seconds of processor time; loads(time_limit=...) sets it per parse
     progress_every = 1 << 16  # tokens between two looks at the clock (and progress reports)
 
     def _init_stream(self, text, filename, include_path):
@@ -158,7 +158,8 @@ class DirectiveEngine(ParserBase):
         self.brace_depth = 0
         self.object_depth = 0  # objects being parsed (a construct with an unknown condition skips the innermost)
         self.rand_unknown = None  # the random streams are unknown from here on (a skipped construct drew)
-        self.started = time.monotonic()
+        self.testing = None  # the loop whose condition is being read
+        self.started = time.thread_time()
         self.next_tick = self.progress_every
         main = tokenize(text, filename)
         self.main_name = filename
@@ -275,14 +276,14 @@ class DirectiveEngine(ParserBase):
     def _tick(self, tok):
         """Every ``progress_every`` tokens: stop at the time limit, report progress."""
         self.next_tick = self.token_count + self.progress_every
-        elapsed = time.monotonic() - self.started
+        elapsed = time.thread_time() - self.started
         if self.progress is not None:
             self.progress(ParseProgress(elapsed, self.token_count, tok.filename, tok.line))
         if self.time_limit is not None and elapsed > self.time_limit:
-            loops = [c for c in self.conds if c.kind in ("while", "for")]
+            loops = [c for c in [*self.conds, self.testing] if c is not None and c.kind in ("while", "for")]
             running = f" (in the #{loops[-1].kind} loop at {loops[-1].token.where()})" if loops else ""
             self.error(
-                f"parsing took longer than the time limit of {self.time_limit:g} s{running}; "
+                f"parsing used more than its time limit of {self.time_limit:g} s of processor time{running}; "
                 "a longer limit can be given (time_limit=... in polyprims.loads/load)",
                 tok,
             )
@@ -472,7 +473,7 @@ class DirectiveEngine(ParserBase):
         indices = []
         while self.peek().is_sym("["):
             self.tok()
-            indices.append(self.parse_int("an array index"))
+            indices.append(self.parse_index("an array index"))
             self.expect_sym("]")
         self.expect_sym(")")
         if indices:
@@ -513,7 +514,9 @@ class DirectiveEngine(ParserBase):
         self._while_test(cond)
 
     def _while_test(self, cond):
+        self.testing = cond  # (named by the time-limit error while its condition is read)
         condition = self._parse_condition(cond.token)
+        self.testing = None
         if condition is None:
             return
         if condition:
@@ -662,7 +665,7 @@ class DirectiveEngine(ParserBase):
         indices = []
         while self.peek().is_sym("["):
             self.tok()
-            indices.append(self.parse_int("an array index"))
+            indices.append(self.parse_index("an array index"))
             self.expect_sym("]")
         self.expect_sym("=")
         tables = len(self.scopes)  # the target table is fixed here (a macro in the value may push and pop tables)

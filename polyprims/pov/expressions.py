@@ -140,6 +140,14 @@ class ExpressionParser(ParserBase):
             self.error(f"{what} must be an integer, found {value:g}", tok)
         return int(round(value))
 
+    def parse_index(self, what: str) -> int:
+        """Read a float and truncate it to an integer, as POV-Ray reads array subscripts and sizes."""
+        tok = self.peek()
+        value = self.parse_float()
+        if not math.isfinite(value) or value < -EPSILON:
+            self.error(f"{what} must not be negative, found {value:g}", tok)
+        return int(value + EPSILON)
+
     def parse_vector(self, n: int = 3, what: str = "vector") -> np.ndarray:
         """Read a vector expression promoted to ``n`` components (a float fills all of them)."""
         tok = self.peek()
@@ -437,7 +445,7 @@ class ExpressionParser(ParserBase):
             indices = []
             while self.next_is_sym("["):
                 self.tok()
-                indices.append(self.parse_int("an array index"))
+                indices.append(self.parse_index("an array index"))
                 self.expect_sym("]")
             if not indices:
                 return value

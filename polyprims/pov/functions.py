@@ -145,12 +145,12 @@ def _parameters(parser: ParserBase) -> tuple[str, ...] | None:
 def call_function(parser: ParserBase, fn: FunctionValue, tok: Token):
     """Read ``(a, b, ...)`` after the function identifier ``tok`` and return the value.
 
-    A float, a vector (``size`` components) or an Unknown; without parentheses the value is 0, as in
-    POV-Ray. Arguments are floats (commas between them optional), exactly as many as parameters.
+    A float, a vector (``size`` components) or an Unknown. Arguments are floats (commas between them
+    optional), exactly as many as parameters.
     """
-    if not parser.peek().is_sym("("):
-        return 0.0
-    parser.tok()
+    t = parser.tok()
+    if not t.is_sym("("):
+        parser.error(f"expected '(' after the function {tok.value}, found {t.describe()}", t)
     args: list = []
     while True:
         t = parser.peek()

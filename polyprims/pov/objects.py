@@ -188,7 +188,7 @@ class ObjectParser(ParserBase):
                 why = f": it depends on {value.unknown.describe()}, which polyprims cannot compute"
             else:
                 why = "" if value.kind == "light_source" else ": not a polynomial object"
-            self.warn(f"skipped {value.kind}{origin}{why}{context}", tok)
+            self.warn(f"skipped {value.kind}{origin}{context}{why}", tok)
             return None
         return value
 
@@ -323,7 +323,8 @@ class ObjectParser(ParserBase):
         if r == 0.0:
             self.error("cylinder radius must be nonzero", tok)
         shape = self._cone_like(base, abs(r), cap, abs(r), tok, "cylinder")
-        return bounds.attach(shape, "cylinder", base=base, base_radius=r, apex=cap, apex_radius=r)
+        # POV-Ray names the first point the apex, the second the base
+        return bounds.attach(shape, "cylinder", base=cap, base_radius=r, apex=base, apex_radius=r)
 
     def _p_cone(self, tok):
         base = self.parse_vector()
@@ -337,7 +338,7 @@ class ObjectParser(ParserBase):
         if r1 == 0.0 and r2 == 0.0:
             self.error("cone radii must not both be zero", tok)
         shape = self._cone_like(base, abs(r1), cap, abs(r2), tok, "cone")
-        return bounds.attach(shape, "cone", base=base, base_radius=r1, apex=cap, apex_radius=r2)
+        return bounds.attach(shape, "cone", base=cap, base_radius=r2, apex=base, apex_radius=r1)
 
     def _cone_like(self, base, r1, cap, r2, tok, kind):
         axis = cap - base

@@ -290,7 +290,7 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
         dims = []
         while self.next_is_sym("["):
             self.tok()
-            dims.append(self.parse_int("an array size"))
+            dims.append(self.parse_index("an array size"))
             self.expect_sym("]")
         if not dims:
             self.error("array needs a size, as in array[4]", tok)
@@ -362,8 +362,9 @@ def loads(
         Extra predeclared floats or vectors, such as ``{"frame_number": 5}`` (default built-ins:
         ``clock = 0``, ``frame_number = 0``, ``image_width = 320``, ``image_height = 240``).
     time_limit : float or None, optional, keyword-only
-        Seconds the parse may take (default 600) before it stops with a located error, the guard
-        against runaway loops; None: no limit.
+        Seconds of processor time the parse may use (default 600) before it stops with a located
+        error, the guard against runaway loops; None: no limit. (Processor time of the parsing
+        thread: other work on the machine does not count against it.)
     progress : callable, optional, keyword-only
         Called with a :class:`~polyprims.pov.directives.ParseProgress` (seconds, tokens, file, line)
         every 65,536 tokens, for long parses.

@@ -41,6 +41,7 @@ def parse_spline(parser: ParserBase, tok: Token) -> SplineValue:
         spline.kind = SPLINE_KINDS[t.value]
         t = parser.tok()
     parser.unget(t)
+    vec = [0.0] * 5  # as POV-Ray: one buffer for all entries, so a shorter value keeps the earlier components
     while not parser.peek().is_sym("}"):
         par = parser.parse_float()
         _comma(parser)
@@ -49,13 +50,13 @@ def parse_spline(parser: ParserBase, tok: Token) -> SplineValue:
         _comma(parser)
         parser.need_known(value, value_tok)
         if type(value) is float:
-            terms, vec = 2, [value, value, 0.0, 0.0, 0.0]
+            terms, vec[:2] = 2, [value, value]
         elif isinstance(value, np.ndarray):
-            terms, vec = len(value), [*value.tolist(), *[0.0] * (5 - len(value))]
+            terms, vec[: len(value)] = len(value), value.tolist()
         else:
             parser.error("a spline entry needs a float or vector value", value_tok)
         spline.terms = max(spline.terms, terms)
-        _insert(spline, par, vec)
+        _insert(spline, par, list(vec))
     parser.expect_sym("}")
     if not spline.pars:
         parser.error("spline must have at least one entry", tok)
@@ -80,9 +81,9 @@ def _insert(spline: SplineValue, par: float, vec: list[float]) -> None:
 
 def call_spline(parser: ParserBase, spline: SplineValue, tok: Token):
     """Read ``(t [, type])`` after a spline identifier and return its value (``terms`` components)."""
-    if not parser.peek().is_sym("("):
-        return 0.0  # as POV-Ray: a spline identifier without a call is 0 in an expression
-    parser.tok()
+    t = parser.tok()
+    if not t.is_sym("("):
+        parser.error(f"expected '(' after the spline {tok.value}, found {t.describe()}", t)
     at = parser.peek()
     t = parser.parse_sum()
     kind = spline.kind

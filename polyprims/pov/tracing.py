@@ -32,7 +32,10 @@ __all__ = ["trace", "MIN_ISECT_DEPTH"]
 MIN_ISECT_DEPTH = 1.0e-4  # POV-Ray: the nearest accepted intersection
 MAX_DISTANCE = 1.0e7
 _EPS = np.finfo(np.float64).eps
-_DEPTH_TOLERANCE = {"poly": 1.0e-4, "cubic": 1.0e-4, "quartic": 1.0e-4, "polynomial": 1.0e-4, "torus": 1.0e-4}
+_DEPTH_TOLERANCE = {  # POV-Ray's per primitive (object space); 1e-6 for the rest
+    **dict.fromkeys(("poly", "cubic", "quartic", "polynomial", "torus"), 1e-4),
+    **dict.fromkeys(("cylinder", "cone"), 1e-9),
+}
 _MORPH = {"union": "intersection", "merge": "intersection", "intersection": "merge"}
 _VIEWS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # traced shape -> its POV-Ray view (shapes a
 # scene names are not changed after their declaration: modifiers work on copies)

@@ -1,0 +1,106 @@
+"""Every scene of POV-Ray's sample distribution that POV-Ray 3.7 parses loads (issue 15).
+
+POV-Ray's own verdicts were recorded once (``tests/povray_corpus.py``, ``tests/data/pov_corpus/``);
+the corpus tests (marker ``corpus``: ``pytest -m corpus``, minutes on two cores) load every scene it
+parses and compare ``inside()`` with POV-Ray's on the declared poly-family objects of the scenes that
+load since issue 15. The checks on the recorded file itself are quick and always run.
+"""
+
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import polyprims
+from polyprims.shapes import Shape
+
+from povray_corpus import SCENES, read_verdicts, scene_files
+from povray_oracle import POVRAY_SKIP_REASON, povray_inside
+
+VERDICTS = read_verdicts()
+PARSED = sorted(name for name, ok in VERDICTS.items() if ok)
+needs_scenes = pytest.mark.skipif(
+    not scene_files(), reason="POV-Ray's sample scenes (Debian povray-examples) are not installed"
+)
+needs_povray = pytest.mark.skipif(shutil.which("povray") is None, reason=POVRAY_SKIP_REASON)
+
+# Scenes that load since issue 15 (before it: 314 of the 377 POV-Ray parses), whose declared objects include
+# poly-family shapes polyprims models; their inside() is compared with POV-Ray's.
+NEWLY_LOADING = [
+    "advanced/blocks/stackerday.pov",
+    "advanced/desk/desk.pov",
+    "advanced/grenadine/grenadine.pov",
+    "advanced/woodbox.pov",
+    "animations/splinefollow/splinefollow.pov",
+    "incdemo/glasses/glass.pov",
+    "interior/ballbox1.pov",
+    "interior/magglass.pov",
+    "language/bounding.pov",
+    "language/trace.pov",
+    "language/tracevines.pov",
+    "lights/glassthing.pov",
+    "templates/Basic_Scenes/Checkered_plane.pov",
+]
+
+
+@needs_scenes
+def test_verdicts_cover_the_installed_distribution():
+    assert VERDICTS, "no recorded POV-Ray verdicts: run tests/povray_corpus.py"
+    assert set(VERDICTS) == set(scene_files())
+    assert len(PARSED) == 377  # POV-Ray 3.7.0.10 parses 377 of the 396 scenes
+
+
+@pytest.mark.corpus
+@needs_scenes
+@pytest.mark.parametrize("scene", PARSED)
+def test_scene_povray_parses_loads(scene):
+    loaded = polyprims.load(SCENES / scene)  # any PovSyntaxError fails the test
+    assert all(isinstance(o, Shape) for o in loaded.objects)
+    assert all(w.count(":") >= 3 for w in loaded.warnings)  # every warning names file:line:col
+
+
+def _declared_poly_objects(scene):
+    """The declared objects of a loaded scene that POV-Ray can be asked about by name (all leaves modelled)."""
+    return {
+        name: shape
+        for name, shape in scene.declared.items()
+        if name.isidentifier() and shape.leaves() and getattr(shape, "pov_unknown", None) is None
+    }
+
+
+@pytest.mark.corpus
+@needs_povray
+@needs_scenes
+@pytest.mark.parametrize("scene", NEWLY_LOADING)
+def test_newly_loading_scene_objects_match_povray(scene):
+    from test_pov_conformance import near_surface
+
+    path = SCENES / scene
+    loaded = polyprims.load(path)
+    objects = _declared_poly_objects(loaded)
+    assert objects, f"{scene}: no declared poly-family object to compare"
+    rng = np.random.default_rng(len(scene))
+    chunks = [rng.uniform(-5, 5, (400, 3))]
+    for shape in objects.values():
+        box = shape.finite_bounds()
+        if box is not None:
+            lo, hi = (np.asarray(b, dtype=np.float64) for b in box)
+            pad = 0.1 * (hi - lo) + 1e-3
+            chunks.append(rng.uniform(lo - pad, hi + pad, (200, 3)))
+    pts = np.vstack(chunks)
+    theirs = povray_inside(
+        [f"object {{ {name} }}" for name in objects],
+        pts,
+        include_path=[str(path.parent)],
+        prelude=f'#include "{os.path.basename(path)}"\n',
+    )
+    for (name, shape), ref in zip(objects.items(), theirs, strict=True):
+        keep = ~near_surface(shape, pts)
+        bad = np.flatnonzero((shape.inside(pts) != ref) & keep)
+        assert bad.size == 0, f"{scene} {name}: {bad.size} disagreements, first at {pts[bad[0]]}"
+
+
+def test_newly_loading_list_is_recorded():
+    assert all(Path(s).suffix == ".pov" for s in NEWLY_LOADING) and len(set(NEWLY_LOADING)) == len(NEWLY_LOADING)
