@@ -32,6 +32,10 @@ def _build_parser():
         sp.add_argument(
             "-I", "--include", action="append", default=[], metavar="DIR", help="extra #include folder (repeatable)"
         )
+        sp.add_argument(
+            "--time-limit", type=float, default=600.0, metavar="S", help="processor seconds the parse may use (600)"
+        )
+        sp.add_argument("--progress", action="store_true", help="report parsing progress on stderr")
 
     sp = sub.add_parser("info", help="list the objects, declarations and warnings of a scene")
     scene_args(sp)
@@ -58,7 +62,11 @@ def _build_parser():
 def _load(args):
     from .pov import load
 
-    return load(args.file, include_path=tuple(args.include))
+    def report(p):
+        print(f"parsing: {p.seconds:.1f} s, {p.tokens} tokens, {p.filename}:{p.line}", file=sys.stderr, flush=True)
+
+    progress = report if args.progress else None
+    return load(args.file, include_path=tuple(args.include), time_limit=args.time_limit, progress=progress)
 
 
 def _pick(scene, name, filename):

@@ -6,6 +6,7 @@ POV-Ray run (``povray_values``) over many expressions.
 """
 
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -352,3 +353,16 @@ def test_time_limit_and_progress():
     assert "time_limit=" in err.message and err.filename == "t.pov" and err.line == 2
     assert seen and seen[-1].tokens > seen[0].tokens and seen[-1].filename == "t.pov"
     assert all(0 <= a.seconds <= b.seconds for a, b in zip(seen, seen[1:], strict=False))
+
+
+def test_cli_time_limit_and_progress(tmp_path):
+    import subprocess
+    import sys
+
+    scene = tmp_path / "loop.pov"
+    scene.write_text("#declare I = 0;\n#while (I >= 0)\n  #declare I = I + 1;\n#end\n")
+    cmd = [sys.executable, "-m", "polyprims", "info", str(scene), "--time-limit", "0.5", "--progress"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=Path(__file__).parent.parent, timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert f"{scene}:" in proc.stderr and "time limit of 0.5 s of processor time" in proc.stderr
+    assert "parsing: " in proc.stderr and " tokens, " in proc.stderr

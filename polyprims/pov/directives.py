@@ -717,8 +717,9 @@ class DirectiveEngine(ParserBase):
         """Store ``value`` under ``name``, as POV-Ray's Parse_Declare.
 
         ``#local`` writes the innermost table; ``#declare`` overwrites the identifier where it is found
-        (the innermost table that has it) or creates it in the global table. ``tables``: how many
-        tables were open when the declaration began (the innermost of those is the local one).
+        (the innermost table that has it) or creates it in the global table; either writes through a
+        parameter passed by reference found in that table. ``tables``: how many tables were open when
+        the declaration began (the innermost of those is the local one).
         """
         scopes = self.scopes if tables is None else self.scopes[:tables]
         scope = scopes[-1] if local else scopes[0]
@@ -727,9 +728,11 @@ class DirectiveEngine(ParserBase):
                 if name in table:
                     scope = table
                     break
-            while type(scope.get(name)) is Reference:  # a parameter passed by reference: write the caller's
-                ref = scope[name]
-                scope, name = ref.table, ref.name
+        # a parameter passed by reference (in the table written): POV-Ray writes the caller's variable,
+        # for #local too, since the parameter's entry is in the macro's own table
+        while type(scope.get(name)) is Reference:
+            ref = scope[name]
+            scope, name = ref.table, ref.name
         if isinstance(value, MacroDef):
             self.macro_names.add(name)
         if isinstance(value, Shape):

@@ -102,11 +102,11 @@ class _Scanner:
                 target = tokens[j].value
                 if j + 1 < end and tokens[j + 1].is_sym("["):
                     self.effects.arrays.add(target)
+                elif target in params:  # writes the caller's variable (a parameter passed by reference)
+                    written.add(params.index(target))
                 elif name == "local":
                     if top:
                         self.effects.local.add(target)
-                elif target in params:  # writes the caller's variable (a parameter passed by reference)
-                    written.add(params.index(target))
                 else:
                     self.effects.declared.add(target)
                 j += 1
