@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import polyprims
+from polyprims.pov.directives import DEFAULT_INCLUDE_DIRS
 from polyprims.shapes import Shape
 
 from povray_corpus import SCENES, read_verdicts, scene_files
@@ -26,22 +27,24 @@ needs_scenes = pytest.mark.skipif(
 )
 needs_povray = pytest.mark.skipif(shutil.which("povray") is None, reason=POVRAY_SKIP_REASON)
 
-# Scenes that load since issue 15 (before it: 314 of the 377 POV-Ray parses), whose declared objects include
-# poly-family shapes polyprims models; their inside() is compared with POV-Ray's.
+# Scenes that load since issue 15 (before it: 314 of the 377 POV-Ray parses) and declare objects of their own
+# (not from the standard include files) that polyprims models in full; their inside() is compared with POV-Ray's.
 NEWLY_LOADING = [
-    "advanced/blocks/stackerday.pov",
+    "advanced/abyss.pov",
     "advanced/desk/desk.pov",
+    "advanced/diffuse_back.pov",
     "advanced/grenadine/grenadine.pov",
+    "advanced/whiltile.pov",
     "advanced/woodbox.pov",
     "animations/splinefollow/splinefollow.pov",
     "incdemo/glasses/glass.pov",
-    "interior/ballbox1.pov",
+    "incdemo/screen.pov",
+    "interior/iortest.pov",
     "interior/magglass.pov",
     "language/bounding.pov",
     "language/trace.pov",
     "language/tracevines.pov",
-    "lights/glassthing.pov",
-    "templates/Basic_Scenes/Checkered_plane.pov",
+    "lights/phot_met_glass.pov",
 ]
 
 
@@ -62,11 +65,14 @@ def test_scene_povray_parses_loads(scene):
 
 
 def _declared_poly_objects(scene):
-    """The declared objects of a loaded scene that POV-Ray can be asked about by name (all leaves modelled)."""
+    """Return the declared objects of a loaded scene POV-Ray can be asked about by name (fully modelled)."""
+    standard = os.path.normpath(DEFAULT_INCLUDE_DIRS[0])
     return {
         name: shape
         for name, shape in scene.declared.items()
-        if name.isidentifier() and shape.leaves() and getattr(shape, "pov_unknown", None) is None
+        if shape.leaves()
+        and getattr(shape, "pov_unknown", None) is None
+        and not os.path.normpath(scene.declared_in.get(name, "")).startswith(standard)
     }
 
 

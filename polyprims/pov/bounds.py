@@ -125,6 +125,7 @@ def attach(shape, kind: str, **data):
     ``"cylinder"``/``"cone"`` (base, base_radius, apex, apex_radius), ``"torus"`` (major, minor),
     ``"plane"`` (normal, distance as written), ``"quadric"`` (coefficients A..J), ``"poly"``.
     """
+    prim: _Sphere | _Corners | _Unit | _Plane | None
     if kind == "sphere":
         prim = _Sphere(np.asarray(data["center"], dtype=np.float64), float(data["radius"]), None)
     elif kind == "box":
@@ -309,7 +310,7 @@ def finish_modifiers(shape) -> None:
             continue
         lo, hi = np.full(3, -HUGE), np.full(3, HUGE)
         for s, b in zip(group, known, strict=True):
-            if not s.pov_inverted:
+            if b is not None and not s.pov_inverted:
                 blo, bhi = b.min_max()
                 lo, hi = np.maximum(lo, blo), np.minimum(hi, bhi)
         box = Box.from_min_max(lo, hi)

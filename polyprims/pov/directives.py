@@ -16,6 +16,7 @@ from typing import NamedTuple, NoReturn
 from ..errors import PovSyntaxError
 from ..shapes import Shape
 from . import undecided
+from .builtins import call_builtin
 from .contract import ParserBase, Value
 from .expressions import UnknownValueError
 from .lexer import EOF, ID, SYM, Token, tokenize
@@ -76,6 +77,7 @@ class ParseProgress(NamedTuple):
     line: int
 
 
+SIDE_EFFECTS = frozenset({"rand", "seed", "trace"})  # calls that change state: evaluated even in skipped text
 BY_VALUE = (MacroDef, FunctionValue)  # what a lone identifier argument passes by value (POV-Ray: functions)
 
 
@@ -823,6 +825,9 @@ class DirectiveEngine(ParserBase):
             t = self.tok()
             if t.kind == EOF:
                 self.error(message, at or t)
+            if t.kind == ID and t.value in SIDE_EFFECTS and self.next_is_sym("("):
+                call_builtin(self, t)  # POV-Ray evaluates the skipped text: its random draws and traces count
+                continue
             if t.sym == opening:
                 depth += 1
             elif t.sym == closing:
@@ -855,7 +860,7 @@ class DirectiveEngine(ParserBase):
         while pos < end:
             t = tokens[pos]
             sym = t.sym
-            if sym == "#" or (sym is None and t.kind == ID and t.value in macros):
+            if sym == "#" or (sym is None and t.kind == ID and (t.value in macros or t.value in SIDE_EFFECTS)):
                 break
             pos += 1
             if sym == "{":

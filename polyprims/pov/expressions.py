@@ -118,7 +118,7 @@ class ExpressionParser(ParserBase):
             a = self.parse_expression()
             self.expect_sym(":")
             b = self.parse_expression()
-            if type(cond) is Unknown:
+            if isinstance(cond, Unknown):
                 return cond
             return a if abs(cond) > EPSILON else b
         return cond

@@ -32,7 +32,7 @@ __all__ = ["parse_function", "call_function", "evaluate", "MAX_PARAMETERS"]
 
 MAX_PARAMETERS = 56  # POV-Ray's MAX_PARAMETER_LIST
 
-Code = Callable[[list], float]
+Code = Callable[[list], float]  # (numpy's math returns its own float64: a float too)
 
 _MATH1: dict[str, Callable] = {
     "sin": np.sin,
@@ -260,8 +260,8 @@ class _Compiler:
         if name in _MATH1 or name in _MATH2 or name in ("min", "max", "select", "sum", "prod"):
             return self._builtin(t)
         if type(CONSTANTS.get(name)) is float:  # pi, clock, true, image_width...
-            value = CONSTANTS[name]
-            return lambda env: value
+            constant = float(CONSTANTS[name])
+            return lambda env: constant
         p.error(f"'{name}' is not a parameter of this function, nor a declared float or function", t)
 
     def _declared(self, t: Token, value) -> Code:

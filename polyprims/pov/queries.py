@@ -74,6 +74,8 @@ def _trace(parser: ParserBase, tok: Token):
     result = _unknown_for(parser, obj, tok)
     if result is None:
         result = next((v for v in (start, direction) if type(v) is Unknown), None)
+    point: np.ndarray | Unknown
+    normal: np.ndarray | Unknown
     if result is not None:
         point, normal = result, result
     else:
@@ -109,7 +111,9 @@ def _extent(parser: ParserBase, tok: Token):
     unknown = _unknown_for(parser, obj, tok)
     if unknown is not None:
         return unknown
-    lo, hi = box_of(obj).extents()
+    box = box_of(obj)
+    assert box is not None  # (_unknown_for answers for a shape without one)
+    lo, hi = box.extents()
     return lo if tok.value == "min_extent" else hi
 
 

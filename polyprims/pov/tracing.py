@@ -52,11 +52,11 @@ def trace(shape: Shape, origin, direction):
         The ray; the direction is normalised (a zero direction misses).
     """
     o = [float(v) for v in origin]
-    d = np.asarray(direction, dtype=np.float64)
-    length = math.sqrt(float(d @ d))
+    vector = np.asarray(direction, dtype=np.float64)
+    length = math.sqrt(float(vector @ vector))
     if not length > 0.0 or not math.isfinite(length):
         return None
-    d = [float(v) / length for v in d]
+    d = [float(v) / length for v in vector]
     view = _VIEWS.get(shape)
     if view is None:
         view = _VIEWS[shape] = _view(shape)
@@ -141,7 +141,10 @@ def _view(shape: Shape, flip: bool = False):
 
     ``flip``: POV-Ray inverted this shape (its inside is the complement of ours, before its own clipping).
     """
-    return _Leaf(shape, flip) if isinstance(shape, Poly) else _Node(shape, flip)
+    if isinstance(shape, Poly):
+        return _Leaf(shape, flip)
+    assert isinstance(shape, CSG)
+    return _Node(shape, flip)
 
 
 class _Common:
