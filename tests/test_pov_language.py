@@ -197,7 +197,7 @@ def test_trace_matches_povray():
     prelude += "\n#declare PP_N = <0, 0, 0>;\n"
     exprs = []
     for name in TRACED:
-        for o, d in zip(starts, dirs, strict=True):
+        for o, d in zip(starts.tolist(), dirs.tolist(), strict=True):  # (Python floats: NumPy 2 reprs differ)
             call = f"trace({name}, <{o[0]!r}, {o[1]!r}, {o[2]!r}>, <{d[0]!r}, {d[1]!r}, {d[2]!r}>, PP_N)"
             exprs += [call, "PP_N"]
     theirs = povray_values(prelude, exprs)[:, :3].reshape(len(TRACED), len(starts), 2, 3)
