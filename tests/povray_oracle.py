@@ -87,7 +87,7 @@ def povray_inside(object_sdl, points, include_path=(), prelude="", object_prelud
         lines.append('#write(PP_F, "\\n")')
     lines.append("#fclose PP_F")
     with tempfile.TemporaryDirectory(prefix="polyprims-pov-") as tmp:
-        _run("\n".join(lines) + "\n", tmp, include_path, ["+W1", "+H1", "-F"])
+        _run("\n".join(lines) + "\n", tmp, include_path, ["+W1", "+H1", "-F", "+Q0"])  # (the parse is all we need)
         with open(os.path.join(tmp, "inside.txt")) as fh:
             rows = fh.read().split("\n")[: len(objects)]
     result = np.array([[c == "1" for c in row] for row in rows], dtype=bool).reshape(len(objects), len(pts))
@@ -145,7 +145,7 @@ def povray_values(prelude, expressions, include_path=()):
     lines += [f'#write(PP_F, vstr(5, <1, 1, 1, 1, 1> * ({e}), ",", 0, 17), "\\n")' for e in expressions]
     lines.append("#fclose PP_F")
     with tempfile.TemporaryDirectory(prefix="polyprims-pov-") as tmp:
-        _run("\n".join(lines) + "\n", tmp, include_path, ["+W1", "+H1", "-F"])
+        _run("\n".join(lines) + "\n", tmp, include_path, ["+W1", "+H1", "-F", "+Q0"])  # (the parse is all we need)
         with open(os.path.join(tmp, "values.txt")) as fh:
             rows = fh.read().split()
     return np.array([[float(v) for v in row.split(",")] for row in rows]).reshape(len(expressions), 5)
