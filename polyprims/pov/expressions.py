@@ -327,8 +327,16 @@ class ExpressionParser(ParserBase):
             return (np.abs(value) <= EPSILON).astype(np.float64)
         if t.kind == NUM:
             return t.value
-        self.unget(t)
-        value = self._primary()
+        if t.kind == ID:  # the common case, without the detour through _primary
+            value = self.lookup(t.value)
+            if type(value) is float:
+                return value if self.peek().sym != "." else self._postfix(value)
+            if type(value) is np.ndarray and not self.next_is_sym("["):
+                return value.copy() if self.peek().sym != "." else self._postfix(value)
+            value = self._identifier_primary(t)
+        else:
+            self.unget(t)
+            value = self._primary()
         return self._postfix(value) if self.peek().sym == "." else value
 
     def _postfix(self, value):

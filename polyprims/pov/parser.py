@@ -27,7 +27,17 @@ from .functions import parse_function
 from .objects import MODELLED_OBJECTS, SKIPPED_OBJECTS, ObjectParser
 from .scene import Scene
 from .splines import SPLINE_KINDS, parse_spline
-from .values import FunctionValue, Opaque, Pigment, PovArray, SkippedObject, SplineValue, Texture, TransformValue
+from .values import (
+    FunctionValue,
+    Opaque,
+    Pigment,
+    PovArray,
+    SkippedObject,
+    SplineValue,
+    Texture,
+    TransformValue,
+    Unknown,
+)
 
 __all__ = ["Parser", "loads", "load"]
 
@@ -248,7 +258,7 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
             return value  # a lone function or spline identifier: the function itself
         if isinstance(value, PovArray):
             element = self.identifier_value(t)
-            if isinstance(element, (float, np.ndarray)):
+            if isinstance(element, (float, np.ndarray, Unknown)):
                 return self.parse_sum(first=element)
             if element is value:
                 copy = PovArray(value.dims)
