@@ -22,7 +22,17 @@ from .lexer import ID, Token
 from .queries import QUERIES
 from .values import PovArray, Unknown
 
-__all__ = ["Builtin", "BUILTINS", "CONSTANTS", "STRING_FUNCTIONS", "MATH1", "MATH2", "call_builtin", "axis_rotation"]
+__all__ = [
+    "Builtin",
+    "BUILTINS",
+    "COMPONENTS",
+    "CONSTANTS",
+    "STRING_FUNCTIONS",
+    "MATH1",
+    "MATH2",
+    "call_builtin",
+    "axis_rotation",
+]
 
 CONSTANTS: dict[str, float | np.ndarray] = {
     "pi": math.pi,
@@ -52,6 +62,21 @@ CONSTANTS: dict[str, float | np.ndarray] = {
     "v": np.array([0.0, 1.0]),
 }
 """POV-Ray's predeclared constants (``clock`` and the image size as a still render of 320x240 sees them)."""
+
+COMPONENTS = {
+    "x": 0,
+    "y": 1,
+    "z": 2,
+    "t": 3,
+    "u": 0,
+    "v": 1,
+    "red": 0,
+    "green": 1,
+    "blue": 2,
+    "filter": 3,
+    "transmit": 4,
+}
+"""Vector and colour components by name (``V.x``, ``C.red``; ``.t`` of a 5-component colour is ``.transmit``)."""
 
 
 class Builtin(NamedTuple):

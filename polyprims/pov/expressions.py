@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from ..errors import PovSyntaxError
-from .builtins import BUILTINS, CONSTANTS, STRING_FUNCTIONS, call_builtin
+from .builtins import BUILTINS, COMPONENTS, CONSTANTS, STRING_FUNCTIONS, call_builtin
 from .contract import ParserBase, Value
 from .lexer import EOF, ID, NUM, STR, SYM, Token
 from .functions import call_function
@@ -55,19 +55,6 @@ _COLOR_WORDS = {
     "transmit",
 }
 FUNCTIONS = frozenset(BUILTINS)
-_COMPONENTS = {
-    "x": 0,
-    "y": 1,
-    "z": 2,
-    "t": 3,
-    "u": 0,
-    "v": 1,
-    "red": 0,
-    "green": 1,
-    "blue": 2,
-    "filter": 3,
-    "transmit": 4,
-}
 
 
 def _promote(a, b):
@@ -351,9 +338,9 @@ class ExpressionParser(ParserBase):
                 v = np.concatenate([value, np.zeros(3)])
                 value = float(0.297 * v[0] + 0.589 * v[1] + 0.114 * v[2])
                 continue
-            if name.kind != ID or name.value not in _COMPONENTS:
+            if name.kind != ID or name.value not in COMPONENTS:
                 self.error(f"unknown vector component {name.describe()}", name)
-            index = _COMPONENTS[name.value]
+            index = COMPONENTS[name.value]
             if name.value == "t" and len(value) == 5:
                 index = 4
             if index >= len(value):
@@ -478,7 +465,7 @@ class ExpressionParser(ParserBase):
                 if w in ("color", "colour"):
                     continue
                 if w in ("red", "green", "blue", "filter", "transmit"):
-                    c[_COMPONENTS[w]] = self.parse_float()
+                    c[COMPONENTS[w]] = self.parse_float()
                 else:
                     srgb = w.startswith("s")
                     w = w[1:] if srgb else w

@@ -22,7 +22,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .builtins import CONSTANTS
+from .builtins import COMPONENTS, CONSTANTS
 from .contract import ParserBase
 from .lexer import EOF, ID, NUM, Token
 from .splines import parse_spline, spline_value
@@ -64,8 +64,6 @@ _MATH2: dict[str, Callable] = {
     "mod": np.fmod,
     "div": lambda a, b: np.trunc(np.divide(a, b)),
 }
-_MEMBERS = {"x": 0, "u": 0, "red": 0, "y": 1, "v": 1, "green": 1, "z": 2, "blue": 2, "t": 3, "filter": 3}
-_MEMBERS["transmit"] = 4
 _RELATIONS: dict[str, Callable[[float, float], bool]] = {
     "=": lambda a, b: a == b,
     "!=": lambda a, b: a != b,
@@ -294,9 +292,9 @@ class _Compiler:
         m = p.tok(expand=False)
         if m.is_id("gray") or m.is_id("grey"):
             return -1
-        if m.kind != ID or m.value not in _MEMBERS:
+        if m.kind != ID or m.value not in COMPONENTS:
             p.error(f"unknown vector component {m.describe()}", m)
-        index = _MEMBERS[m.value]
+        index = COMPONENTS[m.value]
         if m.value == "t" and size == 5:
             index = 4
         if index >= size:
