@@ -24,7 +24,7 @@ from .lexer import EOF, ID, Token
 from . import bounds
 from .semantics import povray_difference, povray_invert
 from .expressions import UnknownValueError
-from .values import Pigment, PovArray, SkippedObject, Texture, TransformValue, Unknown
+from .values import Pigment, PovArray, SkippedObject, Texture, TransformValue, Unknown, article
 
 __all__ = ["ObjectParser", "MODELLED_OBJECTS", "SKIPPED_OBJECTS"]
 
@@ -120,7 +120,7 @@ def _skipped_unknown(skipped, context):
     """Return the Unknown that a shape holding the skipped object ``skipped`` (in ``context``) stands for."""
     if skipped.unknown is not None:
         return skipped.unknown
-    return Unknown(f"a {context} holding a {skipped.kind} (not modelled by polyprims)", skipped.where)
+    return Unknown(f"{article(context)} holding {article(skipped.kind)} (not modelled by polyprims)", skipped.where)
 
 
 def _carry_state(old, new):

@@ -16,7 +16,7 @@ from .bounds import box_of
 from .contract import ParserBase
 from .lexer import ID, Token
 from .tracing import trace
-from .values import SkippedObject, Unknown
+from .values import SkippedObject, Unknown, article
 
 __all__ = ["QUERIES"]
 
@@ -34,7 +34,7 @@ def _object_argument(parser: ParserBase, tok: Token):
 def _unknown_for(parser: ParserBase, obj, tok: Token) -> Unknown | None:
     """Return the Unknown that ``tok.value()`` of ``obj`` gives (with a located warning), or None if it is known."""
     if isinstance(obj, SkippedObject):
-        what = obj.unknown.describe() if obj.unknown is not None else f"a {obj.kind} (defined at {obj.where})"
+        what = obj.unknown.describe() if obj.unknown is not None else f"{article(obj.kind)} (defined at {obj.where})"
     elif getattr(obj, "pov_unknown", None) is not None:
         what = obj.pov_unknown.describe()
     elif isinstance(obj, Shape) and tok.value in ("min_extent", "max_extent") and box_of(obj) is None:

@@ -2,7 +2,17 @@
 
 import numpy as np
 
-__all__ = ["Pigment", "Texture", "Opaque", "SkippedObject", "TransformValue", "PovArray", "MacroDef", "Unknown"]
+__all__ = [
+    "Pigment",
+    "Texture",
+    "Opaque",
+    "SkippedObject",
+    "TransformValue",
+    "PovArray",
+    "MacroDef",
+    "Unknown",
+    "article",
+]
 
 
 class Pigment:
@@ -89,6 +99,11 @@ class MacroDef:
         self.start = start
         self.end = end
         self.where = where
+
+
+def article(word: str) -> str:
+    """Return ``word`` with "a" or "an" before it (as messages name an object kind)."""
+    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
 
 
 class Unknown:
