@@ -7,14 +7,22 @@ their right-hand side. Loops, macro recursion and include nesting are bounded so
 hang the parser; every error is a :class:`~polyprims.errors.PovSyntaxError` naming file:line:col.
 """
 
+from __future__ import annotations
+
 import os
+import time
+from typing import NamedTuple, NoReturn
 
 from ..errors import PovSyntaxError
 from ..shapes import Shape
-from .lexer import EOF, ID, SYM, tokenize
-from .values import MacroDef, Opaque, PovArray
+from . import undecided
+from .builtins import call_builtin
+from .contract import ParserBase, Value
+from .expressions import UnknownValueError
+from .lexer import EOF, ID, SYM, Token, tokenize
+from .values import FunctionValue, MacroDef, Opaque, PovArray, Unknown
 
-__all__ = ["DirectiveEngine", "DEFAULT_INCLUDE_DIRS"]
+__all__ = ["DirectiveEngine", "DEFAULT_INCLUDE_DIRS", "ParseProgress", "Reference"]
 
 DEFAULT_INCLUDE_DIRS = (
     "/usr/share/povray-3.7/include",
@@ -50,6 +58,44 @@ _DIRECTIVES = _OPENERS | {
 }
 
 
+class ParseProgress(NamedTuple):
+    """What a progress callback of :func:`polyprims.loads` receives, every few ten thousand tokens.
+
+    Attributes
+    ----------
+    seconds : float
+        Processor time the parse has used (this thread's, so a busy machine does not count against it).
+    tokens : int
+        Tokens read so far (directives, macro bodies and loop repetitions included).
+    filename : str
+        File being read.
+    line : int
+        Line being read.
+    """
+
+    seconds: float
+    tokens: int
+    filename: str
+    line: int
+
+
+SIDE_EFFECTS = frozenset({"rand", "seed", "trace"})  # calls that change state: evaluated even in skipped text
+BY_VALUE = (MacroDef, FunctionValue)  # what a lone identifier argument passes by value (POV-Ray: functions)
+
+
+class Reference:
+    """A macro parameter passed by reference: the argument was a lone identifier (as in POV-Ray).
+
+    Reading the parameter reads ``table[name]``; ``#declare`` of the parameter writes there.
+    """
+
+    __slots__ = ("table", "name")
+
+    def __init__(self, table, name):
+        self.table = table
+        self.name = name
+
+
 class _Frame:
     """One source of tokens: a file or a running macro body."""
 
@@ -82,17 +128,18 @@ class _Cond:
         self.value = value
 
 
-class DirectiveEngine:
+class DirectiveEngine(ParserBase):
     """Token fetching with directives; mixed into :class:`polyprims.pov.parser.Parser`.
 
-    The parser methods it calls back are ``parse_float``, ``parse_expression``, ``parse_string``,
-    ``parse_rvalue`` and ``skip_block``.
+    It implements the token-stream part of :class:`~polyprims.pov.contract.ParserBase` and calls back
+    ``parse_float``, ``parse_expression``, ``parse_string``, ``parse_rvalue`` and ``skip_block``.
     """
 
-    max_loop_iterations = 1_000_000
+    max_loop_iterations: int | None = None  # no cap by default (POV-Ray has none): the time limit stops runaways
     max_macro_depth = 200
     max_include_depth = 32
-    max_tokens = 20_000_000
+    time_limit: float | None = 600.0  # seconds of processor time; loads(time_limit=...) sets it per parse
+    progress_every = 1 << 16  # tokens between two looks at the clock (and progress reports)
 
     def _init_stream(self, text, filename, include_path):
         if isinstance(include_path, (str, os.PathLike)):
@@ -110,20 +157,32 @@ class DirectiveEngine:
         self.token_count = 0
         self.macro_depth = 0
         self.version = 3.7
+        self.macro_names = set()  # every name ever bound to a macro: tok() looks further only for these
+        self.progress = None
+        self.brace_depth = 0
+        self.object_depth = 0  # objects being parsed (a construct with an unknown condition skips the innermost)
+        self.rand_unknown = None  # the random streams are unknown from here on (a skipped construct drew)
+        self.testing = None  # the loop whose condition is being read
+        self.started = time.thread_time()
+        self.next_tick = self.progress_every
         main = tokenize(text, filename)
         self.main_name = filename
         self.frames.append(_Frame(main, 0, len(main) - 1, "file", filename, False))
 
     # -- errors and warnings ------------------------------------------------------------------
 
-    def error(self, message, token):
+    def error(self, message: str, token: Token) -> NoReturn:
         """Raise a PovSyntaxError located at ``token`` (naming the macro call it happened in, if any)."""
-        calls = [f for f in self.frames if f.kind == "macro"]
-        if calls:
-            message += f" (in macro {calls[-1].name} called at {calls[-1].call.where()})"
-        raise PovSyntaxError(message, token.filename, token.line, token.col)
+        raise PovSyntaxError(message + self.macro_context(), token.filename, token.line, token.col)
 
-    def warn(self, message, token):
+    def macro_context(self) -> str:
+        """Return `` (in macro M called at file:line:col)`` for the innermost running macro, or ``""``."""
+        for frame in reversed(self.frames):
+            if frame.kind == "macro":
+                return f" (in macro {frame.name} called at {frame.call.where()})"
+        return ""
+
+    def warn(self, message: str, token: Token) -> None:
         """Record a warning ``file:line:col: message`` once per location and message."""
         key = (token.filename, token.line, token.col, message)
         if key not in self._warned:
@@ -132,14 +191,22 @@ class DirectiveEngine:
 
     # -- symbol tables ------------------------------------------------------------------------
 
-    def lookup(self, name):
+    def lookup(self, name: str) -> Value:
+        """Return the value of identifier ``name`` (innermost scope first), or None."""
         for scope in reversed(self.scopes):
             if name in scope:
-                return scope[name]
+                value = scope[name]
+                while type(value) is Reference:  # a macro parameter passed by reference
+                    value = value.table.get(value.name)
+                return value
         return None
 
-    def is_declared(self, name):
-        return any(name in scope for scope in self.scopes)
+    def is_declared(self, name: str) -> bool:
+        """Tell whether ``name`` is declared in any scope."""
+        for scope in self.scopes:
+            if name in scope:
+                return True
+        return False
 
     # -- raw token access -----------------------------------------------------------------------
 
@@ -150,51 +217,80 @@ class DirectiveEngine:
             frame.pos += 1
         return tok
 
-    def tok(self, expand=True):
+    def tok(self, expand: bool = True) -> Token:
         """Return the next token, executing directives and expanding macro calls on the way."""
         if self.pushback:
-            return self.pushback.pop()
+            tok = self.pushback.pop()
+            if tok.sym == "{" or tok.sym == "}":
+                self.brace_depth += 1 if tok.sym == "{" else -1
+            return tok
         while True:
             frame = self.frames[-1]
-            if frame.pos >= frame.end and frame.kind == "macro":
-                self._end_frame(frame)
-                continue
-            tok = frame.tokens[frame.pos]
-            if tok.kind == EOF:
+            pos = frame.pos
+            if pos >= frame.end:  # the end of a macro body, or an end of file
                 if len(self.frames) == 1:
                     self._check_conds_closed(frame)
-                    return tok
+                    return frame.tokens[frame.end]
                 self._end_frame(frame)
                 continue
-            pos_before = frame.pos
-            frame.pos += 1
+            tok = frame.tokens[pos]
+            frame.pos = pos + 1
             self.token_count += 1
-            if self.token_count > self.max_tokens:
-                self.error(f"scene too long: more than {self.max_tokens} tokens processed", tok)
-            if tok.kind == SYM and tok.value == "#":
+            if self.token_count >= self.next_tick:
+                self._tick(tok)
+            if tok.sym == "#":
                 self._directive(tok)
                 continue
-            if expand and tok.kind == ID:
+            if expand and tok.kind == ID and tok.value in self.macro_names:
                 value = self.lookup(tok.value)
                 if isinstance(value, MacroDef):
                     self._invoke_macro(value, tok)
                     continue
-            self._last = (tok, frame, pos_before, frame.pos)
+            elif tok.sym == "{":
+                self.brace_depth += 1
+            elif tok.sym == "}":
+                self.brace_depth -= 1
+            self._last = (tok, frame, pos)
             return tok
 
-    def unget(self, tok):
+    def unget(self, tok: Token) -> None:
         """Put ``tok`` back so that the next :meth:`tok` returns it again."""
+        if tok.sym == "{" or tok.sym == "}":
+            self.brace_depth -= 1 if tok.sym == "{" else -1
         last = self._last
-        if last is not None and last[0] is tok and self.frames[-1] is last[1] and last[1].pos == last[3]:
+        if last is not None and last[0] is tok and self.frames[-1] is last[1] and last[1].pos == last[2] + 1:
             last[1].pos = last[2]
             self._last = None
         else:
             self.pushback.append(tok)
 
-    def peek(self):
+    def peek(self) -> Token:
+        """Return the next token without consuming it (directives before it do run)."""
+        if self.pushback:
+            return self.pushback[-1]
+        frame = self.frames[-1]
+        if frame.pos < frame.end:  # the common case: a plain token, nothing to run before it
+            tok = frame.tokens[frame.pos]
+            if tok.sym != "#" and not (tok.kind == ID and tok.value in self.macro_names):
+                return tok
         tok = self.tok()
         self.unget(tok)
         return tok
+
+    def _tick(self, tok):
+        """Every ``progress_every`` tokens: stop at the time limit, report progress."""
+        self.next_tick = self.token_count + self.progress_every
+        elapsed = time.thread_time() - self.started
+        if self.progress is not None:
+            self.progress(ParseProgress(elapsed, self.token_count, tok.filename, tok.line))
+        if self.time_limit is not None and elapsed > self.time_limit:
+            loops = [c for c in [*self.conds, self.testing] if c is not None and c.kind in ("while", "for")]
+            running = f" (in the #{loops[-1].kind} loop at {loops[-1].token.where()})" if loops else ""
+            self.error(
+                f"parsing used more than its time limit of {self.time_limit:g} s of processor time{running}; "
+                "a longer limit can be given (time_limit=... in polyprims.loads/load)",
+                tok,
+            )
 
     def _end_frame(self, frame):
         self._check_conds_closed(frame)
@@ -253,14 +349,15 @@ class DirectiveEngine:
     def _directive(self, hash_tok):
         frame = self.frames[-1]
         name_tok = frame.tokens[frame.pos]
-        if name_tok.kind != ID or name_tok.value not in _DIRECTIVES:
+        if name_tok.kind == ID and name_tok.value in _DIRECTIVES:
+            frame.pos += 1
+            getattr(self, "_d_" + name_tok.value)(name_tok)
+        elif name_tok.kind == EOF or (name_tok.kind == ID and not self.is_declared(name_tok.value)):
             self.error(
-                f"unknown directive #{name_tok.value if name_tok.kind in (ID, SYM) else ''}".rstrip(),
+                f"unknown directive #{name_tok.value if name_tok.kind == ID else ''}".rstrip(),
                 name_tok if name_tok.kind != EOF else hash_tok,
             )
-        frame.pos += 1
-        name = name_tok.value
-        getattr(self, "_d_" + name)(name_tok)
+        # else: as in POV-Ray, a '#' before anything that is not a directive is dropped (`look_at 0#`, `#Macro()`)
 
     def _cond_top(self):
         frame = self.frames[-1]
@@ -269,6 +366,8 @@ class DirectiveEngine:
         return None
 
     def _truth(self, value, tok):
+        if type(value) is Unknown:
+            self.error(f"this value depends on {value.describe()}, which polyprims cannot compute", tok)
         if not isinstance(value, float):
             self.error("condition must be a float", tok)
         return abs(value) > 1e-10
@@ -278,18 +377,65 @@ class DirectiveEngine:
         open_tok = self.expect_sym("(")
         value = self.parse_expression()
         self.expect_sym(")")
-        if not isinstance(value, float):
+        if type(value) is not Unknown and not isinstance(value, float):
             self.error("expected a float in the directive's parentheses", open_tok)
         return value
 
     def _parse_condition(self, tok):
-        return self._truth(self._paren_float(), tok)
+        """Read ``(condition)``: True or False, or None when it is unknown (the construct is then skipped)."""
+        value = self._paren_float()
+        if type(value) is Unknown:
+            self._undecidable(value, tok)
+            return None
+        return self._truth(value, tok)
+
+    def _undecidable(self, value, tok):
+        """Skip the rest of the construct whose condition ``value`` is unknown, and make its effects unknown.
+
+        The raw tokens up to the construct's ``#end`` are skipped; every name it could set becomes an
+        Unknown (see :mod:`polyprims.pov.undecided`), and so do the random streams if it could draw.
+        Inside an object, the object itself depends on the construct: it is skipped.
+        """
+        frame = self.frames[-1]
+        start = frame.pos
+        self._skip((), tok)
+        effects = undecided.scan(frame.tokens, start, frame.pos, self.lookup)
+        if effects.include is not None:
+            self.error(
+                f"#include under a condition that depends on {value.describe()}: its effects cannot be known",
+                effects.include,
+            )
+        through = Unknown(f"{value.reason} (through the #{tok.value} at {tok.where()})", value.where)
+        for name in effects.declared:
+            self._assign(name, self._unknown_for(name, through), local=False, tok=tok)
+        for name in effects.local:
+            self._assign(name, self._unknown_for(name, through), local=True, tok=tok)
+        for name in effects.arrays:
+            array = self.lookup(name)
+            if isinstance(array, PovArray):
+                array.data = [through] * len(array.data)
+        if effects.random:
+            self.rand_unknown = through
+        if self.object_depth:
+            message = f"this object depends on {value.describe()}, which polyprims cannot compute"
+            raise UnknownValueError(message, tok.filename, tok.line, tok.col, unknown=value)
+        if effects.objects is not None:
+            self.warn(
+                f"skipped the objects of this #{tok.value}: its condition depends on {value.describe()}, "
+                "which polyprims cannot compute",
+                tok,
+            )
+
+    def _unknown_for(self, name, through):
+        """Return the Unknown a name gets from a skipped construct (if it did not exist, it may still not)."""
+        return through if self.is_declared(name) else Unknown(through.reason, through.where, maybe_undefined=True)
 
     def _d_if(self, tok):
-        if self._parse_condition(tok):
+        condition = self._parse_condition(tok)
+        if condition:
             self.conds.append(_Cond("if", self.frames[-1], tok))
-            return
-        self._else_chain(tok)
+        elif condition is not None:
+            self._else_chain(tok)
 
     def _else_chain(self, tok):
         """After a false condition: find a true #elseif, an #else, or the #end."""
@@ -300,13 +446,17 @@ class DirectiveEngine:
             if name == "else":
                 self.conds.append(_Cond("else", self.frames[-1], tok))
                 return
-            if self._parse_condition(at):
+            condition = self._parse_condition(at)
+            if condition:
                 self.conds.append(_Cond("if", self.frames[-1], tok))
+            if condition is None or condition:
                 return
 
     def _d_ifdef(self, tok, negate=False):
-        defined = self._parse_defined(tok)
-        if defined != negate:
+        defined = self.parse_defined(tok)
+        if type(defined) is Unknown:
+            self._undecidable(defined, tok)
+        elif defined != negate:
             self.conds.append(_Cond("if", self.frames[-1], tok))
         else:
             self._else_chain(tok)
@@ -314,8 +464,11 @@ class DirectiveEngine:
     def _d_ifndef(self, tok):
         self._d_ifdef(tok, negate=True)
 
-    def _parse_defined(self, tok):
-        """Parse ``(NAME)`` or ``(NAME[i]...)`` without expanding it; True if it is defined."""
+    def parse_defined(self, tok: Token) -> bool | Unknown:
+        """Read ``(NAME)`` or ``(NAME[i]...)`` without expanding it; True if it is defined.
+
+        An Unknown when ``NAME`` was made unknown by a skipped construct that may have created it.
+        """
         self.expect_sym("(")
         name_tok = self.tok(expand=False)
         if name_tok.kind != ID:
@@ -324,7 +477,7 @@ class DirectiveEngine:
         indices = []
         while self.peek().is_sym("["):
             self.tok()
-            indices.append(self.parse_int("an array index"))
+            indices.append(self.parse_index("an array index"))
             self.expect_sym("]")
         self.expect_sym(")")
         if indices:
@@ -332,9 +485,13 @@ class DirectiveEngine:
             if not isinstance(array, PovArray):
                 return False
             try:
-                return array.data[array.flat_index(indices)] is not None
+                element = array.data[array.flat_index(indices)]
             except IndexError as exc:
                 self.error(str(exc), name_tok)
+            return element if type(element) is Unknown else element is not None
+        value = self.lookup(name_tok.value)
+        if type(value) is Unknown and value.maybe_undefined:
+            return value
         return defined
 
     def _d_else(self, tok):
@@ -361,9 +518,14 @@ class DirectiveEngine:
         self._while_test(cond)
 
     def _while_test(self, cond):
-        if self._parse_condition(cond.token):
+        self.testing = cond  # (named by the time-limit error while its condition is read)
+        condition = self._parse_condition(cond.token)
+        self.testing = None
+        if condition is None:
+            return
+        if condition:
             cond.count += 1
-            if cond.count > self.max_loop_iterations:
+            if self.max_loop_iterations is not None and cond.count > self.max_loop_iterations:
                 self.error(f"#while loop ran more than {self.max_loop_iterations} times", cond.token)
             self.conds.append(cond)
         else:
@@ -375,24 +537,36 @@ class DirectiveEngine:
         if var_tok.kind != ID:
             self.error(f"expected the loop variable, found {var_tok.describe()}", var_tok)
         self.expect_sym(",")
-        start = self.parse_float()
+        start = self._loop_bound()
         self.expect_sym(",")
-        stop = self.parse_float()
+        stop = self._loop_bound()
         step = 1.0
         if self.peek().is_sym(","):
             self.tok()
-            step = self.parse_float()
+            step = self._loop_bound()
         self.expect_sym(")")
+        unknown = next((v for v in (start, stop, step) if type(v) is Unknown), None)
+        if unknown is not None:
+            self._assign(var_tok.value, unknown, local=True, tok=var_tok)
+            self._undecidable(unknown, tok)
+            return
         if step == 0.0:
             self.error("#for step must not be zero", tok)
         frame = self.frames[-1]
         cond = _Cond("for", frame, tok, pos=frame.pos, var=var_tok.value, stop=stop, step=step, value=start)
         self._for_test(cond)
 
+    def _loop_bound(self):
+        tok = self.peek()
+        value = self.parse_sum()
+        if type(value) is not Unknown and type(value) is not float:
+            self.error("expected a float, found a vector, colour or string expression", tok)
+        return value
+
     def _for_test(self, cond):
         if (cond.step > 0 and cond.value <= cond.stop + 1e-10) or (cond.step < 0 and cond.value >= cond.stop - 1e-10):
             cond.count += 1
-            if cond.count > self.max_loop_iterations:
+            if self.max_loop_iterations is not None and cond.count > self.max_loop_iterations:
                 self.error(f"#for loop ran more than {self.max_loop_iterations} times", cond.token)
             self._assign(cond.var, float(cond.value), local=True, tok=cond.token)  # local, as POV-Ray
             self.conds.append(cond)
@@ -401,6 +575,9 @@ class DirectiveEngine:
 
     def _d_switch(self, tok):
         value = self._paren_float()
+        if type(value) is Unknown:
+            self._undecidable(value, tok)
+            return
         cond = _Cond("case", self.frames[-1], tok, value=value)
         frame = self.frames[-1]
         # Only #case/#range/#else (or #end) may follow a #switch.
@@ -436,6 +613,8 @@ class DirectiveEngine:
         return lo, hi
 
     def _float_of(self, value, tok):
+        if type(value) is Unknown:
+            self._truth(value, tok)
         if not isinstance(value, float):
             self.error(f"#{tok.value} needs a float", tok)
         return value
@@ -478,6 +657,11 @@ class DirectiveEngine:
 
     def _d_declare(self, tok, local=False):
         name_tok = self.tok(expand=False)
+        if name_tok.is_id("deprecated"):  # `#declare deprecated [once] "message" Name = ...` (glass_old.inc)
+            if self.peek().is_id("once"):
+                self.tok()
+            self.parse_string()
+            name_tok = self.tok(expand=False)
         if name_tok.kind != ID:
             self.error(f"expected an identifier after #{tok.value}, found {name_tok.describe()}", name_tok)
         if name_tok.value in self.reserved_words:
@@ -485,9 +669,10 @@ class DirectiveEngine:
         indices = []
         while self.peek().is_sym("["):
             self.tok()
-            indices.append(self.parse_int("an array index"))
+            indices.append(self.parse_index("an array index"))
             self.expect_sym("]")
         self.expect_sym("=")
+        tables = len(self.scopes)  # the target table is fixed here (a macro in the value may push and pop tables)
         value = self.parse_rvalue(name_tok.value)
         self._take_semicolon()
         if indices:
@@ -499,7 +684,7 @@ class DirectiveEngine:
             except IndexError as exc:
                 self.error(str(exc), name_tok)
             return
-        self._assign(name_tok.value, value, local=local, tok=name_tok)
+        self._assign(name_tok.value, value, local=local, tok=name_tok, tables=tables)
 
     def _take_semicolon(self):
         """Consume a ';' if it comes next, without running a directive that may follow instead."""
@@ -513,39 +698,55 @@ class DirectiveEngine:
             self._last = None
 
     def _raw_peek(self):
-        """The next token, looking without running directives; None at the end of the current frame."""
+        """Return the next token, looking without running directives; None at the end of the current frame."""
         if self.pushback:
             return self.pushback[-1]
         frame = self.frames[-1]
         return frame.tokens[frame.pos] if frame.pos < frame.end else None
 
-    def _raw_next_is_id(self, name):
-        """True if the next token is the identifier ``name``, looking without running directives."""
+    def next_is_id(self, name: str) -> bool:
+        """Tell whether the next token is the identifier ``name``, looking without running directives."""
         t = self._raw_peek()
         return t is not None and t.is_id(name)
 
-    def _raw_next_is_sym(self, symbol):
-        """True if the next token is ``symbol``, looking without running directives."""
+    def next_is_sym(self, symbol: str) -> bool:
+        """Tell whether the next token is ``symbol``, looking without running directives."""
         t = self._raw_peek()
         return t is not None and t.is_sym(symbol)
 
     def _d_local(self, tok):
         self._d_declare(tok, local=True)
 
-    def _assign(self, name, value, *, local, tok):
-        """``#local`` writes the innermost table; ``#declare`` overwrites the identifier where it is found
-        (the innermost table that has it) or creates it in the global table (as POV-Ray's Parse_Declare).
+    def _assign(self, name, value, *, local, tok, tables=None):
+        """Store ``value`` under ``name``, as POV-Ray's Parse_Declare.
+
+        ``#local`` writes the innermost table; ``#declare`` overwrites the identifier where it is found
+        (the innermost table that has it) or creates it in the global table; either writes through a
+        parameter passed by reference found in that table. ``tables``: how many tables were open when
+        the declaration began (the innermost of those is the local one).
         """
-        scope = self.scopes[-1] if local else self.scopes[0]
+        scopes = self.scopes if tables is None else self.scopes[:tables]
+        scope = scopes[-1] if local else scopes[0]
         if not local:
-            for table in reversed(self.scopes):
+            for table in reversed(scopes):
                 if name in table:
                     scope = table
                     break
+        # a parameter passed by reference (in the table written): POV-Ray writes the caller's variable,
+        # for #local too, since the parameter's entry is in the macro's own table
+        while type(scope.get(name)) is Reference:
+            ref = scope[name]
+            scope, name = ref.table, ref.name
+        if isinstance(value, MacroDef):
+            self.macro_names.add(name)
         if isinstance(value, Shape):
             value.name = name
             self.declared_in[name] = tok.filename
         scope[name] = value
+
+    def assign_existing(self, name: str, value: Value) -> None:
+        """Write ``value`` into the declared identifier ``name`` where it is found (``#declare``'s rule)."""
+        self._assign(name, value, local=False, tok=None)
 
     def _d_undef(self, tok):
         name_tok = self.tok(expand=False)
@@ -566,6 +767,8 @@ class DirectiveEngine:
 
     def _message(self, tok):
         text = self.parse_string()
+        if type(text) is Unknown:
+            return f"(text that depends on {text.describe()})"
         return text.strip()
 
     def _d_debug(self, tok):
@@ -599,34 +802,90 @@ class DirectiveEngine:
         self.tok(expand=False)
 
     def _d_write(self, tok):
-        self._skip_parens(tok)
+        self.skip_parens(tok)
 
     def _d_read(self, tok):
         self.warn("#read skipped: polyprims does no file I/O", tok)
-        self._skip_parens(tok)
+        self.skip_parens(tok)
 
-    def _skip_parens(self, tok):
+    def skip_parens(self, tok: Token) -> None:
+        """Read ``( ... )`` (balanced) after ``tok``, running directives inside."""
         self.expect_sym("(")
         self.skip_balanced("(", ")", f"unbalanced parentheses in #{tok.value}", at=tok)
 
-    def skip_balanced(self, opening, closing, message, *, at=None):
-        """Read tokens (running directives) up to the ``closing`` symbol that balances an ``opening`` one
-        already read; at the end of the input raise ``message`` at ``at`` (by default the end).
+    def skip_balanced(self, opening: str, closing: str, message: str, *, at: Token | None = None) -> None:
+        """Read tokens (running directives) up to the ``closing`` symbol that balances an ``opening`` one.
+
+        The ``opening`` symbol was read already; at the end of the input raise ``message`` at ``at``
+        (by default the end).
         """
         depth = 1
         while depth:
+            depth = self._skip_plain(opening, closing, depth)
+            if not depth:
+                return
             t = self.tok()
             if t.kind == EOF:
                 self.error(message, at or t)
-            if t.is_sym(opening):
+            if t.kind == ID and t.value in SIDE_EFFECTS and self.next_is_sym("("):
+                call_builtin(self, t)  # POV-Ray evaluates the skipped text: its random draws and traces count
+                continue
+            if t.sym == opening:
                 depth += 1
-            elif t.is_sym(closing):
+            elif t.sym == closing:
                 depth -= 1
+
+    def skip_to_depth(self, depth: int) -> None:
+        """Read tokens (running directives) until only ``depth`` braces are open.
+
+        The text is skipped, not parsed as objects: a condition that is unknown in it skips its own
+        construct only (:meth:`_undecidable`), whatever objects enclose it.
+        """
+        outer, self.object_depth = self.object_depth, 0
+        try:
+            while self.brace_depth > depth:
+                self.skip_balanced("{", "}", "missing '}' at the end of the input")
+        finally:
+            self.object_depth = outer
+
+    def _skip_plain(self, opening, closing, depth):
+        """Skip raw tokens of the current frame up to the next directive or macro call; the new depth.
+
+        The fast path of :meth:`skip_balanced` (long skipped blocks such as generated meshes): it stops
+        before anything :meth:`tok` would have to run, and where the depth reaches 0.
+        """
+        if self.pushback:
+            return depth
+        frame = self.frames[-1]
+        tokens, pos, end, macros = frame.tokens, frame.pos, frame.end, self.macro_names
+        start, braces = pos, 0
+        while pos < end:
+            t = tokens[pos]
+            sym = t.sym
+            if sym == "#" or (sym is None and t.kind == ID and (t.value in macros or t.value in SIDE_EFFECTS)):
+                break
+            pos += 1
+            if sym == "{":
+                braces += 1
+            elif sym == "}":
+                braces -= 1
+            if sym == opening:
+                depth += 1
+            elif sym == closing:
+                depth -= 1
+                if not depth:
+                    break
+        frame.pos = pos
+        self.brace_depth += braces
+        self.token_count += pos - start
+        if self.token_count >= self.next_tick:
+            self._tick(tokens[pos - 1] if pos > start else tokens[pos])
+        return depth
 
     def _d_include(self, tok):
         name = self.parse_string()
         including = self.frames[-1].tokens[0].filename
-        path = self._resolve_include(name, including)
+        path = self.resolve_include(name, including)
         if path is None:
             self.error(f'cannot find include file "{name}"', tok)
         files = [f.name for f in self.frames if f.kind == "file"]
@@ -645,7 +904,8 @@ class DirectiveEngine:
         self.scopes.append({})
         self.frames.append(_Frame(tokens, 0, len(tokens) - 1, "file", path, True))
 
-    def _resolve_include(self, name, including):
+    def resolve_include(self, name: str, including: str) -> str | None:
+        """Return the path ``#include "name"`` opens from file ``including``, or None if there is none."""
         dirs = []
         if including and including != "<string>":
             dirs.append(os.path.dirname(os.path.abspath(including)))
@@ -697,46 +957,57 @@ class DirectiveEngine:
         self.scopes[0][name_tok.value] = MacroDef(
             name_tok.value, params, optional, frame.tokens, start, end, tok.where()
         )
+        self.macro_names.add(name_tok.value)
 
     def _invoke_macro(self, macro, tok):
+        """Read the arguments of a macro call and push the macro's body (as POV-Ray's Invoke_Macro).
+
+        Each parameter takes one right-hand side; commas between arguments are optional, a missing
+        optional argument leaves its parameter undefined, and a lone identifier is passed by reference.
+        """
         if self.macro_depth >= self.max_macro_depth:
             self.error(f"macro recursion deeper than {self.max_macro_depth} (in {macro.name})", tok)
         open_tok = self.tok()
         if not open_tok.is_sym("("):
             self.error(f"expected '(' after macro name {macro.name}", open_tok)
-        args = []
-        if self.peek().is_sym(")"):
-            self.tok()
-        else:
-            while True:
-                if self.peek().is_sym(",") or self.peek().is_sym(")"):
-                    args.append(None)
-                else:
-                    args.append(self.parse_rvalue(None))
-                t = self.tok()
-                if t.is_sym(")"):
-                    break
-                if not t.is_sym(","):
-                    self.error(f"expected ',' or ')' in the arguments of {macro.name}, found {t.describe()}", t)
-        if len(args) == 1 and args[0] is None and not macro.params:
-            args = []
-        if len(args) > len(macro.params):
-            self.error(f"macro {macro.name} takes {len(macro.params)} argument(s), {len(args)} given", tok)
         scope = {}
-        for i, name in enumerate(macro.params):
-            value = args[i] if i < len(args) else None
-            if value is None:
-                if not macro.optional[i]:
-                    self.error(f"macro {macro.name}: missing argument '{name}'", tok)
-                continue
-            scope[name] = value
+        for name, optional in zip(macro.params, macro.optional, strict=True):
+            t = self.peek()
+            if t.is_sym(",") or t.is_sym(")"):
+                if not optional:
+                    self.error(f"macro {macro.name}: missing argument '{name}'", tok if t.is_sym(")") else t)
+            else:
+                scope[name] = self._macro_argument()
+            if self.peek().is_sym(","):
+                self.tok()
+        t = self.tok()
+        if not t.is_sym(")"):
+            self.error(
+                f"expected ')' after the {len(macro.params)} argument(s) of macro {macro.name}, found {t.describe()}", t
+            )
         self.scopes.append(scope)
         self.macro_depth += 1
         self.frames.append(_Frame(macro.tokens, macro.start, macro.end, "macro", macro.name, True, tok))
 
+    def _macro_argument(self):
+        """One macro argument: a :class:`Reference` for a lone declared identifier, else its value."""
+        t = self.tok()
+        if t.kind == ID and (self.next_is_sym(",") or self.next_is_sym(")")):
+            for table in reversed(self.scopes):
+                if t.value in table:
+                    value = table[t.value]
+                    if type(value) is Reference:
+                        return value
+                    if not isinstance(value, BY_VALUE):
+                        return Reference(table, t.value)
+                    break
+        self.unget(t)
+        return self.parse_rvalue(None)
+
     # -- small helpers used everywhere ------------------------------------------------------------
 
-    def expect_sym(self, symbol):
+    def expect_sym(self, symbol: str) -> Token:
+        """Read the symbol ``symbol`` or raise a located error."""
         t = self.tok()
         if not t.is_sym(symbol):
             self.error(f"expected '{symbol}', found {t.describe()}", t)
