@@ -3,6 +3,7 @@
 #   make test       create .venv (Python 3.11, bpy 5.0.1, NumPy 1.26) if missing or stale and run the tests;
 #                   then the same tests on the Blender 5.2 LTS module (Python 3.13, NumPy 2.x) in .venv313
 #                   where a Python 3.13 exists (skipped, and said so, where none does)
+#   make corpus     load every scene of POV-Ray's sample distribution and compare with POV-Ray (both legs)
 #   make lint       ruff check (rules in pyproject.toml), ruff format --check, mypy on the public API
 #   make demo       import examples/*.pov with the add-on, mesh, save out/demo.blend, render out/demo.png
 #   make gallery    render the README gallery (presets and a boolean, Cycles on the CPU) to docs/gallery/*.png
@@ -30,7 +31,7 @@ define run_pytest
 	if [ $$rc -eq 5 ]; then echo "pytest: no tests were collected ($(1))"; rc=0; fi; exit $$rc
 endef
 
-.PHONY: all venv venv313 test test311 test313 lint format demo gallery extension clean
+.PHONY: all venv venv313 test test311 test313 corpus lint format demo gallery extension clean
 
 all: test
 
@@ -52,6 +53,11 @@ test313:
 	elif [ $$rc -ne 0 ]; then exit $$rc; fi; \
 	echo "== tests: Python 3.13, Blender 5.2 LTS module ($(VENV313)) =="; \
 	$(call run_pytest,$(VENV313)/bin/python,PYTEST_ARGS313)
+
+# Every scene of POV-Ray's sample distribution (povray-examples), on both legs; skipped where it is not installed.
+corpus:
+	@$(MAKE) --no-print-directory test PYTEST_ARGS="-m corpus tests/test_pov_corpus.py" \
+		PYTEST_ARGS313="-m corpus tests/test_pov_corpus.py"
 
 lint: venv
 	$(VENV)/bin/ruff check .
