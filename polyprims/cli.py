@@ -10,6 +10,7 @@ import argparse
 import importlib.util
 import sys
 from pathlib import Path
+from time import perf_counter
 
 import numpy as np
 
@@ -33,6 +34,10 @@ def _build_parser():
         sp.add_argument(
             "-I", "--include", action="append", default=[], metavar="DIR", help="extra #include folder (repeatable)"
         )
+        sp.add_argument(
+            "--time-limit", type=float, default=600.0, metavar="S", help="processor seconds the parse may use (600)"
+        )
+        sp.add_argument("--progress", action="store_true", help="report parsing progress on stderr")
 
     sp = sub.add_parser("info", help="list the objects, declarations and warnings of a scene")
     scene_args(sp)
@@ -48,9 +53,22 @@ def _build_parser():
         nargs=6,
         type=float,
         metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
-        help="meshing box (default: the object's own finite bounds)",
+        help="meshing box (default: the object's own finite bounds; for an infinite object the box of the "
+        "scene's finite objects grown by 10 %% and reaching its planes)",
     )
-    sp.add_argument("--resolution", type=int, default=128, help="grid nodes along the longest side (default 128)")
+    sp.add_argument(
+        "--resolution",
+        type=int,
+        default=None,
+        help="grid nodes along the longest side (default 128; with --tolerance the start grid, chosen for the shape)",
+    )
+    sp.add_argument(
+        "--tolerance",
+        type=float,
+        default=None,
+        metavar="T",
+        help="largest distance of any mesh point to the exact surface (POV units): adaptive, certified meshing",
+    )
     sp.add_argument("-o", "--output", required=True, metavar="OUT", help="output file: .ply, .obj or .stl")
     sub.add_parser(
         "bench", help="run the mesher benchmark (bench/bench_mesher.py of the repository; its options pass on)"
@@ -61,7 +79,11 @@ def _build_parser():
 def _load(args):
     from .pov import load
 
-    return load(args.file, include_path=tuple(args.include))
+    def report(p):
+        print(f"parsing: {p.seconds:.1f} s, {p.tokens} tokens, {p.filename}:{p.line}", file=sys.stderr, flush=True)
+
+    progress = report if args.progress else None
+    return load(args.file, include_path=tuple(args.include), time_limit=args.time_limit, progress=progress)
 
 
 def _pick(scene, name, filename):
@@ -168,6 +190,7 @@ def _cmd_classify(args, out):
 
 
 def _cmd_mesh(args, out):
+    from .extents import finite_box, scene_box
     from .meshing import mesh
 
     if not args.output.lower().endswith((".ply", ".obj", ".stl")):
@@ -180,15 +203,56 @@ def _cmd_mesh(args, out):
         if not np.all(np.isfinite(b)) or np.any(b[1] <= b[0]):
             raise _UsageError("--bounds must be finite with X0 < X1, Y0 < Y1 and Z0 < Z1")
         bounds = (tuple(b[0]), tuple(b[1]))
-    m = mesh(shape, bounds=bounds, resolution=args.resolution)
+    elif finite_box(shape) is None:  # a ground plane, say: the rule the Blender import follows too
+        box = scene_box(scene.objects, camera=getattr(scene, "camera", None))
+        bounds = (box.lo, box.hi)
+        out.write(f"note: {args.object or 'the scene'} is infinite; meshed within {box.describe()} (--bounds)\n")
+    if args.tolerance is not None and not (np.isfinite(args.tolerance) and args.tolerance > 0):
+        raise _UsageError(f"--tolerance must be a positive number, got {args.tolerance!r}")
+    progress = _Progress(args.stderr)
+    try:
+        m = mesh(shape, bounds=bounds, resolution=args.resolution, tolerance=args.tolerance, progress=progress)
+    finally:
+        progress.close()
     try:
         m.write(args.output)
     except OSError as exc:
         raise _UsageError(f"cannot write {args.output}: {exc.strerror}") from None
     out.write(f"{args.output}: {len(m.vertices)} vertices, {len(m.faces)} faces\n")
+    if args.tolerance is not None and m.stats["tolerance"] is not None:
+        bound, sampled = m.stats["max_deviation"], m.stats["max_deviation_sampled"]
+        out.write(
+            f"deviation: certified {'not met' if bound is None else f'<= {bound:g}'}"
+            + ("" if sampled is None else f", sampled {sampled:.3g}")
+            + "\n"
+        )
     for msg in m.stats["messages"]:
         out.write(f"note: {msg}\n")
     return 0
+
+
+class _Progress:
+    """Progress lines on stderr for meshing that takes more than a second (at most two a second)."""
+
+    def __init__(self, stream):
+        self.stream = stream
+        self.start = self.last = perf_counter()
+        self.shown = False
+
+    def __call__(self, fraction, message):
+        """Show ``fraction`` (0..1) and ``message`` once a second has passed, then at most every half second."""
+        now = perf_counter()
+        if now - self.start < 1.0 or now - self.last < 0.5:
+            return
+        self.last = now
+        self.shown = True
+        self.stream.write(f"\r{100 * fraction:3.0f}% {message[:60]:<60}")
+        self.stream.flush()
+
+    def close(self):
+        """End the progress line (when one was shown)."""
+        if self.shown:
+            self.stream.write("\n")
 
 
 #: The mesher benchmark of the repository (absent from an installed extension or wheel).
@@ -227,6 +291,7 @@ def main(argv=None, *, stdout=None, stderr=None):
         if extra and args.command != "bench":
             parser.parse_args(argv)  # reports the unknown arguments and exits
         args.args = extra
+        args.stderr = err
     except SystemExit as exc:
         return int(exc.code or 0)
     handlers = {"info": _cmd_info, "classify": _cmd_classify, "mesh": _cmd_mesh, "bench": _cmd_bench}

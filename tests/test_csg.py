@@ -213,7 +213,9 @@ def test_boxes_sharing_faces_subtract_cleanly():
     m = run(CSG("difference", [box((-1, -1, -1), (1, 1, 1)), box((0, -1, -1), (1, 1, 1))]), resolution=32)
     check_solid(m, genus=0, volume=4.0, rtol=1e-12)
     assert m.area() == pytest.approx(16.0, rel=1e-12)  # no hidden double walls on the shared planes
-    assert any(msg.code == "leaf-coincident" for msg in m.stats["messages"])
+    # each box's planes are meshed within that box (polyprims.extents), so the shared planes are the same
+    # plane in two boxes, not one cached solid used twice: coplanar faces that manifold3d still resolves
+    assert m.stats["leaves_meshed"] == 12
 
 
 def test_nearly_coincident_faces_still_give_a_valid_mesh():
@@ -442,12 +444,12 @@ def test_a_leaf_manifold3d_rejects_is_reported_and_skipped(monkeypatch):
 
     def open_mesh(poly, bounds, resolution, **kw):
         m = real(poly, bounds, resolution, **kw)
-        if poly.polynomial.degree == 1:  # break the plane's solid: drop one triangle
+        if poly.evaluate([[1.6, 0.0, 0.0]])[0] < 0:  # break the small ball's solid: drop one triangle
             m.faces, m.face_source = m.faces[1:], m.face_source[1:]
         return m
 
     monkeypatch.setattr(leaf, "mesh_leaf", open_mesh)
-    m = run(CSG("union", [sphere(), plane((1, 0, 0), -1.5)]), resolution=24)
+    m = run(CSG("union", [sphere(), sphere(0.3, centre=(1.6, 0, 0))]), resolution=24)
     check_solid(m, genus=0, volume=SPHERE, rtol=3e-2)
     assert any(msg.code == "leaf-rejected" and "NotManifold" in msg.text for msg in m.stats["messages"])
 

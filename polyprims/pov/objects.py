@@ -10,15 +10,21 @@ such a leaf is marked ``pov_solid_clips = 2`` because POV-Ray's ``inside()`` sti
 their location.
 """
 
+from __future__ import annotations
+
 import numpy as np
 
 from .. import transforms
 from ..errors import PolyprimsError
-from ..polynomial import MAX_ORDER, Polynomial, term_count
+from ..limits import MAX_ORDER
+from ..polynomial import Polynomial, term_count
 from ..shapes import CSG, Poly, Shape
-from .lexer import EOF, ID
+from .contract import ParserBase, Value
+from .lexer import EOF, ID, Token
+from . import bounds
 from .semantics import povray_difference, povray_invert
-from .values import Pigment, PovArray, SkippedObject, Texture, TransformValue
+from .expressions import UnknownValueError
+from .values import Pigment, PovArray, SkippedObject, Texture, TransformValue, Unknown, article
 
 __all__ = ["ObjectParser", "MODELLED_OBJECTS", "SKIPPED_OBJECTS"]
 
@@ -76,6 +82,16 @@ _FLAG_MODS = {
     "split_union",
 }
 _BLOCK_MODS = {"finish", "normal", "interior", "photons", "radiosity"}
+_MODIFIERS = {  # modifier word -> ObjectParser method applying it
+    "inverse": "_m_inverse",
+    "sturm": "_m_sturm",
+    "clipped_by": "_m_clipped_by",
+    "bounded_by": "_m_bounded_by",
+    "pigment": "_m_pigment",
+    "texture": "_m_texture",
+    "material": "_m_texture",
+    "interior_texture": "_m_texture",
+}
 
 
 def _y_to(axis):
@@ -100,24 +116,41 @@ def _unit(n):
     return np.eye(3)[n]
 
 
-class ObjectParser:
-    """Object parsing; mixed into :class:`polyprims.pov.parser.Parser`."""
+def _skipped_unknown(skipped, context):
+    """Return the Unknown that a shape holding the skipped object ``skipped`` (in ``context``) stands for."""
+    if skipped.unknown is not None:
+        return skipped.unknown
+    return Unknown(f"{article(context)} holding {article(skipped.kind)} (not modelled by polyprims)", skipped.where)
 
-    def starts_object(self, tok):
+
+def _carry_state(old, new):
+    """Give ``new`` (a restructured ``old``) the parse-time state recorded on ``old`` (POV-Ray box, unknowns)."""
+    for name in ("pov_box", "pov_prim", "pov_inverted", "pov_unknown"):
+        if name in old.__dict__:
+            setattr(new, name, getattr(old, name))
+
+
+class ObjectParser(ParserBase):
+    """Object parsing; mixed into :class:`polyprims.pov.parser.Parser` (see :mod:`polyprims.pov.contract`)."""
+
+    def starts_object(self, tok: Token) -> bool:
+        """Tell whether ``tok`` begins an object statement (a keyword, or a declared object)."""
         if tok.kind != ID:
             return False
         if self.is_declared(tok.value):
             value = self.lookup(tok.value)
             if isinstance(value, PovArray):  # an array element may be an object
-                return self._raw_next_is_sym("[") and any(isinstance(v, (Shape, SkippedObject)) for v in value.data)
-            return isinstance(value, (Shape, SkippedObject))
+                return self.next_is_sym("[") and any(isinstance(v, (Shape, SkippedObject, Unknown)) for v in value.data)
+            return isinstance(value, (Shape, SkippedObject, Unknown))
         return tok.value in MODELLED_OBJECTS or tok.value in SKIPPED_OBJECTS
 
-    def parse_object(self, tok):
-        """Parse the object that starts with ``tok`` (already read); a Shape or a SkippedObject."""
+    def parse_object(self, tok: Token) -> Value:
+        """Read the object that starts with ``tok`` (already read); a Shape or a SkippedObject."""
         kw = tok.value
         if self.is_declared(kw):
-            value = self._identifier_value(tok)
+            value = self.identifier_value(tok)
+            if type(value) is Unknown:  # made unknown by a construct whose condition is unknown
+                return SkippedObject("object", tok.where(), unknown=value)
             if not isinstance(value, (Shape, SkippedObject)):
                 self.error(f"'{kw}' is not an object", tok)
             return value.copy() if isinstance(value, Shape) else value
@@ -125,24 +158,37 @@ class ObjectParser:
             self.skip_block()
             return SkippedObject(kw, tok.where())
         self.expect_sym("{")
+        depth = self.brace_depth
+        self.object_depth += 1
         try:
             if kw in ("union", "intersection", "difference", "merge"):
                 return self._csg(kw, tok)
             if kw == "object":
                 return self._object_statement(tok)
-            shape = getattr(self, "_p_" + kw)(tok)
-        except PolyprimsError as exc:
-            if hasattr(exc, "col"):
+            try:
+                shape = getattr(self, "_p_" + kw)(tok)
+            except UnknownValueError:
                 raise
-            self.error(f"{kw}: {exc}", tok)
-        return self._modifiers(shape, tok)
+            except PolyprimsError as exc:
+                if hasattr(exc, "col"):
+                    raise
+                self.error(f"{kw}: {exc}", tok)
+            return self._modifiers(shape, tok)
+        except UnknownValueError as exc:  # the object depends on a value polyprims cannot compute: skip it
+            self.skip_to_depth(depth - 1)
+            return SkippedObject(kw, tok.where(), unknown=exc.unknown)
+        finally:
+            self.object_depth -= 1
 
-    def _use(self, value, tok, context):
-        """A parsed child/operand: the Shape, or None (with a warning) for a skipped object."""
+    def use_object(self, value: Value, tok: Token, context: str) -> Value:
+        """Return a parsed child or operand: the Shape, or None (with a warning) for a skipped object."""
         if isinstance(value, SkippedObject):
             origin = "" if value.where == tok.where() else f" (defined at {value.where})"
-            why = "" if value.kind == "light_source" else ": not a polynomial object"
-            self.warn(f"skipped {value.kind}{origin}{why}{context}", tok)
+            if value.unknown is not None:
+                why = f": it depends on {value.unknown.describe()}, which polyprims cannot compute"
+            else:
+                why = "" if value.kind == "light_source" else ": not a polynomial object"
+            self.warn(f"skipped {value.kind}{origin}{context}{why}", tok)
             return None
         return value
 
@@ -151,6 +197,8 @@ class ObjectParser:
     def _coefficients(self, what, count):
         open_tok = self.expect_sym("<")
         values = self.float_list(open_tok, f"unterminated coefficient list of {what}")
+        for v in values:
+            self.need_known(v, open_tok)
         if len(values) != count:
             self.error(f"{what} needs {count} coefficients, found {len(values)}", open_tok)
         return self._finite(values, open_tok)
@@ -176,13 +224,13 @@ class ObjectParser:
     def _p_poly(self, tok):
         n = self._order(2, "poly")
         values = self._coefficients(f"poly of order {n}", term_count(n))
-        return Poly.from_pov("poly", values, order=n)
+        return bounds.attach(Poly.from_pov("poly", values, order=n), "poly")
 
     def _p_cubic(self, tok):
-        return Poly.from_pov("cubic", self._coefficients("cubic", 20))
+        return bounds.attach(Poly.from_pov("cubic", self._coefficients("cubic", 20)), "poly")
 
     def _p_quartic(self, tok):
-        return Poly.from_pov("quartic", self._coefficients("quartic", 35))
+        return bounds.attach(Poly.from_pov("quartic", self._coefficients("quartic", 35)), "poly")
 
     def _p_quadric(self, tok):
         abc = self.parse_vector()
@@ -192,7 +240,8 @@ class ObjectParser:
         ghi = self.parse_vector()
         self._comma()
         j = self.parse_float()
-        return Poly.from_pov("quadric", self._finite([*abc, *def_, *ghi, j], tok))
+        values = self._finite([*abc, *def_, *ghi, j], tok)
+        return bounds.attach(Poly.from_pov("quadric", values), "quadric", coefficients=values)
 
     def _p_polynomial(self, tok):
         n = self._order(1, "polynomial")
@@ -212,7 +261,7 @@ class ObjectParser:
                 self.error(f"term xyz({i},{j},{k}) does not fit a polynomial of order {n}", at)
             terms[(i, j, k)] = float(self._finite([c], at)[0])
             self._comma()
-        return Poly.from_terms(terms, order=n)
+        return bounds.attach(Poly.from_terms(terms, order=n), "poly")
 
     def _p_plane(self, tok):
         normal = self.parse_vector()
@@ -221,7 +270,7 @@ class ObjectParser:
         values = self._finite([*normal, d], tok)
         if not np.any(values[:3]):
             self.error("degenerate plane normal <0, 0, 0>", tok)
-        return Poly.from_pov("plane", values)
+        return bounds.attach(Poly.from_pov("plane", values), "plane", normal=values[:3], distance=values[3])
 
     # -- primitives that are polynomial solids ------------------------------------------------
 
@@ -235,7 +284,8 @@ class ObjectParser:
         unit = Poly.from_pov(
             "quadric", [1, 1, 1, 0, 0, 0, 0, 0, 0, -1], source="sphere", local_bounds=((-1, -1, -1), (1, 1, 1))
         )
-        return unit.transformed(transforms.translation(centre) @ transforms.scaling(abs(r)))
+        shape = unit.transformed(transforms.translation(centre) @ transforms.scaling(abs(r)))
+        return bounds.attach(shape, "sphere", center=centre, radius=r)
 
     def _p_torus(self, tok):
         big = self.parse_float()
@@ -249,7 +299,7 @@ class ObjectParser:
         s = x * x + y * y + z * z + (1.0 - r * r)
         f = (s * s - (x * x + z * z) * 4.0).padded(4)
         unit = Poly(f, "quartic", source="torus", local_bounds=((-1 - r, -r, -1 - r), (1 + r, r, 1 + r)))
-        return unit.transformed(transforms.scaling(big))
+        return bounds.attach(unit.transformed(transforms.scaling(big)), "torus", major=big, minor=small)
 
     def _p_box(self, tok):
         a = self.parse_vector()
@@ -261,7 +311,7 @@ class ObjectParser:
         for axis in range(3):
             planes.append(Poly.from_pov("plane", [*_unit(axis), hi[axis]]))
             planes.append(Poly.from_pov("plane", [*(-_unit(axis)), -lo[axis]]))
-        return CSG("intersection", planes, local_bounds=(lo, hi))
+        return bounds.attach(CSG("intersection", planes, local_bounds=(lo, hi)), "box", lo=lo, hi=hi)
 
     def _p_cylinder(self, tok):
         base = self.parse_vector()
@@ -272,7 +322,9 @@ class ObjectParser:
         self._finite([*base, *cap, r], tok)
         if r == 0.0:
             self.error("cylinder radius must be nonzero", tok)
-        return self._cone_like(base, abs(r), cap, abs(r), tok, "cylinder")
+        shape = self._cone_like(base, abs(r), cap, abs(r), tok, "cylinder")
+        # POV-Ray names the first point the apex, the second the base
+        return bounds.attach(shape, "cylinder", base=cap, base_radius=r, apex=base, apex_radius=r)
 
     def _p_cone(self, tok):
         base = self.parse_vector()
@@ -285,7 +337,8 @@ class ObjectParser:
         self._finite([*base, r1, *cap, r2], tok)
         if r1 == 0.0 and r2 == 0.0:
             self.error("cone radii must not both be zero", tok)
-        return self._cone_like(base, abs(r1), cap, abs(r2), tok, "cone")
+        shape = self._cone_like(base, abs(r1), cap, abs(r2), tok, "cone")
+        return bounds.attach(shape, "cone", base=cap, base_radius=r2, apex=base, apex_radius=r1)
 
     def _cone_like(self, base, r1, cap, r2, tok, kind):
         axis = cap - base
@@ -320,11 +373,15 @@ class ObjectParser:
     def _csg(self, op, open_tok):
         children = []
         skipped_first = False
+        unknown = None
         while True:
             t = self.tok()
             if self.starts_object(t):
-                child = self._use(self.parse_object(t), t, f" in {op}")
+                parsed = self.parse_object(t)
+                child = self.use_object(parsed, t, f" in {op}")
                 if child is None:
+                    if parsed.kind != "light_source":
+                        unknown = unknown or _skipped_unknown(parsed, op)
                     skipped_first = skipped_first or not children
                     if op == "intersection":
                         self.warn("intersection operand skipped: the result is larger than in POV-Ray", t)
@@ -337,7 +394,12 @@ class ObjectParser:
             self.warn("difference: its first operand was skipped, so the whole difference is skipped", open_tok)
             self._modifiers(CSG("union", []), open_tok)
             return SkippedObject("difference", open_tok.where())
+        unknown = unknown or next((c.pov_unknown for c in children if getattr(c, "pov_unknown", None)), None)
+        box = None if unknown else bounds.csg_box(op, children)
         node = povray_difference(children) if op == "difference" and children else CSG(op, children)
+        node.pov_box, node.pov_prim, node.pov_inverted = box, None, False
+        if unknown is not None:
+            node.pov_unknown = unknown
         return self._modifiers(node, open_tok)
 
     def _object_statement(self, open_tok):
@@ -359,38 +421,44 @@ class ObjectParser:
         while True:
             t = self.tok()
             if t.is_sym("}"):
+                bounds.finish_modifiers(shape)
                 return shape
             if t.kind == EOF:
                 self.error(f"missing '}}' to close {open_tok.value} {{ opened at {open_tok.where()}", t)
             shape = self._modifier(shape, t)
 
-    def parse_transform_item(self, t):
-        """The 4x4 matrix of one transformation item starting with ``t``, or None if ``t`` is not one."""
+    def parse_transform_item(self, t: Token) -> np.ndarray | None:
+        """Read one transformation item starting with ``t``: its 4x4 matrix, or None if ``t`` is not one."""
+        item = self._transform_item(t)
+        return None if item is None else item[2]
+
+    def _transform_item(self, t):
+        """``(kind, vector, matrix)`` of the transformation item starting with ``t`` (kind as POV-Ray applies it)."""
         if not t.kind == ID:
             return None
         w = t.value
         if self.is_declared(w) and isinstance(self.lookup(w), TransformValue):
-            return self.lookup(w).matrix.copy()
+            return "transform", None, self.lookup(w).matrix.copy()
         if w == "translate":
-            return transforms.translation(self.parse_vector())
+            v = self.parse_vector()
+            return w, v, transforms.translation(v)
         if w == "rotate":
-            return transforms.rotation(self.parse_vector())
+            v = self.parse_vector()
+            return w, v, transforms.rotation(v)
         if w == "scale":
             v = self.parse_vector()
             if np.any(v == 0.0):
                 self.warn("scale by 0 changed to 1 (as POV-Ray does)", t)
                 v = np.where(v == 0.0, 1.0, v)
-            return transforms.scaling(v)
+            return w, v, transforms.scaling(v)
         if w == "matrix":
-            values = self._coefficients("matrix", 12)
-            m = transforms.from_pov_matrix(values)
-            return m
+            return "transform", None, transforms.from_pov_matrix(self._coefficients("matrix", 12))
         if w == "transform":
-            return self.parse_transform()
+            return "transform", None, self.parse_transform()
         return None
 
-    def parse_transform(self):
-        """After ``transform``: ``{ items [inverse] }`` or a declared transform identifier."""
+    def parse_transform(self) -> np.ndarray:
+        """Read what follows ``transform`` (``{ items [inverse] }`` or a declared transform); the 4x4 matrix."""
         t = self.tok()
         if t.kind == ID and isinstance(self.lookup(t.value), TransformValue):
             m = self.lookup(t.value).matrix.copy()
@@ -424,35 +492,20 @@ class ObjectParser:
 
     def _modifier(self, shape, t):
         try:
-            m = self.parse_transform_item(t)
+            item = self._transform_item(t)
         except PolyprimsError as exc:
             if hasattr(exc, "col"):
                 raise
             self.error(str(exc), t)
-        if m is not None:
-            return shape.transformed(m)
+        if item is not None:
+            kind, vector, m = item
+            shape = shape.transformed(m)
+            bounds.transformed(shape, kind, vector, m)
+            return shape
         w = t.value if t.kind == ID else None
-        if w == "inverse":
-            shape = povray_invert(shape)
-        elif w == "sturm":
-            flag = self._optional_bool()
-            for leaf in [shape] if isinstance(shape, Poly) else shape.leaves():
-                leaf.sturm = flag
-        elif w == "clipped_by":
-            shape.clipped_by.extend(self._object_block("clipped_by", t, shape))
-        elif w == "bounded_by":
-            found = self._object_block("bounded_by", t, shape)
-            if found:
-                shape.bounded_by = found[0] if len(found) == 1 else CSG("intersection", found)
-        elif w == "pigment":
-            color = self.parse_pigment_block()
-            if color is not None:
-                shape.pigment = tuple(float(c) for c in color)
-        elif w in ("texture", "material", "interior_texture"):
-            color = self.parse_texture_block()
-            if color is not None and w != "interior_texture":
-                shape.pigment = tuple(float(c) for c in color)
-        elif w in _BLOCK_MODS:
+        if w in _MODIFIERS:
+            return getattr(self, _MODIFIERS[w])(shape, t)
+        if w in _BLOCK_MODS:
             self.skip_block()
         elif w in _FLAG_MODS:
             self._optional_bool()
@@ -462,6 +515,42 @@ class ObjectParser:
             if self.starts_object(t):
                 self.error(f"an object cannot go here: {t.describe()} (only CSG holds several objects)", t)
             self.error(f"expected an object modifier or '}}', found {t.describe()}", t)
+        return shape
+
+    def _m_inverse(self, shape, t):
+        result = povray_invert(shape)
+        if result is not shape:
+            _carry_state(shape, result)
+        bounds.inverted(result)
+        return result
+
+    def _m_sturm(self, shape, t):
+        flag = self._optional_bool()
+        for leaf in [shape] if isinstance(shape, Poly) else shape.leaves():
+            leaf.sturm = flag
+        return shape
+
+    def _m_clipped_by(self, shape, t):
+        shape.clipped_by.extend(self._object_block("clipped_by", t, shape))
+        bounds.clipped(shape)
+        return shape
+
+    def _m_bounded_by(self, shape, t):
+        found = self._object_block("bounded_by", t, shape)
+        if found:
+            shape.bounded_by = found[0] if len(found) == 1 else CSG("intersection", found)
+        return shape
+
+    def _m_pigment(self, shape, t):
+        color = self.parse_pigment_block()
+        if color is not None:
+            shape.pigment = tuple(float(c) for c in color)
+        return shape
+
+    def _m_texture(self, shape, t):
+        color = self.parse_texture_block()
+        if color is not None and t.value != "interior_texture":
+            shape.pigment = tuple(float(c) for c in color)
         return shape
 
     def _object_block(self, what, t, shape):
@@ -483,14 +572,17 @@ class ObjectParser:
                 continue
             if not self.starts_object(c):
                 self.error(f"expected an object in {what} {{ }}, found {c.describe()}", c)
-            obj = self._use(self.parse_object(c), c, f" in {what}")
+            parsed = self.parse_object(c)
+            obj = self.use_object(parsed, c, f" in {what}")
             if obj is not None:
                 found.append(obj)
+            elif parsed.kind != "light_source":  # the clipping or bounds are not fully known
+                shape.pov_unknown = _skipped_unknown(parsed, what)
 
     # -- pigments and textures (only a plain colour is kept) --------------------------------------
 
-    def parse_pigment_block(self):
-        """``{ ... }`` of a pigment: its plain colour (5,) or None for a pattern; the rest is skipped."""
+    def parse_pigment_block(self) -> np.ndarray | None:
+        """Read ``{ ... }`` of a pigment: its plain colour (5,) or None for a pattern; the rest is skipped."""
         self.expect_sym("{")
         t = self.peek()
         color = None
@@ -502,8 +594,8 @@ class ObjectParser:
         self.skip_block(opened=True)
         return color
 
-    def parse_texture_block(self):
-        """``{ ... }`` of a texture or material: the colour of its plain pigment, or None."""
+    def parse_texture_block(self) -> np.ndarray | None:
+        """Read ``{ ... }`` of a texture or material: the colour of its plain pigment, or None."""
         open_tok = self.expect_sym("{")
         color = None
         t = self.peek()
