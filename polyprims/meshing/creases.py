@@ -80,7 +80,8 @@ def snap_creases(vertices, faces, codes, surfaces, planes, *, max_move, size, ow
     info["crease"] = len(verts)
     tol = 2.0**-45 * size
     unknown = (sets == UNKNOWN).any(axis=1)
-    snapped, to, off, tangent, dist = [], [], [verts[unknown]], [], [np.full(int(unknown.sum()), np.inf)]
+    snapped, to, off = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [verts[unknown]]
+    tangent, dist = [np.zeros(0, np.int64)], [np.full(int(unknown.sum()), np.inf)]
     groups, group = _unique_rows(sets[~unknown])
     for g, row in enumerate(groups):
         idx = verts[~unknown][group == g]

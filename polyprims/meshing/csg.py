@@ -253,13 +253,13 @@ class _Walk:
         vertices = _polyhedron_vertices(normals, offsets, 1e-12 * size)
         man = manifold3d.Manifold()
         if len(vertices) >= 4:
-            man = self._polyhedron(vertices, normals, offsets, planes, clip, labels, 1e-9 * size)
+            man = self._polyhedron(vertices, normals, offsets, planes, clip, labels, 1e-9 * size, box)
         if man.is_empty():
             self.messages.append(Message("leaf-empty", "empty within its box", labels[0]))
         self.time_leaves += perf_counter() - t0
         return man
 
-    def _polyhedron(self, vertices, normals, offsets, planes, clip, labels, tol):
+    def _polyhedron(self, vertices, normals, offsets, planes, clip, labels, tol, box):
         """Manifold of the hull of ``vertices``, one run (original id) per plane its faces lie on, one for the box."""
         hull = manifold3d.Manifold.hull_points(vertices).to_mesh64()
         verts = np.array(np.asarray(hull.vert_properties)[:, :3], dtype=np.float64)  # a writable copy
@@ -277,7 +277,7 @@ class _Walk:
         for oid, start in zip(range(ids, ids + len(runs)), runs, strict=True):
             j = int(which[start])
             if j == len(planes):
-                self.uses[oid] = _Use(None, None, False, -1, "box")
+                self.uses[oid] = _Use(None, None, False, -1, "box", box)
                 continue
             source = -1
             if not clip:
