@@ -12,7 +12,8 @@ resolutions and solver settings, and in the same run
   user of it pays).
 
 For each it reports the time (best of a few runs), triangles, the largest vertex error ``|f| / |grad f|``
-and the chordal error (the same first-order distance at triangle centroids). It writes a markdown
+and the chordal error (the same first-order distance at edge midpoints and interior points of every
+triangle). It writes a markdown
 table to ``bench/results/mesher.md`` and a log-log plot of error against time to
 ``bench/results/mesher.png``, and checks the targets on the torus at 151 nodes a side and the peak
 memory of a quartic at 512 nodes a side (measured in a child process). Timings are ratios measured
@@ -64,7 +65,8 @@ def surfaces():
 def _errors(poly, vertices, faces, bounds):
     """(max vertex error, max chordal error) as first-order distances |f| / |grad f| (world units).
 
-    Vertices and centroids lying on the box faces (the caps) are left out.
+    The chordal error is measured at every edge midpoint and at four interior points of every triangle
+    (centroids alone understate it by about a quarter). Points lying on the box faces (the caps) are left out.
     """
     lo, hi = np.asarray(bounds[0], float), np.asarray(bounds[1], float)
     tol = 1e-9 * np.max(hi - lo)
@@ -80,8 +82,18 @@ def _errors(poly, vertices, faces, bounds):
         d = d[np.isfinite(d)]
         return float(d.max()) if d.size else 0.0
 
-    centroids = vertices[faces].mean(axis=1) if len(faces) else np.zeros((0, 3))
-    return dist(vertices), dist(centroids)
+    return dist(vertices), dist(_samples(vertices, faces))
+
+
+_WEIGHTS = np.array([[3, 3, 0], [0, 3, 3], [3, 0, 3], [2, 2, 2], [4, 1, 1], [1, 4, 1], [1, 1, 4]], float) / 6
+"""Barycentric samples of a triangle: the edge midpoints, the centroid and three points between it and the corners."""
+
+
+def _samples(vertices, faces):
+    """Return the sample points (F * 7, 3) where the chordal error is measured (edge midpoints, interior points)."""
+    if not len(faces):
+        return np.zeros((0, 3))
+    return np.einsum("pk,fkd->fpd", _WEIGHTS, vertices[faces]).reshape(-1, 3)
 
 
 def best_time(fn, repeat):
@@ -236,8 +248,8 @@ def write_results(rows, target, memory, directory=_RESULTS):
         "# Mesher benchmark",
         "",
         "Measured side by side in one run (`python -m polyprims bench`); best of several runs, level_set once.",
-        "Errors are first-order distances |f|/|∇f| in world units, at vertices and at triangle centroids "
-        "(chordal), leaving out the cut caps on the box.",
+        "Errors are first-order distances |f|/|∇f| in world units, at vertices and (chordal) at every edge "
+        "midpoint and four interior points of every triangle, leaving out the cut caps on the box.",
         "",
         "| surface | nodes/side | step | method | time (ms) | triangles | vertex error | chordal error |",
         "|---|---|---|---|---|---|---|---|",
@@ -286,7 +298,7 @@ def write_results(rows, target, memory, directory=_RESULTS):
     names = list(dict.fromkeys(r["surface"] for r in rows))
     fig, axs = plt.subplots(2, len(names), figsize=(5 * len(names), 8.4), squeeze=False)
     for row, (key, label) in enumerate(
-        (("vertex_error", "max vertex error |f|/|∇f|"), ("chordal_error", "max chordal error (centroids)"))
+        (("vertex_error", "max vertex error |f|/|∇f|"), ("chordal_error", "max chordal error (edges, interior)"))
     ):
         for ax, name in zip(axs[row], names, strict=True):
             methods = list(dict.fromkeys(r["method"] for r in rows if r["surface"] == name))
