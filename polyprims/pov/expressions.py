@@ -37,7 +37,7 @@ class UnknownValueError(PovSyntaxError):
 EPSILON = 1e-10
 
 
-_COLOR_WORDS = {
+COLOR_WORDS = {
     "color",
     "colour",
     "rgb",
@@ -200,7 +200,7 @@ class ExpressionParser(ParserBase):
             return isinstance(
                 self.lookup(tok.value), (float, np.ndarray, PovArray, FunctionValue, SplineValue, Unknown)
             )
-        return tok.value in CONSTANTS or tok.value in FUNCTIONS or tok.value in _COLOR_WORDS
+        return tok.value in CONSTANTS or tok.value in FUNCTIONS or tok.value in COLOR_WORDS
 
     # -- precedence levels ----------------------------------------------------------------------
 
@@ -377,7 +377,7 @@ class ExpressionParser(ParserBase):
             if type(value) is np.ndarray:
                 return value.copy()
             return self.value_of_identifier(value, t)
-        if t.value in _COLOR_WORDS:
+        if t.value in COLOR_WORDS:
             self.unget(t)
             return self.parse_color()
         if t.value in CONSTANTS:
@@ -459,7 +459,7 @@ class ExpressionParser(ParserBase):
         have = False
         while True:
             t = self.peek()
-            if t.kind == ID and not self.is_declared(t.value) and t.value in _COLOR_WORDS:
+            if t.kind == ID and not self.is_declared(t.value) and t.value in COLOR_WORDS:
                 self.tok()
                 w = t.value
                 if w in ("color", "colour"):

@@ -21,7 +21,7 @@ from ..errors import PolyprimsError, PovSyntaxError
 from ..shapes import Shape
 from .contract import Value
 from .directives import DirectiveEngine, ParseProgress
-from .expressions import CONSTANTS, FUNCTIONS, ExpressionParser
+from .expressions import COLOR_WORDS, CONSTANTS, FUNCTIONS, ExpressionParser
 from .lexer import EOF, ID, Token
 from .functions import parse_function
 from .objects import MODELLED_OBJECTS, SKIPPED_OBJECTS, ObjectParser
@@ -155,21 +155,7 @@ _KEYWORDS = {
     "function",
     "xyz",
     "light_source",
-    "color",
-    "colour",
-    "rgb",
-    "rgbf",
-    "rgbt",
-    "rgbft",
-    "srgb",
-    "srgbf",
-    "srgbt",
-    "srgbft",
-    "red",
-    "green",
-    "blue",
-    "filter",
-    "transmit",
+    *COLOR_WORDS,
     "version",
     "input_file_name",
     "optional",
