@@ -17,6 +17,19 @@ PERMUTATION = (0, 2, 1)
 #: The 4x4 homogeneous matrix of the swap; ``SWAP @ SWAP`` is the identity.
 SWAP = np.eye(4)[[0, 2, 1, 3]]
 
+#: POV units per Blender object unit: the swap is a reflection, no scale (lengths go through
+#: :func:`blender_to_pov_length`, so that a scale entering here reaches tolerances too).
+POV_PER_BLENDER_UNIT = 1.0
+
+
+def blender_to_pov_length(length):
+    """Convert a length (a max deviation) from Blender object units to POV units.
+
+    >>> blender_to_pov_length(0.25)
+    0.25
+    """
+    return float(length) * POV_PER_BLENDER_UNIT
+
 
 def pov_to_blender_points(points, dtype=np.float64):
     """Convert points or vectors (normals too) from POV to Blender axes.

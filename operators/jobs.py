@@ -4,6 +4,10 @@ The worker runs only ``polyprims.mesh`` (pure NumPy, no Blender data); everythin
 happens on the main thread, in the timer :func:`poll_jobs`, which writes a finished job's mesh when
 its object still exists and still has the hash the job was made for. Jobs and their errors are kept
 in :data:`operators.session.SESSION`.
+
+Tolerance meshing reports its progress through the core's callback (``Job.progress`` then gives the
+core's fraction, ``Job.message`` its message); a cancelled job's callback raises :class:`Cancelled`, which
+stops the core at its next report, so the worker ends soon and the object keeps its previous mesh.
 """
 
 import threading
@@ -12,11 +16,16 @@ import time
 import bpy
 
 from .mesh_writer import store_mesh
-from .object_shapes import estimated_cells, mesh_job, object_hash
+from .object_shapes import CELLS_PER_SECOND, estimated_cells, mesh_job, object_hash
 from .session import SESSION
 
-#: Estimated grid cells above which meshing runs in the background (about 0.5 s of core time).
+#: Estimated grid cells above which meshing runs in the background (about a second of core time; tolerance
+#: meshing states its estimated time in cells too, :func:`operators.object_shapes.estimated_cells`).
 HEAVY_CELLS = 160**3
+
+
+class Cancelled(Exception):
+    """Raised from the core's progress callback of a cancelled job: the core stops meshing."""
 
 
 class Job:
@@ -28,11 +37,13 @@ class Job:
         self.digest = object_hash(obj)
         self.mesh_job = mesh_job(obj)
         self.t0 = time.perf_counter()
-        self.expected_s = max(estimated_cells(obj) / 4e6, 0.05)
+        self.expected_s = max(estimated_cells(obj) / CELLS_PER_SECOND, 0.05)
         self.result = None
         self.error = None
         self.core_ms = 0.0
         self.cancelled = False
+        self.reported = None  # the core's last (fraction, message), tolerance meshing only
+        self.message = ""
         self.done = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
@@ -40,14 +51,24 @@ class Job:
     def _run(self):
         t1 = time.perf_counter()
         try:
-            self.result = self.mesh_job.run()
-        except Exception as exc:  # reported to the user by the main thread
+            self.result = self.mesh_job.run(progress=self._report)
+        except Exception as exc:  # reported to the user by the main thread (Cancelled: dropped)
             self.error = exc
         self.core_ms = 1000 * (time.perf_counter() - t1)
         self.done.set()
 
+    def _report(self, fraction, message):
+        """Take the core's progress report (worker thread), or stop the core when the job was cancelled."""
+        if self.cancelled:
+            raise Cancelled(f"{self.name}: meshing cancelled")
+        if self.mesh_job.tolerance is not None:  # on a grid the core reports only its start and end
+            self.reported = (float(fraction), str(message))
+            self.message = str(message)
+
     def progress(self):
-        """Fraction 0..0.99 from elapsed versus expected time (the core reports no progress itself)."""
+        """Fraction 0..0.99: the core's own when it reports (tolerance meshing), else elapsed versus expected time."""
+        if self.reported is not None:
+            return min(max(self.reported[0], 0.0), 0.99)
         return min((time.perf_counter() - self.t0) / self.expected_s, 0.99)
 
     def apply(self):
@@ -59,7 +80,15 @@ class Job:
             return f"{self.name}: {self.error}"
         if object_hash(obj) != self.digest:
             return None  # the object changed meanwhile; a newer job takes over
-        store_mesh(obj, self.result, self.digest, t0=self.t0, core_ms=self.core_ms, reason=self.reason)
+        store_mesh(
+            obj,
+            self.result,
+            self.digest,
+            t0=self.t0,
+            core_ms=self.core_ms,
+            reason=self.reason,
+            accuracy=self.mesh_job.accuracy,
+        )
         return None
 
 

@@ -11,6 +11,7 @@ import time
 import numpy as np
 
 from . import axes
+from .properties import ACCURACY_SLOT
 from .session import SESSION
 
 
@@ -129,9 +130,32 @@ def record_stats(pg, m, *, total_ms, core_ms):
     pg.stat_detached = -1 if stats.get("hidden_detached") is None else int(stats["hidden_detached"])
     pg.stat_resolution = int(stats.get("resolution", 0) or 0)
     pg.last_message = "; ".join(str(msg) for msg in stats.get("messages") or [])[:500]
+    pg.stat_tolerance = _figure(stats.get("tolerance"))
+    pg.stat_deviation = _figure(stats.get("max_deviation"))
+    pg.stat_deviation_sampled = _figure(stats.get("max_deviation_sampled"))
+    pg.stat_uncertified = int(stats.get("uncertified_triangles") or 0)
+    unmet = [str(msg) for msg in stats.get("messages") or [] if msg.code in TOLERANCE_WARNINGS]
+    pg.stat_warning = "; ".join(unmet)[:500]
 
 
-def store_mesh(obj, m, digest, *, t0, core_ms, reason):
+#: Message codes that say a tolerance was not met (shown as the panel's warning line).
+TOLERANCE_WARNINGS = ("tolerance-unmet", "tolerance-budget", "tolerance-open")
+
+
+def _figure(value):
+    """Return a figure as the settings store it: the float, or -1 for None (not measured, not certified)."""
+    return -1.0 if value is None else float(value)
+
+
+def record_preset(pg, accuracy, *, core_ms, triangles):
+    """Remember what the accuracy preset ``accuracy`` took on this object ('' records nothing)."""
+    slot = ACCURACY_SLOT.get(accuracy)
+    if slot is not None:
+        pg.preset_ms[slot] = float(core_ms)
+        pg.preset_triangles[slot] = int(triangles)
+
+
+def store_mesh(obj, m, digest, *, t0, core_ms, reason, accuracy=""):
     """Write ``m`` into ``obj`` and record the run: stats, the hash it was meshed for, counters, the log.
 
     Parameters
@@ -146,10 +170,13 @@ def store_mesh(obj, m, digest, *, t0, core_ms, reason):
         Time spent in ``polyprims.mesh``.
     reason : str
         Why it was meshed ('live', 'operator', 'import', ...), for the session log.
+    accuracy : str, optional
+        The accuracy preset the mesh was made for (``MeshJob.accuracy``): its time is recorded per preset.
     """
     write_mesh(obj, m)
     pg = obj.polyprim
     record_stats(pg, m, total_ms=1000 * (time.perf_counter() - t0), core_ms=core_ms)
+    record_preset(pg, accuracy, core_ms=core_ms, triangles=len(m.faces))
     pg.mesh_hash = digest
     pg.remesh_count += 1
     SESSION.record(obj.name, reason)

@@ -270,10 +270,20 @@ class MeshJob(NamedTuple):
     resolution: int
     options: dict
     placement: object = None
+    tolerance: float | None = None
+    accuracy: str = ""
 
-    def run(self):
-        """Mesh it: the only place where the add-on calls ``polyprims.mesh``."""
-        m = core.mesh(self.shape, bounds=self.bounds, resolution=self.resolution, **self.options)
+    def run(self, progress=None):
+        """Mesh it: the only place where the add-on calls ``polyprims.mesh``.
+
+        ``tolerance`` (POV units), when set, meshes to that max deviation (the core chooses its start grid);
+        ``progress(fraction, message)`` is the core's callback (an exception it raises cancels the meshing).
+        ``accuracy`` names the preset whose tolerance this is on the object's own mesh ('' for none).
+        """
+        if self.tolerance is None:
+            m = core.mesh(self.shape, bounds=self.bounds, resolution=self.resolution, progress=progress, **self.options)
+        else:
+            m = core.mesh(self.shape, bounds=self.bounds, tolerance=self.tolerance, progress=progress, **self.options)
         return m if self.placement is None else m.transformed(self.placement)
 
 
@@ -301,7 +311,7 @@ def mesh_job(obj):
     if obj.name not in record:  # not reached from the top (a stale operand entry): meshed on its own
         return own_job(obj)
     shape = core.CSG("union", [record[obj.name]])
-    return MeshJob(shape, job.bounds, job.resolution, job.options, np.linalg.inv(placement_in(obj, top)))
+    return job._replace(shape=shape, placement=np.linalg.inv(placement_in(obj, top)), accuracy="")
 
 
 def placement_in(obj, top):
@@ -333,13 +343,33 @@ def own_job(obj, *, record=None):
         shape, bounds = boolean_shape(obj, record=record)
         # Pad so that no operand's box face lies exactly on the meshing box.
         pad = 1e-3 * float(np.max(np.subtract(bounds[1], bounds[0])))
+        tolerance = job_tolerance(pg, bounds)
         bounds = (tuple(np.subtract(bounds[0], pad)), tuple(np.add(bounds[1], pad)))
         # One grid step for the whole tree (set from the operands at creation).
-        return MeshJob(shape, bounds, int(pg.resolution), {})
+        return MeshJob(shape, bounds, int(pg.resolution), {}, tolerance=tolerance, accuracy=preset_of(pg))
     shape, bounds = leaf_shape(obj), local_bounds_pov(obj)
     if pg.kind == "PLANE":  # a half-space needs no grid: the core's CSG layer cuts it exactly to the box
         shape = core.CSG("union", [leaf_solid(shape, bounds)])
-    return MeshJob(shape, bounds, int(pg.resolution), mesh_options(pg))
+    tolerance = job_tolerance(pg, bounds)
+    return MeshJob(shape, bounds, int(pg.resolution), mesh_options(pg), tolerance=tolerance, accuracy=preset_of(pg))
+
+
+def job_tolerance(pg, bounds):
+    """Return the max deviation asked of an object meshed in ``bounds`` (POV axes), in POV units, or None (grid).
+
+    A relative one is a fraction of the box's longest side (a boolean's: the box of its operands, before
+    padding); an absolute one is in the object's units.
+    """
+    if pg.deviation_mode == "GRID":
+        return None
+    if pg.deviation_mode == "ABSOLUTE":
+        return axes.blender_to_pov_length(pg.max_deviation)
+    return float(pg.max_deviation_relative) * float(np.max(np.subtract(bounds[1], bounds[0])))
+
+
+def preset_of(pg):
+    """Return the accuracy preset whose tolerance the settings hold ('' for a grid or Custom)."""
+    return pg.accuracy if pg.deviation_mode != "GRID" and pg.accuracy != "CUSTOM" else ""
 
 
 def mesh_options(pg):
@@ -352,7 +382,7 @@ def object_hash(obj, *, _depth=0):
     pg = obj.polyprim
     if pg.kind != "CSG":
         return pg.settings_key()
-    h = hashlib.sha1(f"CSG|{pg.operation}|{pg.resolution}".encode())
+    h = hashlib.sha1(f"CSG|{pg.operation}|{pg.accuracy_key()}".encode())
     if pg.packed:
         h.update(pg.packed.encode())
         return h.hexdigest()
@@ -365,9 +395,30 @@ def object_hash(obj, *, _depth=0):
     return h.hexdigest()
 
 
+#: Grid cells the core meshes in a second, roughly: the unit in which :func:`estimated_cells` states costs.
+CELLS_PER_SECOND = 4e6
+
+#: Seconds that tolerance meshing of one primitive takes at 1e-4 of its box before anything was measured
+#: (0.3 to 2 s for the presets; the time goes as 1 / tolerance, like the triangle count).
+TOLERANCE_PRIOR_S = 0.5
+
+
 def estimated_cells(obj):
-    """Return the rough cost of meshing ``obj``: grid cells times the number of leaves."""
+    """Return the rough cost of meshing ``obj``: grid cells times the number of leaves.
+
+    To a tolerance, the cost is the estimated time in grid cells' worth (:data:`CELLS_PER_SECOND`): the
+    last tolerance run's core time scaled by the ratio of the tolerances, or a prior per primitive.
+    """
     pg = obj.polyprim
+    if pg.deviation_mode != "GRID":
+        job = mesh_job(obj)
+        if job.tolerance is not None:
+            if pg.stat_tolerance > 0 and pg.stat_core_ms > 0:
+                seconds = pg.stat_core_ms / 1000 * pg.stat_tolerance / job.tolerance
+            else:
+                size = float(np.max(np.subtract(job.bounds[1], job.bounds[0])))
+                seconds = TOLERANCE_PRIOR_S * 1e-4 * size / job.tolerance * max(len(job.shape.leaves()), 1)
+            return CELLS_PER_SECOND * seconds
     if pg.kind == "CSG":
         if pg.packed:
             return packed_cells(packed_items(pg), int(pg.resolution))

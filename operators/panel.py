@@ -8,7 +8,7 @@ from ..polyprims.polynomial import monomial as _monomial
 from ..polyprims.polynomial import pov_terms
 from ..polyprims.importplan import LeafItem
 from .object_shapes import packed_items
-from .properties import ACCURACY
+from .properties import ACCURACY, ACCURACY_SLOT
 from .remesh import OBJECT_OT_polyprim_remesh, remesh_object
 
 MAX_LISTED_TERMS = 60
@@ -20,6 +20,16 @@ FIX_MAX_RESOLUTION = 1024
 def monomial(i, j, k):
     """'x²yz³' for exponents (2, 1, 3); '1' for the constant."""
     return _monomial(i, j, k) or "1"
+
+
+def preset_figure(pg, name):
+    """Return what the accuracy preset ``name`` last took on the object: '0.41 s · 62k tris', or 'not run'."""
+    slot = ACCURACY_SLOT[name]
+    ms, triangles = pg.preset_ms[slot], pg.preset_triangles[slot]
+    if ms < 0:
+        return "not run"
+    count = f"{triangles / 1000:.0f}k" if triangles >= 10000 else str(triangles)
+    return f"{ms / 1000:.2f} s · {count} tris"
 
 
 def _active_polyprim(context, *, report=None):
@@ -241,15 +251,20 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
         box.operator("object.polyprim_boolean_apply", icon="CHECKMARK")
 
     def draw_settings(self, layout, pg):
-        """Accuracy presets with time estimates, resolution and solver settings."""
+        """Accuracy presets with what each last took, the max deviation or the resolution, solver settings."""
         box = layout.box()
         box.prop(pg, "accuracy", expand=True)
-        if pg.stat_core_ms > 0 and pg.resolution > 0:
-            col = box.column(align=True)
-            for name, values in ACCURACY.items():
-                est = pg.stat_core_ms * (values["resolution"] / pg.resolution) ** 2
-                col.label(text=f"{name.title()}: ≈ {est:.0f} ms (from the last run)")
-        box.prop(pg, "resolution")
+        row = box.row(align=True)  # under each preset button: its last time and triangles on this object
+        for name in ACCURACY:
+            row.label(text=preset_figure(pg, name))
+        row.label(text="")
+        box.prop(pg, "deviation_mode", expand=True)
+        if pg.deviation_mode == "GRID":
+            box.prop(pg, "resolution")
+        elif pg.deviation_mode == "ABSOLUTE":
+            box.prop(pg, "max_deviation")
+        else:
+            box.prop(pg, "max_deviation_relative", text="Max Deviation (of bounds)")
         if pg.kind != "CSG":
             row = box.row()
             row.prop(pg, "sturm")
@@ -266,9 +281,18 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
         col = box.column(align=True)
         col.label(text=f"Time {pg.stat_time_ms:.1f} ms (core {pg.stat_core_ms:.1f} ms)")
         col.label(text=f"{pg.stat_triangles} triangles, {pg.stat_vertices} vertices")
+        if pg.stat_tolerance > 0:
+            certified = f"≤ {pg.stat_deviation:.2e}" if pg.stat_deviation >= 0 else "not certified"
+            col.label(text=f"Max deviation {certified} (asked {pg.stat_tolerance:.2e})")
+            if pg.stat_deviation_sampled >= 0:
+                col.label(text=f"Sampled deviation {pg.stat_deviation_sampled:.2e}")
+        if pg.stat_warning:
+            warn = box.column()
+            warn.alert = True
+            warn.label(text=pg.stat_warning[:120], icon="ERROR")
         if pg.stat_error >= 0:
             col.label(text=f"Vertex error ≤ {pg.stat_error:.2e}")
-        if pg.stat_resolution and pg.stat_resolution != pg.resolution:
+        if pg.stat_tolerance <= 0 and pg.stat_resolution and pg.stat_resolution != pg.resolution:
             col.label(text=f"Refined to resolution {pg.stat_resolution}")
         if pg.stat_detached > 0:
             warn = box.column()

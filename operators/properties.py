@@ -25,11 +25,12 @@ from bpy.props import (
     FloatProperty,
     FloatVectorProperty,
     IntProperty,
+    IntVectorProperty,
     PointerProperty,
     StringProperty,
 )
 
-from ..polyprims.limits import MAX_ORDER, RESOLUTION_MAX, RESOLUTION_MIN
+from ..polyprims.limits import MAX_ORDER, RESOLUTION_MAX, RESOLUTION_MIN, TOLERANCE_MIN_RELATIVE
 from ..polyprims.polynomial import Polynomial, pov_terms, term_count
 from .bounds import place_empty
 
@@ -57,19 +58,24 @@ REFINE_ITEMS = [
     ("OFF", "Off", "Never refine (fastest; thin features may be missing)"),
 ]
 
-#: resolution, sturm and refine of each accuracy preset.
-ACCURACY = {
-    "DRAFT": dict(resolution=48, sturm=False, refine="OFF"),
-    "STANDARD": dict(resolution=128, sturm=False, refine="AUTO"),
-    "EXACT": dict(resolution=256, sturm=True, refine="AUTO"),
-}
+DEVIATION_ITEMS = [
+    ("GRID", "Grid", "Mesh on a grid of Resolution nodes (exact vertices; triangles as far off as marching cubes')"),
+    ("RELATIVE", "Relative", "Max deviation as a fraction of the longest side of the bounds (certified)"),
+    ("ABSOLUTE", "Absolute", "Max deviation in the object's units (certified)"),
+]
+
+#: The max deviation of each accuracy preset, as a fraction of the longest side of the bounds. Draft meshes the
+#: presets in about 0.1 s (live editing), Standard in 0.3 to 2 s (background beyond a second), Fine takes tens of
+#: seconds (README, "Tolerance meshing in Blender"). The order is that of the slots of ``preset_ms``.
+ACCURACY = {"DRAFT": 1e-3, "STANDARD": 1e-4, "FINE": 1e-5}
 ACCURACY_ITEMS = [
-    ("DRAFT", "Draft", "Coarse grid, no refinement: fast previews"),
-    ("STANDARD", "Standard", "Medium grid, refinement where needed"),
-    ("EXACT", "Exact", "Fine grid, Sturm root isolation, refinement where needed"),
+    ("DRAFT", "Draft", "Max deviation 1/1000 of the bounds: live editing"),
+    ("STANDARD", "Standard", "Max deviation 1/10000 of the bounds"),
+    ("FINE", "Fine", "Max deviation 1/100000 of the bounds: final meshes (slow)"),
     ("CUSTOM", "Custom", "Settings chosen by hand"),
 ]
 ACCURACY_NUMBER = {item[0]: n for n, item in enumerate(ACCURACY_ITEMS)}  # raw values, as KIND_NUMBER
+ACCURACY_SLOT = {name: n for n, name in enumerate(ACCURACY)}  # index in preset_ms and preset_triangles
 
 #: Resolutions above this need the slider's field typed in (the hard limits are the core's, polyprims.limits).
 RESOLUTION_SOFT_MAX = 512
@@ -146,13 +152,13 @@ def _kind_update(self, context):
 
 
 def _accuracy_update(self, context):
-    values = ACCURACY.get(self.accuracy)
-    if values is None:
+    relative = ACCURACY.get(self.accuracy)
+    if relative is None:
         return
     self["_applying_accuracy"] = True
     try:
-        for key, value in values.items():
-            setattr(self, key, value)
+        self.deviation_mode = "RELATIVE"
+        self.max_deviation_relative = relative
     finally:
         self["_applying_accuracy"] = False
     _tag(self)
@@ -241,6 +247,36 @@ class PolyprimSettings(bpy.types.PropertyGroup):
         description="Use the slower, exact Sturm root isolation (POV's sturm keyword)",
     )
     refine: EnumProperty(name="Refine", items=REFINE_ITEMS, default="AUTO", update=_setting_update)
+    deviation_mode: EnumProperty(
+        name="Meshing",
+        items=DEVIATION_ITEMS,
+        default="GRID",
+        update=_setting_update,
+        description="Mesh on a grid, or to a max deviation from the exact surface (relative or absolute)",
+    )
+    max_deviation: FloatProperty(
+        name="Max Deviation",
+        min=1e-12,
+        soft_min=1e-6,
+        default=1e-3,
+        precision=6,
+        step=0.01,
+        subtype="DISTANCE",
+        update=_setting_update,
+        description="Largest distance from any point of the mesh to the exact surface (object units)",
+    )
+    max_deviation_relative: FloatProperty(
+        name="Max Deviation (Fraction)",
+        min=TOLERANCE_MIN_RELATIVE,
+        max=0.1,
+        soft_min=1e-6,
+        default=1e-4,
+        precision=6,
+        step=0.001,
+        update=_setting_update,
+        description="Largest distance from any point of the mesh to the exact surface, as a fraction of the "
+        "longest side of the bounds",
+    )
     inverse: BoolProperty(
         name="Inverse", default=False, update=_tag, description="Swap inside and outside (POV's inverse keyword)"
     )
@@ -250,7 +286,12 @@ class PolyprimSettings(bpy.types.PropertyGroup):
         update=_tag,
         description="Remesh automatically whenever something this object depends on changes",
     )
-    accuracy: EnumProperty(name="Accuracy", items=ACCURACY_ITEMS, default="STANDARD", update=_accuracy_update)
+    accuracy: EnumProperty(
+        name="Accuracy",
+        items=ACCURACY_ITEMS,
+        default="CUSTOM",  # new objects mesh on their grid (README: why tolerance is not the default yet)
+        update=_accuracy_update,
+    )
     operation: EnumProperty(name="Operation", items=OPERATION_ITEMS, default="UNION", update=_tag)
     operands: CollectionProperty(type=PolyprimOperand)
     packed: StringProperty(
@@ -288,6 +329,14 @@ class PolyprimSettings(bpy.types.PropertyGroup):
     stat_hidden: IntProperty(name="Hidden crossings", default=-1)
     stat_detached: IntProperty(name="Detached hidden crossings", default=-1)
     stat_resolution: IntProperty(name="Final resolution", default=0)
+    stat_tolerance: FloatProperty(name="Asked max deviation", default=-1.0)
+    stat_deviation: FloatProperty(name="Certified max deviation", default=-1.0)
+    stat_deviation_sampled: FloatProperty(name="Sampled max deviation", default=-1.0)
+    stat_uncertified: IntProperty(name="Uncertified triangles", default=0)
+    stat_warning: StringProperty(name="Tolerance warning", default="")
+    # What each accuracy preset last took on this object (slots in ACCURACY's order; -1 never meshed).
+    preset_ms: FloatVectorProperty(name="Preset times (ms)", size=3, default=(-1.0, -1.0, -1.0))
+    preset_triangles: IntVectorProperty(name="Preset triangles", size=3, default=(-1, -1, -1))
     last_message: StringProperty(name="Message", default="")
 
     # ------------------------------------------------------------------ exact coefficients
@@ -364,12 +413,23 @@ class PolyprimSettings(bpy.types.PropertyGroup):
             repr(self.coefficients),
             repr(tuple(self.bounds_min)),
             repr(tuple(self.bounds_max)),
-            str(self.resolution),
+            self.accuracy_key(),
             str(self.sturm),
             self.refine,
             str(self.inverse),
         ]
         return hashlib.sha1("|".join(parts).encode()).hexdigest()
+
+    def accuracy_key(self):
+        """Text identifying how finely the object is meshed: the resolution, or the max deviation asked.
+
+        A grid keeps the key it always had (files saved before tolerance meshing do not remesh on load);
+        to a tolerance the resolution does not matter (the core chooses its start grid).
+        """
+        if self.deviation_mode == "GRID":
+            return str(self.resolution)
+        value = self.max_deviation if self.deviation_mode == "ABSOLUTE" else self.max_deviation_relative
+        return f"{self.deviation_mode}:{value!r}"
 
 
 CLASSES = (PolyprimOperand, PolyprimSettings)

@@ -33,7 +33,7 @@ def remesh_object(obj, *, reason="operator"):
     except ValueError as exc:  # PolyprimsError is a ValueError
         raise MeshingError(f"{obj.name}: {exc}") from exc
     core_ms = 1000 * (time.perf_counter() - t1)
-    store_mesh(obj, m, digest, t0=t0, core_ms=core_ms, reason=reason)
+    store_mesh(obj, m, digest, t0=t0, core_ms=core_ms, reason=reason, accuracy=job.accuracy)
     return {"core_ms": core_ms, "total_ms": 1000 * (time.perf_counter() - t0)}
 
 
@@ -112,7 +112,10 @@ class OBJECT_OT_polyprim_remesh(bpy.types.Operator):
             return {"PASS_THROUGH"}
         jobs = [SESSION.jobs[n] for n in self._names if n in SESSION.jobs]
         if jobs:
-            context.window_manager.progress_update(int(100 * min(j.progress() for j in jobs)))
+            slowest = min(jobs, key=lambda j: j.progress())
+            context.window_manager.progress_update(int(100 * slowest.progress()))
+            if slowest.message:
+                context.workspace.status_text_set(f"Meshing {slowest.name}: {slowest.message} … Esc to cancel")
             return {"RUNNING_MODAL"}
         self._end(context)
         errors = [SESSION.job_errors.pop(n) for n in self._names if n in SESSION.job_errors]

@@ -264,13 +264,12 @@ def body_edit_terms_live_toggle_and_only_changed_objects():
     poly = bpy.context.active_object
     ok(bpy.ops.object.polyprim_term_set(i=0, j=6, k=0, value="0.01"))
     assert poly.polyprim.order == 6 and poly.polyprim.polynomial().terms()[(0, 6, 0)] == 0.01
-    # accuracy presets set the settings; changing a setting by hand makes it Custom
+    # accuracy presets set tolerances (test_blender_tolerance meshes them); changing a setting by hand makes it Custom
     pg = torus.polyprim
     torus_terms = pg.polynomial().terms()
-    pg.accuracy = "DRAFT"
-    assert pg.resolution == 48 and pg.refine == "OFF"
-    pg.accuracy = "EXACT"
-    assert pg.resolution == 256 and pg.sturm and pg.refine == "AUTO"
+    pg.live = False
+    pg.accuracy = "FINE"
+    assert pg.deviation_mode == "RELATIVE" and np.isclose(pg.max_deviation_relative, 1e-5)
     pg.resolution = 100
     assert pg.accuracy == "CUSTOM"
     # changing the kind re-maps the vector by exponents (terms above the new order are dropped)
