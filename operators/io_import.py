@@ -20,7 +20,7 @@ background with the window manager's progress bar, and Esc cancels them (leaving
 import os
 
 import bpy
-from bpy.props import CollectionProperty, IntProperty, StringProperty
+from bpy.props import CollectionProperty, EnumProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..polyprims.errors import PolyprimsError
@@ -28,7 +28,7 @@ from ..polyprims.importplan import plan_file
 from ..polyprims.limits import RESOLUTION_MAX, RESOLUTION_MIN
 from .jobs import HEAVY_CELLS, cancel_job, start_job
 from .object_shapes import MeshingError, estimated_cells
-from .properties import RESOLUTION_SOFT_MAX
+from .properties import ACCURACY, ACCURACY_ITEMS, RESOLUTION_SOFT_MAX
 from .remesh import remesh_object
 from .session import SESSION
 from .tree_objects import Created, ImportFailure, bug, top_objects
@@ -37,8 +37,21 @@ from .tree_objects import Created, ImportFailure, bug, top_objects
 EXPAND_LIMIT = 8
 
 
-def build(context, plan, *, resolution, collection=None, expand_limit=EXPAND_LIMIT, created=None, mesh=True):
+def build(
+    context,
+    plan,
+    *,
+    resolution,
+    accuracy="GRID",
+    collection=None,
+    expand_limit=EXPAND_LIMIT,
+    created=None,
+    mesh=True,
+):
     """Create the top-level objects of ``plan`` and mesh them (unless ``mesh`` is False); return them.
+
+    ``accuracy`` is 'GRID' (mesh on a grid of ``resolution``) or an accuracy preset ('DRAFT', 'STANDARD',
+    'FINE'), given to every top-level object; operands follow their top result.
 
     The second stage of an import: the only place that creates Blender data for it. When anything
     fails, everything made so far is removed again (``created``, a :class:`Created`, lists it) and the
@@ -52,6 +65,9 @@ def build(context, plan, *, resolution, collection=None, expand_limit=EXPAND_LIM
             tops = top_objects(
                 context, plan, resolution=resolution, collection=collection, created=created, expand_limit=expand_limit
             )
+            if accuracy != "GRID":
+                for obj in tops:
+                    obj.polyprim.accuracy = accuracy
             if mesh:
                 for obj, index in zip(tops, plan.top, strict=True):
                     mesh_top(obj, plan.items[index])
@@ -71,10 +87,10 @@ def mesh_top(obj, item):
         raise ImportFailure(f"internal error while meshing {obj.name} ({item.label or item.name}): {bug(exc)}") from exc
 
 
-def import_pov(context, filepath, *, resolution=64, include_path=(), expand_limit=EXPAND_LIMIT):
+def import_pov(context, filepath, *, resolution=64, accuracy="GRID", include_path=(), expand_limit=EXPAND_LIMIT):
     """Import a POV file; return ``(top_objects, warnings)``. Raises PolyprimsError/OSError, creating nothing."""
     plan = plan_file(filepath, include_path=include_path)
-    return build(context, plan, resolution=resolution, expand_limit=expand_limit), plan.warnings
+    return build(context, plan, resolution=resolution, accuracy=accuracy, expand_limit=expand_limit), plan.warnings
 
 
 def failure_message(path, exc):
@@ -109,6 +125,13 @@ class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
         default=64,
         description="Grid resolution of the imported objects",
     )
+    accuracy: EnumProperty(
+        name="Accuracy",
+        items=[("GRID", "Grid", "Mesh on a grid of Resolution nodes")]
+        + [item for item in ACCURACY_ITEMS if item[0] in ACCURACY],
+        default="GRID",
+        description="Mesh the imported objects on a grid, or to the max deviation of an accuracy preset",
+    )
 
     expand_limit: IntProperty(
         name="Expand Up To",
@@ -139,6 +162,7 @@ class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
                     context,
                     plan,
                     resolution=self.resolution,
+                    accuracy=self.accuracy,
                     expand_limit=self.expand_limit,
                     created=created,
                     mesh=mesh,

@@ -241,7 +241,14 @@ def body_progress_and_escape(path):
     def modal_run():
         reports = []
         op = SimpleNamespace(
-            filepath=str(path), files=[], directory="", resolution=40, expand_limit=8, _pending=(), _timer=None
+            filepath=str(path),
+            files=[],
+            directory="",
+            resolution=40,
+            accuracy="GRID",
+            expand_limit=8,
+            _pending=(),
+            _timer=None,
         )
         op.report = lambda kind, msg: reports.append((kind, msg))
         for name in ("paths", "_create", "_finish", "_abort", "_end", "run_now"):

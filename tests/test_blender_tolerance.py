@@ -170,6 +170,49 @@ def body_boolean_result_to_a_tolerance():
     a.polyprim.bounds_max = (1.0, 1.0, 0.5)
     bpy.context.view_layer.update()
     assert pg.remesh_count == count + 2 and np.isclose(pg.stat_tolerance, t)
+    # an operand shown inside the result follows the result's accuracy, and its changes
+    a.hide_set(False)
+    bpy.context.view_layer.update()
+    t = object_shapes.mesh_job(result).tolerance
+    assert a.polyprim.deviation_mode == "GRID" and np.isclose(a.polyprim.stat_tolerance, t)
+    assert a.polyprim.stat_deviation <= t * (1 + 1e-6)
+    shown = a.polyprim.remesh_count
+    pg.accuracy = "CUSTOM"
+    pg.max_deviation_relative = 2e-3
+    bpy.context.view_layer.update()
+    assert a.polyprim.remesh_count == shown + 1 and np.isclose(a.polyprim.stat_tolerance, 2 * t, rtol=1e-6)
+
+
+SCENE = """
+difference { sphere { <0, 0, 0>, 1 } sphere { <0.8, 0, 0>, 0.5 } }
+quadric { <1, 1, 1>, <0, 0, 0>, <0, 0, 0>, -1 translate <4, 0, 0> }
+"""
+
+
+def test_import_to_a_tolerance(tmp_path):
+    path = tmp_path / "scene.pov"
+    path.write_text(SCENE)
+    run_addon(tmp_path, body_import_to_a_tolerance, path=path)
+
+
+def body_import_to_a_tolerance(path):
+    import bpy
+    from polyprims_addon.operators import object_shapes
+
+    ok(bpy.ops.import_scene.polyprims_pov(filepath=path, accuracy="DRAFT"))
+    tops = [o for o in bpy.data.objects if o.parent is None]
+    assert len(tops) == 2, [o.name for o in bpy.data.objects]
+    for obj in tops:
+        pg = obj.polyprim
+        t = object_shapes.mesh_job(obj).tolerance
+        assert pg.accuracy == "DRAFT" and pg.remesh_count == 1 and np.isclose(pg.stat_tolerance, t), obj.name
+        assert 0 < pg.stat_deviation <= t * (1 + 1e-6) and pg.preset_ms[0] > 0, obj.name
+        p = samples(obj, matrix=np.array(obj.matrix_world))
+        if pg.kind == "CSG":
+            dist = np.minimum(sphere_distance(p, (0, 0, 0)), sphere_distance(p, (0.8, 0, 0), 0.5))
+        else:
+            dist = sphere_distance(p, (4, 0, 0))
+        assert dist.max() <= t + FLOAT32_SLACK, (obj.name, dist.max(), t)
 
 
 def test_background_tolerance_progress_and_escape(tmp_path):
