@@ -283,3 +283,65 @@ def body_background_tolerance_progress_and_escape():
     jobs.poll_jobs()
     assert pg.remesh_count == 3 and len(obj.data.polygons) == n and not SESSION.jobs
     assert list(pg.preset_ms[2:]) == [-1.0]  # a cancelled run records no time
+
+
+def test_panel_shows_the_figures_and_the_unmet_warning(tmp_path):
+    run_addon(tmp_path, body_panel_shows_the_figures_and_the_unmet_warning)
+
+
+def body_panel_shows_the_figures_and_the_unmet_warning():
+    from types import SimpleNamespace
+
+    import bpy
+    from polyprims_addon.operators import mesh_writer, panel
+    from polyprims_addon.polyprims.meshing.stats import Message, Stats
+    from test_blender_addon import Layout
+
+    class Labels(Layout):
+        """The add-on test's layout stand-in, also keeping the label texts and whether they are alerts."""
+
+        def __getattr__(self, name):
+            call = super().__getattr__(name)
+
+            def record(*args, **kwargs):
+                if name == "label":
+                    self.log.append(("text", kwargs.get("text", ""), kwargs.get("icon")))
+                call(*args, **kwargs)
+                return Labels(self.log)
+
+            return record
+
+        def __setattr__(self, name, value):
+            if name == "alert":
+                self.log.append(("alert", value, None))
+            object.__setattr__(self, name, value)
+
+    def texts(obj):
+        log = []
+        p = type(
+            "PanelStandIn", (), {k: v for k, v in vars(panel.OBJECT_PT_polyprim).items() if k.startswith("draw")}
+        )()
+        p.layout = Labels(log)
+        p.draw(SimpleNamespace(object=obj))
+        return [entry[1] for entry in log if entry[0] == "text"], log
+
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", resolution=24))
+    obj = bpy.context.active_object
+    pg = obj.polyprim
+    pg.accuracy = "DRAFT"
+    bpy.context.view_layer.update()
+    lines, _ = texts(obj)
+    assert any(line.startswith("Max deviation ≤ ") and "(asked 2.90e-03)" in line for line in lines), lines
+    assert any(line.startswith("Sampled deviation ") for line in lines), lines
+    assert panel.preset_figure(pg, "DRAFT") in lines and lines.count("not run") == 2, lines
+    assert not pg.stat_warning and not any("Refined to resolution" in line for line in lines)
+    # a run that did not meet its tolerance: the coded message becomes the warning line, 'not certified'
+    unmet = Message("tolerance-unmet", "12 triangles not certified within 0.0029 near (0, 0, 0)")
+    stats = Stats(tolerance=2.9e-3, max_deviation=None, max_deviation_sampled=4e-3, messages=[unmet])
+    m = SimpleNamespace(stats=stats, vertices=[], faces=[])
+    mesh_writer.record_stats(pg, m, total_ms=1.0, core_ms=1.0)
+    assert pg.stat_warning == str(unmet) and pg.stat_deviation == -1.0
+    lines, log = texts(obj)
+    assert "Max deviation not certified (asked 2.90e-03)" in lines and str(unmet) in lines, lines
+    at = next(i for i, entry in enumerate(log) if entry[1] == str(unmet))
+    assert ("alert", True, None) in log[:at] and log[at][2] == "ERROR"
