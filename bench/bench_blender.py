@@ -3,9 +3,11 @@
 For each case the same object is meshed alternately (side by side, in one run) by
 ``polyprims.mesh`` alone and by ``bpy.ops.object.polyprim_remesh()`` followed by a depsgraph
 update (hash, core call, axis conversion, mesh writing, custom normals, sharp crease edges, stats). The
-last case moves an operand of a live boolean and times the depsgraph handler's update against
-``polyprims.mesh`` for the same change (the moved leaf is meshed again on both sides, the other comes from
-the leaf cache). The table gives medians and the overhead of the Blender side relative to the core
+tolerance cases mesh to the Max Deviation of an accuracy preset (``polyprims.mesh(..., tolerance=t)``
+on the core side, the same call ``MeshJob.run`` makes). The last case moves an operand of a live boolean
+and times the depsgraph handler's update against ``polyprims.mesh`` for the same change (the moved leaf
+is meshed again on both sides, the other comes from the leaf cache). The table gives medians and the overhead
+of the Blender side relative to the core
 (target: at most 30 %).
 
 Run: ``.venv/bin/python bench/bench_blender.py [--repeat N] [--quick]``; writes
@@ -41,10 +43,12 @@ def make_cases(bpy, quick):
         bpy.data.objects.remove(o)
     cases = []
 
-    def add(preset, resolution, **kw):
+    def add(preset, resolution, accuracy=None, **kw):
         bpy.ops.mesh.primitive_polyprim_add(preset=preset, resolution=resolution, **kw)
         obj = bpy.context.active_object
         obj.polyprim.live = False
+        if accuracy is not None:
+            obj.polyprim.accuracy = accuracy
         return obj
 
     resolutions = (64, 128) if quick else (64, 128, 200)
@@ -54,6 +58,11 @@ def make_cases(bpy, quick):
     if not quick:
         cases.append(("Barth sextic r=128", add("BARTH", 128)))
         cases.append(("heart r=128", add("HEART", 128)))
+    for accuracy in ("DRAFT", "STANDARD") if quick else ("DRAFT", "STANDARD", "FINE"):
+        cases.append((f"torus {accuracy.title()}", add("TORUS", 24, accuracy)))
+    cases.append(("sphere Standard", add("SPHERE", 24, "STANDARD")))
+    if not quick:
+        cases.append(("heart Draft", add("HEART", 24, "DRAFT")))
     a = add("TORUS", 96)
     b = add("TORUS", 96, location=(0.6, 0.3, 0.1), rotation=(0.5, 0.2, 0.0))
     for o in bpy.context.view_layer.objects:
@@ -65,6 +74,11 @@ def make_cases(bpy, quick):
     res_obj = bpy.context.active_object
     res_obj.polyprim.live = False
     cases.append(("union of 2 tori r=96", res_obj))
+    tol_obj = res_obj.copy()  # the same union to a tolerance (its operands are shared)
+    bpy.context.collection.objects.link(tol_obj)
+    tol_obj.data = res_obj.data.copy()
+    tol_obj.polyprim.accuracy = "DRAFT"
+    cases.append(("union of 2 tori Draft", tol_obj))
     cases.append(("union, an operand moved (live)", (res_obj, b)))
     return cases
 
@@ -86,9 +100,9 @@ def run_live_move(addon, bpy, result, operand, repeat):
         with SESSION.paused():  # the placement for the core side, without the handler meshing it first
             operand.location.x = 0.6 + 0.004 * (2 * k + 1)
             bpy.context.view_layer.update()
-        shape, bounds, resolution, options = mesh_job(result)
+        job = mesh_job(result)
         t0 = time.perf_counter()
-        m = addon.polyprims.mesh(shape, bounds=bounds, resolution=resolution, **options)
+        m = job.run()
         core_times.append(time.perf_counter() - t0)
         operand.location.x = 0.6 + 0.004 * (2 * k + 2)
         count = result.polyprim.remesh_count
@@ -122,7 +136,7 @@ def run(repeat, quick):
                 )
             )
             continue
-        shape, bounds, resolution, options = mesh_job(obj)
+        job = mesh_job(obj)  # run() is the core call alone: polyprims.mesh with the job's grid or tolerance
         core_times, op_times = [], []
         for o in bpy.context.view_layer.objects:
             o.select_set(False)
@@ -131,7 +145,7 @@ def run(repeat, quick):
         bpy.context.view_layer.objects.active = obj
         for _ in range(repeat):
             t0 = time.perf_counter()
-            m = addon.polyprims.mesh(shape, bounds=bounds, resolution=resolution, **options)
+            m = job.run()
             core_times.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             result = bpy.ops.object.polyprim_remesh()
