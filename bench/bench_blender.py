@@ -6,9 +6,8 @@ update (hash, core call, axis conversion, mesh writing, custom normals, sharp cr
 tolerance cases mesh to the Max Deviation of an accuracy preset (``polyprims.mesh(..., tolerance=t)``
 on the core side, the same call ``MeshJob.run`` makes). The last case moves an operand of a live boolean
 and times the depsgraph handler's update against ``polyprims.mesh`` for the same change (the moved leaf
-is meshed again on both sides, the other comes from the leaf cache). The table gives medians and the overhead
-of the Blender side relative to the core
-(target: at most 30 %).
+is meshed again on both sides, the other comes from the leaf cache). The table gives medians and the
+overhead of the Blender side relative to the core (target: at most 30 %).
 
 Run: ``.venv/bin/python bench/bench_blender.py [--repeat N] [--quick]``; writes
 ``bench/results/bench_blender.png``. Not run by the tests.
