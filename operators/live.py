@@ -16,6 +16,7 @@ from bpy.app.handlers import persistent
 from .bounds import sync_empties
 from .jobs import HEAVY_CELLS, start_job
 from .object_shapes import MeshingError, estimated_cells, object_hash
+from .properties import ACCURACY_NUMBER
 from .remesh import remesh_object
 from .session import SESSION
 
@@ -66,13 +67,33 @@ def on_depsgraph_update(scene, depsgraph):
         sync()
 
 
+@persistent
+def on_load(*_args):
+    """``load_post`` handler: a preset chosen in a file older than tolerance meshing shows as Custom.
+
+    Such a file stored a grid preset (Draft, Standard, Exact) and no meshing mode: it meshes on its grid,
+    which the tolerance presets of the same names no longer describe. Written raw: nothing remeshes.
+    """
+    for obj in polyprim_objects():
+        pg = obj.polyprim
+        if "deviation_mode" not in pg and pg.accuracy != "CUSTOM":
+            pg["accuracy"] = ACCURACY_NUMBER["CUSTOM"]
+
+
+HANDLERS = (("depsgraph_update_post", on_depsgraph_update), ("load_post", on_load))
+
+
 def register_handlers():
-    """Install the live-update handler (once)."""
-    if on_depsgraph_update not in bpy.app.handlers.depsgraph_update_post:
-        bpy.app.handlers.depsgraph_update_post.append(on_depsgraph_update)
+    """Install the live-update and load handlers (once)."""
+    for name, handler in HANDLERS:
+        handlers = getattr(bpy.app.handlers, name)
+        if handler not in handlers:
+            handlers.append(handler)
 
 
 def unregister_handlers():
-    """Remove the live-update handler."""
-    while on_depsgraph_update in bpy.app.handlers.depsgraph_update_post:
-        bpy.app.handlers.depsgraph_update_post.remove(on_depsgraph_update)
+    """Remove the live-update and load handlers."""
+    for name, handler in HANDLERS:
+        handlers = getattr(bpy.app.handlers, name)
+        while handler in handlers:
+            handlers.remove(handler)

@@ -116,6 +116,13 @@ def body_max_deviation_live_presets_save_reload(path):
     v0, f0, _ = blender_arrays(torus)
     figures = (pg.stat_deviation, pg.stat_deviation_sampled, pg.stat_tolerance, tuple(pg.preset_ms))
     name = torus.name
+    # a file from before tolerance meshing: a grid preset stored (raw 2 was 'Exact'), no meshing mode
+    sphere.polyprim["accuracy"] = 2
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=16))
+    chosen = bpy.context.active_object  # and one whose preset was chosen with tolerance meshing
+    chosen.polyprim.live = False
+    chosen.polyprim.accuracy = "FINE"
+    names = sphere.name, chosen.name
     bpy.ops.wm.save_as_mainfile(filepath=path)
     bpy.ops.wm.read_homefile(use_empty=True)
     bpy.ops.wm.open_mainfile(filepath=path)
@@ -129,6 +136,9 @@ def body_max_deviation_live_presets_save_reload(path):
     assert object_shapes.object_hash(torus) == pg.mesh_hash
     v1, f1, _ = blender_arrays(torus)
     assert np.array_equal(v0, v1) and np.array_equal(f0, f1)
+    sphere, chosen = (bpy.data.objects[n] for n in names)
+    assert sphere.polyprim.accuracy == "CUSTOM" and sphere.polyprim.deviation_mode == "GRID"
+    assert chosen.polyprim.accuracy == "FINE" and chosen.polyprim.deviation_mode == "RELATIVE"
 
 
 def test_boolean_result_to_a_tolerance(tmp_path):
