@@ -131,10 +131,11 @@ class OBJECT_OT_polyprim_fix_hidden(bpy.types.Operator):
         if obj is None:
             return {"CANCELLED"}
         pg = obj.polyprim
-        for _attempt in range(3):
+        # To a tolerance the core chooses the grid: only refinement can be switched on.
+        for _attempt in range(3 if pg.deviation_mode == "GRID" else 1):
             if pg.refine != "AUTO":
                 pg.refine = "AUTO"
-            else:
+            elif pg.deviation_mode == "GRID":
                 pg.resolution = min(2 * pg.resolution - 1, FIX_MAX_RESOLUTION)
             try:
                 remesh_object(obj, reason="fix")
@@ -144,9 +145,8 @@ class OBJECT_OT_polyprim_fix_hidden(bpy.types.Operator):
             if pg.stat_detached <= 0:
                 break
         if pg.stat_detached > 0:
-            self.report(
-                {"WARNING"}, f"{pg.stat_detached} detached hidden crossings remain at resolution {pg.stat_resolution}"
-            )
+            where = f"resolution {pg.stat_resolution}" if pg.deviation_mode == "GRID" else "the tolerance's start grid"
+            self.report({"WARNING"}, f"{pg.stat_detached} detached hidden crossings remain at {where}")
         return {"FINISHED"}
 
 
