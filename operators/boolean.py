@@ -13,7 +13,7 @@ from bpy.props import EnumProperty
 
 from ..polyprims.limits import MAX_NESTING
 from .object_shapes import MeshingError, object_hash, operand_objects
-from .properties import KIND_NUMBER, OPERATION_ITEMS
+from .properties import ACCURACY_NUMBER, KIND_NUMBER, OPERATION_ITEMS
 from .remesh import remesh_object
 from .session import SESSION
 
@@ -31,7 +31,10 @@ def uses(result, obj, *, _depth=0):
 
 
 def make_result(context, operation, operands, *, name=None, hide=True, link_to=None):
-    """Create a boolean result object of ``operands`` (first one first for a difference); not yet meshed."""
+    """Create a boolean result object of ``operands`` (first one first for a difference); not yet meshed.
+
+    It takes the largest resolution of its operands and the first operand's max deviation, if it has one.
+    """
     mesh = bpy.data.meshes.new(name or LABELS[operation])
     result = bpy.data.objects.new(name or LABELS[operation], mesh)
     (link_to or context.collection).objects.link(result)
@@ -44,6 +47,12 @@ def make_result(context, operation, operands, *, name=None, hide=True, link_to=N
     pg["kind"] = KIND_NUMBER["CSG"]  # written raw: a boolean keeps no coefficients
     pg.operation = operation
     pg.resolution = max(o.polyprim.resolution for o in operands)
+    first = operands[0].polyprim
+    if first.deviation_mode != "GRID":  # the first operand's tolerance, as a preset when it was one
+        pg.deviation_mode = first.deviation_mode
+        pg.max_deviation = first.max_deviation
+        pg.max_deviation_relative = first.max_deviation_relative
+        pg["accuracy"] = first.get("accuracy", ACCURACY_NUMBER["CUSTOM"])
     for obj in operands:
         item = pg.operands.add()
         item.object = obj

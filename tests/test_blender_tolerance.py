@@ -155,14 +155,14 @@ def body_boolean_result_to_a_tolerance():
     b = bpy.context.active_object
     b.location = (1.0, 0.0, 0.0)  # Blender x is POV x
     bpy.context.view_layer.update()
+    a.polyprim.accuracy = "DRAFT"  # the result takes its first operand's tolerance
+    bpy.context.view_layer.update()
     select(a, b)
     ok(bpy.ops.object.polyprim_boolean(operation="UNION"))
     result = bpy.context.active_object
     pg = result.polyprim
+    assert pg.accuracy == "DRAFT" and pg.deviation_mode == "RELATIVE" and pg.stat_tolerance > 0
     count = pg.remesh_count
-    pg.accuracy = "DRAFT"
-    bpy.context.view_layer.update()
-    assert pg.remesh_count == count + 1
     job = object_shapes.mesh_job(result)
     size = float(np.max(np.subtract(job.bounds[1], job.bounds[0])))
     t = job.tolerance
@@ -179,12 +179,13 @@ def body_boolean_result_to_a_tolerance():
     # editing an operand remeshes the result to its tolerance
     a.polyprim.bounds_max = (1.0, 1.0, 0.5)
     bpy.context.view_layer.update()
-    assert pg.remesh_count == count + 2 and np.isclose(pg.stat_tolerance, t)
+    assert pg.remesh_count == count + 1 and np.isclose(pg.stat_tolerance, t)
     # an operand shown inside the result follows the result's accuracy, and its changes
     a.hide_set(False)
     bpy.context.view_layer.update()
     t = object_shapes.mesh_job(result).tolerance
-    assert a.polyprim.deviation_mode == "GRID" and np.isclose(a.polyprim.stat_tolerance, t)
+    own = object_shapes.own_job(a).tolerance
+    assert not np.isclose(own, t) and np.isclose(a.polyprim.stat_tolerance, t), (own, t)
     assert a.polyprim.stat_deviation <= t * (1 + 1e-6)
     shown = a.polyprim.remesh_count
     pg.accuracy = "CUSTOM"
