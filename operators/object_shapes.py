@@ -262,7 +262,9 @@ class MeshJob(NamedTuple):
     """Everything ``polyprims.mesh`` needs for one object: shape and box in its POV axes, grid, options.
 
     ``placement`` (a POV 4x4 matrix, or None) moves the mesh into the object's own axes afterwards: an
-    operand is meshed in its top result's axes (see the module docstring).
+    operand is meshed in its top result's axes (see the module docstring). ``tolerance`` (POV units), when
+    set, meshes to that max deviation instead of on the grid (the core then chooses its start grid);
+    ``accuracy`` names the preset that tolerance is on the object's own mesh ('' for none).
     """
 
     shape: object
@@ -276,14 +278,10 @@ class MeshJob(NamedTuple):
     def run(self, progress=None):
         """Mesh it: the only place where the add-on calls ``polyprims.mesh``.
 
-        ``tolerance`` (POV units), when set, meshes to that max deviation (the core chooses its start grid);
-        ``progress(fraction, message)`` is the core's callback (an exception it raises cancels the meshing).
-        ``accuracy`` names the preset whose tolerance this is on the object's own mesh ('' for none).
+        ``progress(fraction, message)`` is the core's callback; an exception it raises cancels the meshing.
         """
-        if self.tolerance is None:
-            m = core.mesh(self.shape, bounds=self.bounds, resolution=self.resolution, progress=progress, **self.options)
-        else:
-            m = core.mesh(self.shape, bounds=self.bounds, tolerance=self.tolerance, progress=progress, **self.options)
+        sizing = {"resolution": self.resolution} if self.tolerance is None else {"tolerance": self.tolerance}
+        m = core.mesh(self.shape, bounds=self.bounds, progress=progress, **sizing, **self.options)
         return m if self.placement is None else m.transformed(self.placement)
 
 
@@ -422,7 +420,7 @@ def estimated_cells(obj):
     last tolerance run's core time scaled by the ratio of the tolerances, or a prior per primitive.
     """
     pg = obj.polyprim
-    if pg.deviation_mode != "GRID":
+    if pg.deviation_mode != "GRID" or owner(obj) is not None:  # an operand is meshed with its top result's job
         job = mesh_job(obj)
         if job.tolerance is not None:
             if pg.stat_tolerance > 0 and pg.stat_core_ms > 0:
