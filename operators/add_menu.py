@@ -8,7 +8,7 @@ from ..polyprims import presets as preset_lib
 from ..polyprims.limits import MAX_ORDER, RESOLUTION_MAX, RESOLUTION_MIN
 from . import axes
 from .object_shapes import MeshingError
-from .properties import FIXED_ORDER, KIND_ITEMS, RESOLUTION_SOFT_MAX
+from .properties import FIXED_ORDER, KIND_ITEMS, NEW_ACCURACY_ITEMS, RESOLUTION_SOFT_MAX
 from .remesh import remesh_object
 
 ADD_KINDS = [item for item in KIND_ITEMS if item[0] != "CSG"]
@@ -86,6 +86,12 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
     resolution: IntProperty(
         name="Resolution", min=RESOLUTION_MIN, max=RESOLUTION_MAX, soft_max=RESOLUTION_SOFT_MAX, default=96
     )
+    accuracy: EnumProperty(
+        name="Accuracy",
+        items=NEW_ACCURACY_ITEMS,
+        default="GRID",
+        description="Mesh on a grid, or to the max deviation of an accuracy preset",
+    )
 
     def draw(self, context):
         """Draw the redo panel: the preset, or the kind (and order of a Poly), then placement."""
@@ -95,7 +101,9 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
             layout.prop(self, "kind")
             if self.kind == "POLY":
                 layout.prop(self, "order")
-        layout.prop(self, "resolution")
+        layout.prop(self, "accuracy")
+        if self.accuracy == "GRID":
+            layout.prop(self, "resolution")
         layout.prop(self, "align")
         layout.prop(self, "location")
         layout.prop(self, "rotation")
@@ -119,7 +127,8 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
                 order=order,
                 bounds_pov=bounds,
                 operator=self,
-                settings={"resolution": self.resolution, "preset": "" if self.preset == "NONE" else self.preset},
+                settings={"resolution": self.resolution, "preset": "" if self.preset == "NONE" else self.preset}
+                | ({} if self.accuracy == "GRID" else {"accuracy": self.accuracy}),
             )
             remesh_object(obj, reason="add")
         except (MeshingError, ValueError, KeyError) as exc:

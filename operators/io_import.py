@@ -28,7 +28,7 @@ from ..polyprims.importplan import plan_file
 from ..polyprims.limits import RESOLUTION_MAX, RESOLUTION_MIN
 from .jobs import HEAVY_CELLS, cancel_job, start_job
 from .object_shapes import MeshingError, estimated_cells
-from .properties import ACCURACY, ACCURACY_ITEMS, RESOLUTION_SOFT_MAX
+from .properties import NEW_ACCURACY_ITEMS, RESOLUTION_SOFT_MAX
 from .remesh import remesh_object
 from .session import SESSION
 from .tree_objects import Created, ImportFailure, bug, top_objects
@@ -127,8 +127,7 @@ class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
     )
     accuracy: EnumProperty(
         name="Accuracy",
-        items=[("GRID", "Grid", "Mesh on a grid of Resolution nodes")]
-        + [item for item in ACCURACY_ITEMS if item[0] in ACCURACY],
+        items=NEW_ACCURACY_ITEMS,
         default="GRID",
         description="Mesh the imported objects on a grid, or to the max deviation of an accuracy preset",
     )

@@ -75,6 +75,8 @@ ACCURACY_ITEMS = [
     ("CUSTOM", "Custom", "Settings chosen by hand"),
 ]
 ACCURACY_NUMBER = {item[0]: n for n, item in enumerate(ACCURACY_ITEMS)}  # raw values, as KIND_NUMBER
+#: What the add and import operators offer: the grid, or one of the tolerance presets.
+NEW_ACCURACY_ITEMS = [("GRID", "Grid", "Mesh on a grid of Resolution nodes")] + ACCURACY_ITEMS[:-1]
 ACCURACY_SLOT = {name: n for n, name in enumerate(ACCURACY)}  # index in preset_ms and preset_triangles
 
 #: Resolutions above this need the slider's field typed in (the hard limits are the core's, polyprims.limits).

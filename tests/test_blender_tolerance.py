@@ -149,15 +149,15 @@ def body_boolean_result_to_a_tolerance():
     import bpy
     from polyprims_addon.operators import object_shapes
 
-    ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=24))
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", accuracy="DRAFT"))  # added to a tolerance
     a = bpy.context.active_object
+    assert a.polyprim.accuracy == "DRAFT" and a.polyprim.remesh_count == 1 and a.polyprim.preset_ms[0] > 0
+    assert np.isclose(a.polyprim.stat_tolerance, 1e-3 * 2.4) and a.polyprim.stat_deviation > 0
     ok(bpy.ops.mesh.primitive_polyprim_add(preset="SPHERE", resolution=24))
     b = bpy.context.active_object
     b.location = (1.0, 0.0, 0.0)  # Blender x is POV x
     bpy.context.view_layer.update()
-    a.polyprim.accuracy = "DRAFT"  # the result takes its first operand's tolerance
-    bpy.context.view_layer.update()
-    select(a, b)
+    select(a, b)  # the result takes its first operand's tolerance
     ok(bpy.ops.object.polyprim_boolean(operation="UNION"))
     result = bpy.context.active_object
     pg = result.polyprim
