@@ -282,7 +282,9 @@ class OBJECT_PT_polyprim(bpy.types.Panel):
         col.label(text=f"Time {pg.stat_time_ms:.1f} ms (core {pg.stat_core_ms:.1f} ms)")
         col.label(text=f"{pg.stat_triangles} triangles, {pg.stat_vertices} vertices")
         if pg.stat_tolerance > 0:
-            certified = f"≤ {pg.stat_deviation:.2e}" if pg.stat_deviation >= 0 else "not certified"
+            certified = f"≤ {pg.stat_deviation:.2e}"
+            if pg.stat_deviation < 0:
+                certified = f"not certified: {pg.stat_uncertified} triangles"
             col.label(text=f"Max deviation {certified} (asked {pg.stat_tolerance:.2e})")
             if pg.stat_deviation_sampled >= 0:
                 col.label(text=f"Sampled deviation {pg.stat_deviation_sampled:.2e}")

@@ -65,8 +65,9 @@ DEVIATION_ITEMS = [
 ]
 
 #: The max deviation of each accuracy preset, as a fraction of the longest side of the bounds. Draft meshes the
-#: presets in about 0.1 s (live editing), Standard in 0.3 to 2 s (background beyond a second), Fine takes tens of
-#: seconds (README, "Tolerance meshing in Blender"). The order is that of the slots of ``preset_ms``.
+#: sphere, torus and heart in 0.06 to 0.25 s (live editing), Standard the sphere, torus and Kummer in 0.3 to 2 s
+#: (background beyond a second), Fine takes seconds to tens (README, "Tolerance meshing in Blender"). The order
+#: is that of the slots of ``preset_ms``.
 ACCURACY = {"DRAFT": 1e-3, "STANDARD": 1e-4, "FINE": 1e-5}
 ACCURACY_ITEMS = [
     ("DRAFT", "Draft", "Max deviation 1/1000 of the bounds: live editing"),

@@ -348,11 +348,13 @@ def body_panel_shows_the_figures_and_the_unmet_warning():
     assert not pg.stat_warning and not any("Refined to resolution" in line for line in lines)
     # a run that did not meet its tolerance: the coded message becomes the warning line, 'not certified'
     unmet = Message("tolerance-unmet", "12 triangles not certified within 0.0029 near (0, 0, 0)")
-    stats = Stats(tolerance=2.9e-3, max_deviation=None, max_deviation_sampled=4e-3, messages=[unmet])
+    stats = Stats(
+        tolerance=2.9e-3, max_deviation=None, max_deviation_sampled=4e-3, uncertified_triangles=12, messages=[unmet]
+    )
     m = SimpleNamespace(stats=stats, vertices=[], faces=[])
     mesh_writer.record_stats(pg, m, total_ms=1.0, core_ms=1.0)
     assert pg.stat_warning == str(unmet) and pg.stat_deviation == -1.0
     lines, log = texts(obj)
-    assert "Max deviation not certified (asked 2.90e-03)" in lines and str(unmet) in lines, lines
+    assert "Max deviation not certified: 12 triangles (asked 2.90e-03)" in lines and str(unmet) in lines, lines
     at = next(i for i, entry in enumerate(log) if entry[1] == str(unmet))
     assert ("alert", True, None) in log[:at] and log[at][2] == "ERROR"
