@@ -71,7 +71,10 @@ def _build_parser():
     )
     sp.add_argument("-o", "--output", required=True, metavar="OUT", help="output file: .ply, .obj or .stl")
     sub.add_parser(
-        "bench", help="run the mesher benchmark (bench/bench_mesher.py of the repository; its options pass on)"
+        "bench",
+        help="run a benchmark of the repository's bench/ folder: bench [NAME] [options], NAME one of "
+        + ", ".join(BENCH_NAMES)
+        + " (default mesher; its options pass on)",
     )
     return p
 
@@ -255,17 +258,25 @@ class _Progress:
             self.stream.write("\n")
 
 
-#: The mesher benchmark of the repository (absent from an installed extension or wheel).
+#: The mesher benchmark of the repository (absent from an installed extension or wheel); the others lie beside it.
 BENCH = Path(__file__).resolve().parent.parent / "bench" / "bench_mesher.py"
+
+#: The benchmarks ``bench NAME`` runs (``bench/bench_NAME.py``).
+BENCH_NAMES = ("mesher", "tolerance", "csg", "import", "blender", "grid", "roots")
 
 
 def _cmd_bench(args, out):
-    if not BENCH.is_file():
-        raise _UsageError(f"the benchmarks live in the repository's bench/ folder, not found here ({BENCH.parent})")
-    spec = importlib.util.spec_from_file_location("bench_mesher", BENCH)
+    rest = list(args.args)
+    name = rest.pop(0) if rest and not rest[0].startswith("-") else "mesher"
+    if name not in BENCH_NAMES:
+        raise _UsageError(f"bench: unknown benchmark {name!r} (one of {', '.join(BENCH_NAMES)})")
+    path = BENCH if name == "mesher" else BENCH.parent / f"bench_{name}.py"
+    if not path.is_file():
+        raise _UsageError(f"the benchmarks live in the repository's bench/ folder, not found here ({path.parent})")
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", path)
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
-    return int(bench.main(args.args) or 0)
+    return int(bench.main(rest) or 0)
 
 
 def main(argv=None, *, stdout=None, stderr=None):

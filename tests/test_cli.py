@@ -121,6 +121,10 @@ def test_bench_delegates_or_says_it_is_missing(monkeypatch, tmp_path):
     cli.BENCH.parent.mkdir()
     cli.BENCH.write_text("def main(argv):\n    return 0 if argv == ['--quick'] else 1\n")
     assert run("bench", "--quick")[0] == 0
+    (cli.BENCH.parent / "bench_tolerance.py").write_text("def main(argv):\n    return 0 if argv == ['--x'] else 1\n")
+    assert run("bench", "tolerance", "--x")[0] == 0
+    status, out, err = run("bench", "nosuch")
+    assert status == 2 and "unknown benchmark 'nosuch'" in err and "tolerance" in err
 
 
 def test_mesh_default_is_the_union_of_top_level_objects(scene, tmp_path):
