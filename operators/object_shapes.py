@@ -378,15 +378,15 @@ def mesh_options(pg):
 def object_hash(obj, *, _depth=0):
     """Return a hex digest of everything the mesh of ``obj`` depends on (for a leaf: not its own transform).
 
-    An operand is meshed with its top result's accuracy (:func:`mesh_job`): when that result meshes to a
-    tolerance, its accuracy is part of the operand's hash (on a grid the hash stays what it always was).
+    An operand is meshed with its top result's accuracy (:func:`mesh_job`), so that accuracy (the result's
+    resolution or max deviation) is part of the operand's hash.
     """
     if _depth == 0:
         try:
             top = top_result(obj)
         except MeshingError:  # a cycle: meshing reports it
             top = obj
-        if top is not obj and top.polyprim.deviation_mode != "GRID":
+        if top is not obj:
             own = object_hash(obj, _depth=1)
             return hashlib.sha1(f"{own}|in {top.name}|{top.polyprim.accuracy_key()}".encode()).hexdigest()
     pg = obj.polyprim

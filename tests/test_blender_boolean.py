@@ -131,6 +131,11 @@ def body_boolean_updates_only_dependent_results():
         mesh_volume(r1),
         mesh_volume(c),
     )
+    # a shown operand is meshed with its top result's grid: changing that resolution remeshes both
+    base4 = counts(r1, r2, r3)
+    r3.polyprim.resolution += 8
+    bpy.context.view_layer.update()
+    assert counts(r1, r2, r3) == (base4[0] + 1, base4[1], base4[2] + 1), (base4, counts(r1, r2, r3))
     # a cycle is refused
     select(r1, r3, active=r1)
     msg = ""
