@@ -627,3 +627,25 @@ def test_vertices_the_faceted_cut_left_beyond_the_crease_are_collapsed():
     assert len(verts) == m.stats["crease_vertices"] > 100 and distance.max() <= 1e-12 * 3.0
     assert not turned_over(m).any() and m.is_closed()
     check_no_thin_triangles(m)
+
+
+def test_progress_after_each_primitive_and_a_cancel_stops_the_tree():
+    a = Poly.from_pov("quadric", [1, 1, 1, 0, 0, 0, 0, 0, 0, -1])
+    tree = CSG("union", [a, a.translated([0.5, 0, 0]), CSG("intersection", [a, a.translated([0, 0.5, 0])])])
+    calls = []
+    m = polyprims.mesh(tree, bounds=((-2,) * 3, (2,) * 3), resolution=32, progress=lambda f, msg: calls.append(f))
+    assert m.is_closed() and len(calls) == 6  # the start, four primitives, the end
+    assert calls == sorted(calls) and calls[0] == 0.0 and calls[-1] == 1.0
+
+    class Cancelled(Exception):
+        pass
+
+    def cancel(fraction, message):
+        if fraction > 0.3:
+            raise Cancelled
+        calls.append(message)
+
+    calls.clear()
+    with pytest.raises(Cancelled):
+        polyprims.mesh(tree, bounds=((-2,) * 3, (2,) * 3), resolution=33, progress=cancel, cache=False)
+    assert calls == ["meshing", "primitive 1 of about 4"]

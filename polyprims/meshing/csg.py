@@ -132,7 +132,7 @@ def _box_manifold(box):
 class _Walk:
     """State of one :func:`mesh_tree` call: boxes, leaf uses, messages and timings."""
 
-    def __init__(self, root, step, cache, options, *, anchor, extents):
+    def __init__(self, root, step, cache, options, *, anchor, extents, progress=None, leaves=1):
         self.root = root
         self.step = step
         self.origin = anchor  # the lattice: the same for every tree meshed with the same bounds and resolution
@@ -147,6 +147,8 @@ class _Walk:
         self.seen_keys = set()
         self.time_leaves = 0.0
         self.extents = extents  # extents.extent's memo of the tree's subtrees
+        self.progress = progress  # progress(fraction, message) after each leaf, or None
+        self.leaves = max(int(leaves), 1)
 
     def leaf_box(self, limit):
         """Return the box the leaves under ``limit`` are meshed in.
@@ -188,6 +190,9 @@ class _Walk:
             self.meshed += 1
         else:
             self.reused += 1
+        if self.progress is not None:
+            done = self.meshed + self.reused
+            self.progress(0.9 * min(done / self.leaves, 1.0), f"primitive {done} of about {self.leaves}")
         self.messages.extend(replace(m, where=label) for m in entry.mesh.stats.get("messages", ()))
         if entry.status != "NoError":
             self.messages.append(
@@ -430,7 +435,7 @@ def _within(points, box):
     )
 
 
-def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keywords):
+def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, progress=None, **keywords):
     """Mesh a shape tree (CSG, or a Poly with clipped_by) with manifold3d booleans.
 
     Parameters
@@ -447,6 +452,9 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
         Leaf cache; None uses the module-wide :data:`polyprims.meshing.leafcache.default_cache`, False none.
     options : MeshOptions, optional, keyword-only
         The mesher's options for every leaf (part of the cache key); keywords given as well replace its fields.
+    progress : callable, optional, keyword-only
+        ``progress(fraction, message)``, called after each primitive is meshed or taken from the cache (the
+        fraction counts primitives); an exception it raises (a cancel) propagates unchanged.
     **keywords
         The fields of :class:`~polyprims.meshing.options.MeshOptions`.
 
@@ -474,7 +482,9 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, **keyw
     # the lattice is anchored at the user's corner, not at the cut-down root: an operand meshed on its own
     # with its result's bounds then gets the very same leaf boxes, hence the same cached leaf meshes
     anchor = root[0] if bounds is None else check_bounds(bounds)[0]
-    walk = _Walk(root, step, cache, options, anchor=anchor, extents=memo)
+    walk = _Walk(
+        root, step, cache, options, anchor=anchor, extents=memo, progress=progress, leaves=_count_leaves(shape)
+    )
     if is_empty_box(root):
         result = manifold3d.Manifold()
         walk.messages.append(Message("bounds-miss", "the bounds do not meet the shape's finite bounds; empty result"))
@@ -621,6 +631,12 @@ def _face_surfaces(out, walk, vertices, faces, face_source, keep):
     planes, index = np.unique(np.stack([axis[fits], value[fits]], axis=1), axis=0, return_inverse=True)
     codes[rows[fits]] = -1 - index.ravel()
     return codes, surfaces, planes
+
+
+def _count_leaves(shape):
+    """Return how many primitives a tree holds, clipping ones included (what its progress counts)."""
+    children = getattr(shape, "children", None) or ()
+    return (0 if children else 1) + sum(_count_leaves(c) for c in (*children, *shape.clipped_by))
 
 
 def _shown(poly, mesh):

@@ -46,8 +46,9 @@ def mesh(
         (:func:`polyprims.meshing.tolerance.mesh_to_tolerance`); ``stats["max_deviation"]`` is the certified
         bound, ``stats["max_deviation_sampled"]`` a sampled check.
     progress : callable, optional, keyword-only
-        ``progress(fraction, message)``, called as the work goes on (with ``tolerance``; at the start and the
-        end otherwise). An exception it raises (a cancel) propagates out of this call unchanged.
+        ``progress(fraction, message)``, called as the work goes on (with ``tolerance``; on a grid at the start,
+        after each primitive of a tree and at the end). An exception it raises (a cancel) propagates out of this
+        call unchanged.
     **options
         The mesher's options (:class:`~polyprims.meshing.options.MeshOptions`: ``solver``, ``refine``,
         ``max_bytes``, ``max_nodes``, ``square_free``, ``scan_hidden``), validated once; ``cache`` (a
@@ -86,13 +87,22 @@ def mesh(
         )
     if progress is not None:
         progress(0.0, "meshing")
-    result = mesh_uniform(shape, bounds, RESOLUTION_DEFAULT if resolution is None else resolution, cache, opts)
+    resolution = RESOLUTION_DEFAULT if resolution is None else resolution
+    result = mesh_uniform(shape, bounds, resolution, cache, opts, progress=progress)
     if progress is not None:
         progress(1.0, f"done: {len(result.faces)} triangles")
     return result
 
 
-def mesh_uniform(shape: Shape, bounds: ArrayLike | None, resolution: int, cache: Any, opts: MeshOptions) -> Mesh:
+def mesh_uniform(
+    shape: Shape,
+    bounds: ArrayLike | None,
+    resolution: int,
+    cache: Any,
+    opts: MeshOptions,
+    *,
+    progress: Callable[[float, str], object] | None = None,
+) -> Mesh:
     """Mesh on the grid: a bare primitive by the leaf driver, anything else by the tree layer.
 
     ``stats["bounds"]`` is the box meshed (the root box of a tree), ``sources`` the primitives.
@@ -101,4 +111,4 @@ def mesh_uniform(shape: Shape, bounds: ArrayLike | None, resolution: int, cache:
         box, step = boxes.root_bounds(shape, bounds, resolution)
         if not boxes.is_empty_box(box):
             return leaf.mesh_leaf(shape, (tuple(box[0]), tuple(box[1])), boxes.grid_resolution(box, step), options=opts)
-    return csg.mesh_tree(shape, bounds, resolution, cache=cache, options=opts)
+    return csg.mesh_tree(shape, bounds, resolution, cache=cache, options=opts, progress=progress)
