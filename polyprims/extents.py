@@ -380,7 +380,7 @@ class SceneBox:
     margin : float
         Added on every side of the box of the finite parts (``MARGIN`` of its largest side).
     source : str
-        What the box was grown from: ``"the scene's finite objects"`` or ``"the camera position"``.
+        What the box was grown from: ``"the scene's finite objects"`` or ``"the camera position <x, y, z>"``.
     reached : tuple of str
         Labels of the planes the box was stretched to reach.
     """
@@ -438,7 +438,9 @@ def scene_box(objects, *, camera=None, labels=None, memo=None):
         feet = [
             eye - (n @ eye - d) / (n @ n) * n for n, d in (_half_space(leaf, complement=False) for leaf, _ in planes)
         ]
-        box, source = _join([_box(p, p) for p in [eye, *feet]]), "the camera position"
+        box = _join([_box(p, p) for p in [eye, *feet]])
+        where = ", ".join(f"{v + 0.0:.4g}" for v in eye)  # (no "-0")
+        source = f"the camera position <{where}>" + (" (POV-Ray's default camera)" if camera is None else "")
     side = float(np.max(box[1] - box[0]))
     margin = MARGIN * side if side > 0 else 1.0
     box = _box(box[0] - margin, box[1] + margin)

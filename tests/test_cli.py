@@ -38,7 +38,7 @@ def test_info_lists_objects_declarations_and_warnings(scene):
     assert status == 0 and err == ""
     assert "2 object(s), 2 declared object(s), 1 warning(s)" in out
     assert "Ring: quartic" in out and "Ball: quadric" in out
-    assert f"warning: {scene}:6:1: skipped camera" in out
+    assert f"warning: {scene}:6:1: camera: only its location is used" in out
     assert "bounds <-1.3, -0.3, -1.3> to <1.3, 0.3, 1.3>" in out
 
 

@@ -29,8 +29,10 @@ def test_example_loads_with_only_the_expected_warnings(path):
     scene = polyprims.load(path)
     assert scene.objects
     for warning in scene.warnings:
-        # Only the scene furniture is skipped (camera, lights, background, global settings).
-        assert re.search(r"skipped (camera|light_source|background|global_settings)", warning), warning
+        # Only the scene furniture is skipped (lights, background, global settings; the camera but its location).
+        assert re.search(r"skipped (light_source|background|global_settings)|camera: only its location", warning), (
+            warning
+        )
 
 
 def test_showcase_has_every_form_a_difference_and_an_intersection():

@@ -111,7 +111,7 @@ def test_scene_box_without_finite_objects_uses_the_camera_and_the_planes():
     scene = loads("plane { y, 0 } plane { x, 10 }")
     sb = scene_box(scene.objects, camera=(0, 5, -10), labels=["Ground", "Wall"])
     # the camera and its feet on both planes: (0, 0, -10) and (10, 5, -10); grown by 10 % of the largest side
-    assert sb.source == "the camera position" and sb.margin == pytest.approx(1.0)
+    assert sb.source == "the camera position <0, 5, -10>" and sb.margin == pytest.approx(1.0)
     assert np.allclose(sb.lo, [-1, -1, -11]) and np.allclose(sb.hi, [11, 6, -9])
     lo, hi = np.array(sb.lo), np.array(sb.hi)
     for plane in scene.objects:  # both planes cross the box

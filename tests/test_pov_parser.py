@@ -219,7 +219,7 @@ def test_debug_warning_and_skipped_constructs():
     for expected in (
         "w.pov:1:2: #debug: hello",
         "w.pov:2:2: #warning: careful",
-        "w.pov:3:1: skipped camera",
+        "w.pov:3:1: camera: only its location is used",
         "w.pov:4:1: skipped light_source",
         "w.pov:5:1: skipped blob",
     ):

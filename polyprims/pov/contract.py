@@ -56,6 +56,8 @@ class ParserBase(ABC):
         Objects being parsed, innermost last (an unknown condition inside one skips it).
     rand_unknown : Unknown or None
         Set when a skipped construct may have drawn random numbers: ``rand()`` is unknown from then on.
+    camera : ndarray or Unknown or None
+        The location of the last ``camera { }`` statement so far (None: none yet, or not usable).
     """
 
     scopes: list[dict[str, Value]]
@@ -69,6 +71,7 @@ class ParserBase(ABC):
     brace_depth: int
     object_depth: int
     rand_unknown: Any
+    camera: Any
 
     # -- the token stream (DirectiveEngine) --------------------------------------------------------
 
@@ -207,6 +210,10 @@ class ParserBase(ABC):
     @abstractmethod
     def use_object(self, value: Value, tok: Token, context: str) -> Value:
         """Return a parsed object as an operand: the Shape, or None (with a warning) for a skipped one."""
+
+    @abstractmethod
+    def parse_transform_item(self, tok: Token) -> np.ndarray | None:
+        """Read the transformation ``tok`` starts (translate, rotate, scale, matrix, transform); its 4x4 or None."""
 
     @abstractmethod
     def parse_transform(self) -> np.ndarray:

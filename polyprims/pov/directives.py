@@ -162,6 +162,7 @@ class DirectiveEngine(ParserBase):
         self.brace_depth = 0
         self.object_depth = 0  # objects being parsed (a construct with an unknown condition skips the innermost)
         self.rand_unknown = None  # the random streams are unknown from here on (a skipped construct drew)
+        self.camera = None  # the location of the last camera statement (Parser._camera_statement)
         self.testing = None  # the loop whose condition is being read
         self.started = time.thread_time()
         self.next_tick = self.progress_every
@@ -416,6 +417,13 @@ class DirectiveEngine(ParserBase):
                 array.data = [through] * len(array.data)
         if effects.random:
             self.rand_unknown = through
+        if effects.camera is not None:
+            self.camera = through
+            self.warn(
+                f"camera: this #{tok.value} may set the camera and its condition depends on {value.describe()}, "
+                "which polyprims cannot compute: the camera position is unknown",
+                tok,
+            )
         if self.object_depth:
             message = f"this object depends on {value.describe()}, which polyprims cannot compute"
             raise UnknownValueError(message, tok.filename, tok.line, tok.col, unknown=value)

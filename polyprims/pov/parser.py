@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import PolyprimsError, PovSyntaxError
 from ..shapes import Shape
+from .camera import parse_camera
 from .contract import Value
 from .directives import DirectiveEngine, ParseProgress
 from .expressions import COLOR_WORDS, CONSTANTS, FUNCTIONS, ExpressionParser
@@ -44,7 +45,6 @@ __all__ = ["Parser", "loads", "load"]
 _EXPRESSION = object()  # "this right-hand side is an expression": parse_rvalue's helpers return it
 
 _SKIPPED_STATEMENTS = {
-    "camera",
     "background",
     "fog",
     "sky_sphere",
@@ -203,6 +203,8 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
                 obj = self.use_object(self.parse_object(t), t, "")
                 if obj is not None:
                     objects.append(obj)
+            elif t.is_id("camera"):
+                self._camera_statement(t)
             elif t.kind == ID and t.value in _SKIPPED_STATEMENTS:
                 self.warn(f"skipped {t.value}", t)
                 self.skip_block()
@@ -214,7 +216,23 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
                 self.error(f"expected an object or a directive, found {t.describe()}", t)
         declared = {name: value for name, value in self.scopes[0].items() if isinstance(value, Shape)}
         files = {name: self.declared_in[name] for name in declared if name in self.declared_in}
-        return Scene(objects, declared, list(self.warnings), files)
+        camera = None if self.camera is None or type(self.camera) is Unknown else tuple(self.camera.tolist())
+        return Scene(objects, declared, list(self.warnings), files, camera)
+
+    def _camera_statement(self, t):
+        """Read a ``camera { }`` statement: it replaces the scene's camera (before 3.5: changes it)."""
+        self.warn("camera: only its location is used", t)
+        location = parse_camera(self, t, self.camera if self.version < 3.5 else None).location
+        if type(location) is Unknown:
+            self.warn(
+                f"camera: its location depends on {location.describe()}, which polyprims cannot compute: "
+                "the camera position is unknown",
+                t,
+            )
+        elif not np.all(np.isfinite(location)):
+            self.warn(f"camera: its location {_vector_text(location)} is not finite: not used", t)
+            location = None
+        self.camera = location
 
     # -- declarations -------------------------------------------------------------------------
 
@@ -275,6 +293,8 @@ class Parser(DirectiveEngine, ExpressionParser, ObjectParser):
             return parse_function(self, t, name)
         if w == "spline":
             return parse_spline(self, t)
+        if w == "camera":
+            return parse_camera(self, t)
         if w in _OPAQUE_BLOCKS:
             self.skip_block()
             return Opaque(w)
@@ -398,6 +418,10 @@ def loads(
     finally:
         sys.setrecursionlimit(old_limit)
     return scene
+
+
+def _vector_text(v):
+    return "<" + ", ".join(f"{c:g}" for c in v) + ">"
 
 
 def _current_token(parser):

@@ -43,6 +43,8 @@ class Effects:
         ``rand()`` or ``seed()`` could have run.
     objects : Token or None
         The first object statement it could have made.
+    camera : Token or None
+        The first camera statement it could have run (not a ``#declare``'d camera).
     include : Token or None
         An ``#include`` in it (its effects cannot be known).
     """
@@ -52,6 +54,7 @@ class Effects:
     arrays: set[str] = field(default_factory=set)
     random: bool = False
     objects: Token | None = None
+    camera: Token | None = None
     include: Token | None = None
 
 
@@ -85,6 +88,8 @@ class _Scanner:
                     self.effects.random = True
                 elif t.value in OBJECT_WORDS and self.effects.objects is None:
                     self.effects.objects = t
+                elif t.value == "camera" and self.effects.camera is None and not (i and tokens[i - 1].is_sym("=")):
+                    self.effects.camera = t
                 macro = self.lookup(t.value)
                 if isinstance(macro, MacroDef):
                     self._call(tokens, i + 1, end, macro, params, written)

@@ -6,6 +6,7 @@ __all__ = [
     "Pigment",
     "Texture",
     "Opaque",
+    "CameraValue",
     "SkippedObject",
     "TransformValue",
     "PovArray",
@@ -37,6 +38,16 @@ class Opaque:
 
     def __init__(self, kind):
         self.kind = kind
+
+
+class CameraValue(Opaque):
+    """A ``camera { }``: ``location`` is where it is (a (3,) float64 array, POV coordinates) or an :class:`Unknown`."""
+
+    __slots__ = ("location",)
+
+    def __init__(self, location):
+        super().__init__("camera")
+        self.location = location
 
 
 class SkippedObject:
