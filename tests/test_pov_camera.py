@@ -62,9 +62,8 @@ def camera(text):
 
 def _glow(sdl, at):
     """Render ``sdl`` with a glowing sphere of radius 1e-3 at ``at``: 4x3 pixels."""
-    sphere = (
-        f"sphere {{ <{at[0]!r}, {at[1]!r}, {at[2]!r}>, 1e-3 pigment {{ rgb 1 }} finish {{ emission 1 diffuse 0 }} }}"
-    )
+    x, y, z = (float(v) for v in at)
+    sphere = f"sphere {{ <{x!r}, {y!r}, {z!r}>, 1e-3 pigment {{ rgb 1 }} finish {{ emission 1 diffuse 0 }} }}"
     return povray_render(f"{sdl}\n#version 3.7;\nbackground {{ rgb 0 }}\n{sphere}\n", width=4, height=3)
 
 
