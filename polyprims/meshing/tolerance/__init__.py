@@ -16,24 +16,19 @@ from ...limits import check_tolerance
 from ...meshdata import Mesh, _unit_or, area_weighted_normals
 from ..boxes import root_bounds
 from ..stats import Message, merge_messages
-from .driver import refine
-from .supports import Supports
+from .refine import refine
 
 __all__ = ["mesh_to_tolerance", "default_start_resolution"]
 
-_RETRY_RESOLUTION = 48
-"""Start grid of the second attempt when the tolerance-based start left triangles uncertified."""
-
 
 def default_start_resolution(tolerance, size):
-    """Choose the start grid (nodes along the longest side) for ``tolerance`` without ``resolution``.
+    """Choose the start grid (nodes along the longest side) when ``resolution`` is not given.
 
-    About a third of ``sqrt(size / tolerance)``, from 28 to 48: coarser than the uniform grid that meets the
-    tolerance (whose step falls with its square root), so that refinement adds triangles only where the
-    surface bends, and fine enough for the topology (the mesher's hidden-crossing scan refines it further
-    where thin parts need it).
+    The coarse remeshing sets the sizes from the curvature, so the start only has to show the topology: 16
+    nodes (the mesher's hidden-crossing scan refines it where thin parts need it).
     """
-    return int(np.clip(round(0.35 * np.sqrt(size / tolerance)) + 1, 28, 48))
+    del tolerance, size
+    return 8
 
 
 def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=None, cache=None, options=None):
@@ -61,12 +56,6 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         ``stats`` a :class:`~polyprims.meshing.stats.Stats` with the tolerance fields filled (see there).
         Open results (``clipped_by``) come back unrefined, with a ``tolerance-open`` message.
 
-    Notes
-    -----
-    With ``resolution`` None the start grid follows the tolerance (:func:`default_start_resolution`); when
-    that leaves triangles uncertified (a coarse grid can join parts at singular points differently) the
-    mesh is made again from 48 nodes a side and the better result kept.
-
     Examples
     --------
     >>> import polyprims
@@ -75,43 +64,40 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
     >>> m.stats["max_deviation"], m.stats["uncertified_triangles"]
     (0.001, 0)
     """
+    from ..entry import mesh_uniform
     from .sampling import quality, sampled_deviation
 
     t0 = perf_counter()
     report = progress or (lambda fraction, message: None)
     if resolution is None:
-        box0, _ = root_bounds(shape, bounds, _RETRY_RESOLUTION)
+        box0, _ = root_bounds(shape, bounds, 16)
         size0 = float(np.max(box0[1] - box0[0]))
-        res = default_start_resolution(check_tolerance(tolerance, size0), size0) if size0 > 0 else _RETRY_RESOLUTION
-    else:
-        res = resolution
-    attempt = _start_and_refine(shape, bounds, tolerance, res, report, cache, options)
-    if resolution is None and res < _RETRY_RESOLUTION and attempt[0] is not None and attempt[0][3]["uncertified"]:
-        # a coarse start can join parts at singular points differently; the finer start is the safe one
-        again = _start_and_refine(shape, bounds, tolerance, _RETRY_RESOLUTION, report, cache, options)
-        if again[0] is not None and again[0][3]["uncertified"] < attempt[0][3]["uncertified"]:
-            attempt = again
-    result, start, t = attempt
-    if result is None:
+        resolution = default_start_resolution(check_tolerance(tolerance, size0) if size0 > 0 else tolerance, size0)
+    start = mesh_uniform(shape, bounds, resolution, cache, options)
+    box = np.asarray(start.stats["bounds"] or root_bounds(shape, bounds, resolution)[0], dtype=np.float64)
+    t = check_tolerance(tolerance, float(np.max(box[1] - box[0])))
+    report(0.05, f"start mesh: {len(start.faces)} triangles")
+    if not len(start.faces) or not start.is_closed():
+        messages = list(start.stats["messages"])
+        if len(start.faces):
+            messages.append(Message("tolerance-open", "open results (clipped_by) are not refined to a tolerance"))
+        start.stats = replace(start.stats, tolerance=t, messages=merge_messages(messages))
         return start
-    vertices, faces, face_source, info = result
     t1 = perf_counter()
+    vertices, faces, face_source, info = refine(start, box, t, progress=lambda f, m: report(0.05 + 0.9 * f, m))
+    t2 = perf_counter()
     sources = start.sources
     normals = _normals(vertices, faces, face_source, sources)
     m = Mesh(vertices, faces, normals, face_source, list(sources))
-    size = float(np.max(np.subtract(*start.stats["bounds"][::-1])))
-    sampled = sampled_deviation(m, Supports(sources, (), size).value_gradient)
-    times = dict(info["time"])
-    times["start"] = start.stats["time"].get("total", 0.0)
-    times["output"] = perf_counter() - t1
+    sampled = sampled_deviation(m)
+    times = {"start": t1 - t0, **info["time"], "output": perf_counter() - t2}
     times["total"] = perf_counter() - t0
-    messages = list(start.stats["messages"]) + info["messages"]
     m.stats = replace(
         start.stats,
         time=times,
         vertices=len(vertices),
         triangles=len(faces),
-        messages=merge_messages(messages),
+        messages=merge_messages(list(start.stats["messages"]) + info["messages"]),
         tolerance=t,
         max_deviation=None if info["uncertified"] else t,
         max_deviation_sampled=sampled,
@@ -123,25 +109,8 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         **quality(m),
     )
     report(1.0, f"done: {len(faces)} triangles")
+    m.debug = info
     return m
-
-
-def _start_and_refine(shape, bounds, tolerance, res, report, cache, options):
-    """Mesh the start at ``res`` and refine it: (refine's result or None, start mesh, t)."""
-    from ..entry import mesh_uniform
-
-    start = mesh_uniform(shape, bounds, res, cache, options)
-    box = np.asarray(start.stats["bounds"] or root_bounds(shape, bounds, res)[0], dtype=np.float64)
-    t = check_tolerance(tolerance, float(np.max(box[1] - box[0])))
-    report(0.05, f"start mesh: {len(start.faces)} triangles")
-    if not len(start.faces) or not start.is_closed():
-        messages = list(start.stats["messages"])
-        if len(start.faces):
-            messages.append(Message("tolerance-open", "open results (clipped_by) are not refined to a tolerance"))
-        start.stats = replace(start.stats, tolerance=t, messages=merge_messages(messages))
-        return None, start, t
-    result = refine(start, start.sources, box, t, progress=lambda f, m: report(0.05 + 0.9 * f, m))
-    return result, start, t
 
 
 def _normals(vertices, faces, face_source, sources):

@@ -33,11 +33,12 @@ def sample_points(mesh):
     return np.concatenate([mids, inner]).T.copy(), np.concatenate([np.repeat(src, 3)[own], src])
 
 
-def sampled_deviation(mesh, value_gradient, *, chunk=1 << 16):
-    """Largest distance (world units) from the sample points to their surfaces (module docstring).
+def sampled_deviation(mesh, *, chunk=1 << 16):
+    """Largest distance (world units) from the sample points to their surfaces (module docstring)."""
 
-    ``value_gradient(s, p)`` gives the value (N,) and gradient (3, N) of source ``s`` at points ``p`` (3, N).
-    """
+    def value_gradient(s, p):
+        return mesh.sources[s].world_value_gradient(p.T)
+
     pts, src = sample_points(mesh)
     worst = 0.0
     for s in np.unique(src).tolist():

@@ -1,0 +1,452 @@
+"""Refine an exact-vertex start mesh until every triangle is certified within a tolerance of what it stands for.
+
+:func:`refine` takes a closed mesh from the uniform mesher or the tree layer (its ``face_source`` and
+``sources``; faces with ``face_source`` -1 lie on planes of the box) and runs four stages:
+
+1. *Sizing* (:mod:`.sizing`). At every vertex the exact Hessian gives the principal curvatures, hence the side
+   ``L`` of the triangles that meet the tolerance there, and the number ``k`` of subdivision levels the surface
+   allows above it (a coarse edge ``2^k L`` stays below half the curvature radius): the coarse target is
+   ``2^k L``, graded so that it grows by at most ``_GRADE`` of the distance.
+2. *Coarse remeshing* (:mod:`.remesh`): a few rounds of split, collapse, flip and smoothing on the small mesh
+   bring its edges to the coarse targets and its triangles close to equilateral.
+3. *Subdivision*. The projected midpoints of the coarse edges give each face's predicted deviation
+   (:func:`.sizing.deviation_from_sagittas`) and so its number of levels; faces are split into four, level
+   by level (new vertices at edge midpoints projected onto the exact surface), faces beside refined ones are
+   closed conformingly and their new edges flipped. Children of good triangles are good triangles, so the
+   quality of the coarse mesh carries over to the fine one at the cost of one projection per new vertex.
+4. *Certification* (:mod:`.certify`): every surface face is checked; the longest edge of each face that fails
+   is split (with the edge's other face), the new edges are flipped and the new faces checked again, until all
+   pass or the budget (faces, rounds, edge length) is spent. Cap faces lie in their box plane and need no
+   certificate.
+"""
+
+from time import perf_counter
+
+import numpy as np
+
+from ...limits import TOLERANCE_MAX_FACES, TOLERANCE_MAX_ROUNDS
+from ..stats import Message
+from . import certify, remesh, sizing
+from . import edges as E
+from .geometry import dot, norm
+from .surface import Surfaces, cap_planes
+
+_TARGET = 0.8
+"""Design deviation of the final triangles, as a fraction of the tolerance."""
+
+_GEOMETRY = 0.3
+"""A coarse edge is at most this fraction of the curvature radius."""
+
+_GRADE = 0.5
+"""Coarse targets grow by at most this fraction of the distance."""
+
+_LEVEL_SLACK = 1.2
+"""A face gets the fewest levels that bring its predicted deviation below this many tolerances."""
+
+_MAX_LEVELS = 8
+
+
+class _Clock:
+    def __init__(self):
+        self.times = {}
+        self.t = perf_counter()
+
+    def __call__(self, stage):
+        now = perf_counter()
+        self.times[stage] = self.times.get(stage, 0.0) + now - self.t
+        self.t = now
+
+
+def refine(start, box, t, *, progress=None, max_faces=TOLERANCE_MAX_FACES, max_rounds=TOLERANCE_MAX_ROUNDS):
+    """Refine ``start`` until every triangle is within ``t`` of its surface (module docstring).
+
+    Parameters
+    ----------
+    start : Mesh
+        Closed, exact-vertex start mesh with ``face_source`` (-1 for cap faces on box planes) and ``sources``.
+    box : array_like (2, 3)
+        The meshing box (for scales and rounding bounds).
+    t : float
+        The tolerance, world units.
+    progress : callable, optional, keyword-only
+        ``progress(fraction, message)``.
+    max_faces, max_rounds : int, keyword-only
+        Budget: refinement stops (and says so) beyond these.
+
+    Returns
+    -------
+    vertices, faces, face_source, info
+        ``info``: ``uncertified``, ``uncertified_box``, ``by_vertex``, ``rounds``, ``messages`` (coded
+        :class:`~polyprims.meshing.stats.Message`) and ``time`` (seconds per stage).
+    """
+    clock = _Clock()
+    report = progress or (lambda fraction, message: None)
+    box = np.asarray(box, dtype=np.float64)
+    size = float(np.max(box[1] - box[0]))
+    sources = start.sources
+    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(sources))
+    surfaces = Surfaces(sources, planes, size)
+    mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
+    sizer = _Sizer(surfaces, t, size)
+    clock("setup")
+    _coarse(mesh, surfaces, sizer, t)
+    clock("coarse")
+    report(0.2, f"coarse mesh: {len(mesh.faces)} triangles")
+    messages = []
+    unprojected = _subdivide(mesh, surfaces, t, max_faces, messages, clock, report)
+    subdivided = len(mesh.faces)
+    report(0.7, f"subdivided: {len(mesh.faces)} triangles")
+    bounds = [certify.SourceBounds(s, box, 2 * t) for s in sources]
+    fixer = _Fixer(mesh, surfaces, bounds, t, max_faces, max_rounds, clock)
+    fixer.run(report)
+    if fixer.budget:
+        messages.append(
+            Message(
+                "tolerance-budget",
+                f"certification stopped at {len(mesh.faces)} triangles and {fixer.rounds} rounds "
+                f"(max {max_faces} triangles, {max_rounds} rounds)",
+            )
+        )
+    mesh.compact()
+    certified = fixer.certified
+    uncertified = int((~certified).sum())
+    where = None
+    if uncertified:
+        corners = mesh.vertices[mesh.faces[~certified]].reshape(-1, 3)
+        where = (tuple(corners.min(axis=0).tolist()), tuple(corners.max(axis=0).tolist()))
+        messages.append(
+            Message(
+                "tolerance-unmet",
+                f"{uncertified} triangles could not be certified within tolerance {t:g} inside the box "
+                f"{np.round(where[0], 6).tolist()} to {np.round(where[1], 6).tolist()} (singular points or budget)",
+            )
+        )
+    face_source = np.where(surfaces.is_plane(mesh.support), -1, mesh.support).astype(np.int32)
+    info = {
+        "uncertified": uncertified,
+        "uncertified_box": where,
+        "by_vertex": fixer.by_vertex,
+        "rounds": fixer.rounds,
+        "unprojected": unprojected + fixer.unprojected,
+        "first_failures": fixer.first_failures,
+        "subdivided_faces": subdivided,
+        "messages": messages,
+        "time": clock.times,
+    }
+    return mesh.vertices, mesh.faces, face_source, info
+
+
+def _coarse(mesh, surfaces, sizer, t, *, rounds=10, smoothing=4):
+    """Stage 2 (module docstring): remesh towards the coarse metric; its scale follows the predicted deviations.
+
+    After each round the projected edge midpoints give every face's predicted deviation at its design level;
+    the metric is scaled so that nine faces in ten are predicted within ``_SPREAD`` tolerances.
+    """
+    for r in range(rounds):
+        metric, density, level = sizer(mesh)
+        remesh.split_long(mesh, surfaces, metric)
+        for _ in range(3):
+            metric, density, level = sizer(mesh)
+            if remesh.collapse_short(mesh, metric) < 0.02 * len(mesh.faces):
+                break
+        remesh.flip_delaunay(mesh, metric=metric)
+        for _ in range(smoothing):
+            remesh.smooth(mesh, surfaces, density, odt=_ODT)
+        remesh.flip_delaunay(mesh, metric=metric)
+        if r < rounds - 1:
+            ed = mesh.edges
+            _, ok, sag = remesh.project_midpoints(mesh, surfaces, np.arange(len(ed)))
+            dev = sizing.deviation_from_sagittas(np.where(ok, sag, 0.0)[ed.of_half].reshape(-1, 3))
+            surface = ~surfaces.is_plane(mesh.support)
+            ratio = dev[surface] / (np.exp2(2 * level[mesh.faces[surface]].max(axis=1)) * t)
+            if ratio.size:
+                sizer.scale *= float(np.clip(np.sqrt(_SPREAD / np.percentile(ratio, 98)), 0.5, 2.0))
+    # the metric allows long triangles; where one came out below 20 degrees, Euclidean flips and smoothing
+    for _ in range(2):
+        bad = _min_angles(mesh) < _MIN_ANGLE
+        if not bad.any():
+            break
+        remesh.flip_delaunay(mesh, candidates=_touching(mesh, bad), rounds=2)
+        remesh.smooth(mesh, surfaces, sizer(mesh)[1], odt=_ODT)
+    mesh.compact()
+
+
+_MIN_ANGLE = 20.0
+"""The quality asked for: triangles' smallest angles at least this many degrees (on smooth surfaces)."""
+
+
+def _min_angles(mesh):
+    """Smallest angle of every face, degrees (F,)."""
+    tri = mesh.vertices[mesh.faces]
+    out = np.full(len(tri), np.pi)
+    for k in range(3):
+        u = tri[:, (k + 1) % 3] - tri[:, k]
+        w = tri[:, (k + 2) % 3] - tri[:, k]
+        out = np.minimum(out, np.arctan2(norm(np.cross(u, w)), dot(u, w)))
+    return np.degrees(out)
+
+
+_ODT = True
+
+_SPREAD = 0.98
+"""The coarse metric is scaled until nine faces in ten are predicted within this many tolerances."""
+
+_STRETCH = 2.0
+"""Triangles are at most this many times longer along a direction of low curvature than across it."""
+
+
+class _Sizer:
+    """Per-vertex coarse metric ``M / 4^k`` and level ``k`` (module docstring, stage 1)."""
+
+    def _touches_plane(self, mesh):
+        """(V,) bool: vertices of a cap face."""
+        on = np.zeros(len(mesh.vertices), bool)
+        on[mesh.faces[self.surfaces.is_plane(mesh.support)].ravel()] = True
+        return on
+
+    def __init__(self, surfaces, t, size):
+        self.surfaces = surfaces
+        self.deviation = _TARGET * t
+        self.longest = 0.5 * size
+        self.shortest = max(0.5 * t, 1e-6 * size)
+        self.scale = 1.0
+
+    def __call__(self, mesh):
+        """Return (metric (V, 3, 3), area density (V,), level (V,)) at the vertices of ``mesh``."""
+        v, faces, support = mesh.vertices, mesh.faces, mesh.support
+        nv = len(v)
+        level = np.full(nv, float(_MAX_LEVELS))
+        parts = []
+        e = self.deviation
+        for s in np.unique(support[~self.surfaces.is_plane(support)]).tolist():
+            on = np.zeros(nv, bool)
+            on[faces[support == s].ravel()] = True
+            idx = np.flatnonzero(on)
+            g, h = self.surfaces.gradient_hessian(s, v[idx].T)
+            k1, k2, d1, d2 = sizing.principal_curvatures(g, h)
+            m1 = np.abs(k1) / (6.0 * e)
+            m2 = np.maximum(np.abs(k2) / (6.0 * e), m1 / _STRETCH**2)
+            singular = np.sqrt((g * g).sum(axis=0)) == 0
+            m1[singular] = m2[singular] = 1.0 / self.shortest**2
+            with np.errstate(divide="ignore"):
+                k = np.round(np.log2(_GEOMETRY / np.sqrt(6.0 * e * np.abs(k1))))
+            k[singular] = 0
+            level[idx] = np.minimum(level[idx], np.clip(k, 0, _MAX_LEVELS))
+            parts.append((idx, m1, m2, d1, d2, g / np.maximum(np.sqrt((g * g).sum(axis=0)), 1e-300)))
+        ed = mesh.edges.ends
+        for _ in range(_MAX_LEVELS):  # at most one level more than a neighbour
+            lower = level.copy()
+            np.minimum.at(lower, ed[:, 0], level[ed[:, 1]] + 1)
+            np.minimum.at(lower, ed[:, 1], level[ed[:, 0]] + 1)
+            if np.array_equal(lower, level):
+                break
+            level = lower
+        shrink = np.exp2(-2 * level) / self.scale**2
+        floor = 1.0 / self.longest**2
+        metric = np.zeros((nv, 3, 3))
+        density = np.zeros(nv)
+        count = np.zeros(nv)
+        cap_side = self._touches_plane(mesh)
+        for idx, m1, m2, d1, d2, n in parts:
+            c1 = np.maximum(m1 * shrink[idx], floor)
+            c2 = np.maximum(m2 * shrink[idx], floor)
+            # on a cap boundary the surface's normal lies in the cap: as fine there as across the surface
+            cn = np.where(cap_side[idx], c1, 0.0)
+            m = c1 * d1[:, None] * d1[None] + c2 * d2[:, None] * d2[None] + cn * n[:, None] * n[None]
+            metric[idx] += m.transpose(2, 0, 1)
+            density[idx] += np.sqrt(c1 * c2)
+            count[idx] += 1
+        bare = count == 0  # inside caps
+        metric[bare] = floor * np.eye(3)
+        density[bare] = floor
+        metric += floor * np.eye(3) * 1e-3  # the normal direction, so that no length is zero
+        # grade: the smallest side grows by at most _GRADE of the distance
+        side = 1.0 / np.sqrt(np.maximum(np.linalg.eigvalsh(metric)[:, -1], floor))
+        length = mesh.edges.lengths(v)
+        graded = side
+        for _ in range(8):
+            lower = graded.copy()
+            np.minimum.at(lower, ed[:, 0], graded[ed[:, 1]] + _GRADE * length)
+            np.minimum.at(lower, ed[:, 1], graded[ed[:, 0]] + _GRADE * length)
+            if np.array_equal(lower, graded):
+                break
+            graded = lower
+        boost = np.square(side / graded)
+        return metric * boost[:, None, None], density * boost, level.astype(np.int64)
+
+
+def _face_levels(mesh, sagitta, t, surfaces):
+    """Levels per face from the signed sagittas (F, 3) of its edges, at most one apart across an edge."""
+    dev = sizing.deviation_from_sagittas(sagitta)
+    with np.errstate(divide="ignore"):
+        level = np.ceil(np.log(np.maximum(dev / (_LEVEL_SLACK * t), 1.0)) / np.log(4.0) - 1e-9)
+    level = np.clip(level, 0, _MAX_LEVELS).astype(np.int64)
+    plane = surfaces.is_plane(mesh.support)
+    level[plane] = 0
+    pair = mesh.edges.half // 3
+    # a cap face beside the surface refines with it: the closure then lies inside the cap, where flips are free
+    for a, b in ((0, 1), (1, 0)):
+        edge = plane[pair[:, a]] & ~plane[pair[:, b]]
+        np.maximum.at(level, pair[edge, a], level[pair[edge, b]])
+    for _ in range(_MAX_LEVELS + 1):
+        new = level.copy()
+        np.maximum.at(new, pair[:, 0], level[pair[:, 1]] - 1)
+        np.maximum.at(new, pair[:, 1], level[pair[:, 0]] - 1)
+        if np.array_equal(new, level):
+            break
+        level = new
+    return level
+
+
+def _subdivide(mesh, surfaces, t, max_faces, messages, clock, report):
+    """Stage 3 (module docstring); returns the number of vertices left at chord midpoints."""
+    ed = mesh.edges
+    all_points, all_ok, sag = remesh.project_midpoints(mesh, surfaces, np.arange(len(ed)))
+    sagitta = np.where(all_ok, sag, 0.0)[ed.of_half].reshape(-1, 3)
+    level = _face_levels(mesh, sagitta, t, surfaces)
+    clock("levels")
+    unprojected = 0
+    while level.max(initial=0) > 0:
+        marked = level > 0
+        if len(mesh.faces) + 3 * int(marked.sum()) > max_faces:
+            messages.append(
+                Message("tolerance-budget", f"subdivision stopped at {len(mesh.faces)} triangles (max {max_faces})")
+            )
+            break
+        ed = mesh.edges
+        every = bool(marked.all())
+        if every:
+            split = np.arange(len(ed))
+        else:
+            asked = marked[ed.half[:, 0] // 3] | marked[ed.half[:, 1] // 3]
+            split = np.flatnonzero(E.longest_edge_closure(ed, ed.lengths(mesh.vertices), asked))
+        if all_points is not None:
+            points, ok = all_points[split], all_ok[split]
+            all_points = None
+        else:
+            points, ok, _ = remesh.project_midpoints(mesh, surfaces, split)
+        unprojected += int((~ok).sum())
+        if every:
+            mesh.faces, mesh.edges = E.subdivide(mesh.faces, ed, len(mesh.vertices))
+            mesh.vertices = np.concatenate([mesh.vertices, points])
+            mesh.support = np.repeat(mesh.support, 4)
+            level = np.repeat(level - 1, 4)
+        else:
+            parent, closure = remesh.split_at(mesh, split, points)
+            level = np.where(closure, 0, np.maximum(level[parent] - 1, 0))
+            remesh.flip_delaunay(mesh, surfaces=surfaces, deviation=t, candidates=_touching(mesh, closure))
+        clock("subdivide")
+        report(min(0.2 + 0.1 * len(mesh.faces) / max_faces, 0.7), f"subdividing: {len(mesh.faces)} triangles")
+    return unprojected
+
+
+def _touching(mesh, faces_mask):
+    """(E,) bool: edges with a face in ``faces_mask``."""
+    f = mesh.edges.half // 3
+    return faces_mask[f[:, 0]] | faces_mask[f[:, 1]]
+
+
+class _Fixer:
+    """Stage 4 of :func:`refine`: certify, split the longest edge of what fails, again."""
+
+    def __init__(self, mesh, surfaces, bounds, t, max_faces, max_rounds, clock):
+        self.mesh, self.surfaces, self.bounds, self.t = mesh, surfaces, bounds, t
+        self.max_faces, self.max_rounds, self.clock = max_faces, max_rounds, clock
+        self.rounds = self.by_vertex = self.unprojected = 0
+        self.budget = False
+        self.certified = np.zeros(len(mesh.faces), bool)
+        self.min_edge = max(t / 4, 1e-9 * surfaces.size)
+
+    def check(self, rows):
+        """Certify faces ``rows`` (those of planes pass); returns the ones that fail."""
+        mesh, surfaces = self.mesh, self.surfaces
+        sup = mesh.support[rows]
+        passed = surfaces.is_plane(sup)
+        face_edges = mesh.edges.of_half.reshape(-1, 3)
+        for s in np.unique(sup[~passed]).tolist():
+            sel = np.flatnonzero(sup == s)
+            f = rows[sel]
+            ok = certify.certify_faces(
+                mesh.vertices, mesh.faces[f], face_edges[f], mesh.edges.ends, surfaces, s, self.bounds[s], self.t
+            )
+            rest = np.flatnonzero(~ok)
+            if rest.size:
+                tri = mesh.vertices[mesh.faces[f[rest]]]
+                small = np.sort(norm(tri - tri[:, [1, 2, 0]]), axis=1)[:, 1] < self.t
+                rest = rest[small]
+            if rest.size:
+                corners = mesh.faces[f[rest]]
+                verts, inv = np.unique(corners.ravel(), return_inverse=True)
+                radius = np.full(len(verts), 0.05 * self.t)
+                err = certify.vertex_errors(surfaces, s, self.bounds[s], mesh.vertices[verts], radius)
+                vok = certify.certify_by_vertex(mesh.vertices[corners], err[inv.reshape(-1, 3)], self.t)
+                ok[rest[vok]] = True
+                self.by_vertex += int(vok.sum())
+            passed[sel] = ok
+        self.certified[rows[passed]] = True
+        self.clock("certify")
+        return rows[~passed]
+
+    def run(self, report):
+        """Certify every face, then split and certify again while faces fail (within the budget)."""
+        failed = self.check(np.arange(len(self.mesh.faces)))
+        self.first_failures = len(failed)
+        best, stalls = len(failed), 0
+        while failed.size and self.rounds < self.max_rounds and stalls < 3:
+            new = self.split(failed)
+            if new is None:
+                break
+            failed = self.check(new)
+            stalls = stalls + 1 if len(failed) > 0.9 * best else 0
+            best = min(best, len(failed))
+            report(min(0.7 + 0.01 * self.rounds, 0.95), f"certifying: {len(failed)} triangles left")
+
+    def split(self, failed):
+        """Split, in each failed face, the edge whose midpoint is farthest from the surface; returns the new faces."""
+        mesh = self.mesh
+        fe = mesh.edges.of_half.reshape(-1, 3)[failed]
+        rows, inv = np.unique(fe.ravel(), return_inverse=True)
+        long_enough = mesh.edges.lengths(mesh.vertices)[rows] > self.min_edge
+        rows, inv = rows, inv.reshape(-1, 3)
+        points, ok, sag = remesh.project_midpoints(mesh, self.surfaces, rows)
+        # no projection next to a singular point: the chord midpoint still lets refinement close in
+        chord = ~ok & (mesh.edges.lengths(mesh.vertices)[rows] > self.t)
+        score = np.where(ok, np.abs(sag), np.where(chord, 0.0, -np.inf))
+        score = np.where(long_enough, score, -np.inf)
+        best = np.argmax(score[inv], axis=1)
+        pick = inv[np.arange(len(failed)), best]
+        pick = np.unique(pick[np.isfinite(score[pick])])
+        if not pick.size:
+            return None
+        if len(mesh.faces) + 4 * len(pick) > self.max_faces:
+            self.budget = True
+            return None
+        self.unprojected += int(chord[pick].sum())
+        asked = np.zeros(len(mesh.edges), bool)
+        asked[rows[pick]] = True
+        grown = np.flatnonzero(E.longest_edge_closure(mesh.edges, mesh.edges.lengths(mesh.vertices), asked))
+        extra = np.setdiff1d(grown, rows[pick])
+        rows, points = rows[pick], points[pick]
+        if extra.size:
+            more, more_ok, _ = remesh.project_midpoints(mesh, self.surfaces, extra)
+            chord = ~more_ok & (mesh.edges.lengths(mesh.vertices)[extra] > self.t)
+            self.unprojected += int(chord.sum())
+            use = more_ok | chord
+            rows, points = np.concatenate([rows, extra[use]]), np.concatenate([points, more[use]])
+        hit = np.zeros(len(mesh.faces), bool)
+        hit[mesh.edges.half[rows].ravel() // 3] = True
+        certified = self.certified[~hit]
+        remesh.split_at(mesh, rows, points)
+        n_old = len(certified)
+        self.certified = np.concatenate([certified, np.zeros(len(mesh.faces) - n_old, bool)])
+        changed = np.zeros(len(mesh.faces), bool)
+        changed[n_old:] = True
+        before = mesh.faces.copy()
+        remesh.flip_delaunay(
+            mesh, surfaces=self.surfaces, deviation=self.t, candidates=_touching(mesh, changed), rounds=2
+        )
+        changed |= (mesh.faces != before).any(axis=1)
+        self.certified[changed] = False
+        self.rounds += 1
+        self.clock("fix")
+        return np.flatnonzero(changed)
