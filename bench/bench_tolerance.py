@@ -31,7 +31,6 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import polyprims  # noqa: E402
 from polyprims import presets  # noqa: E402
 from polyprims.meshing.tolerance.sampling import sampled_deviation  # noqa: E402
-from polyprims.meshing.tolerance.supports import Supports  # noqa: E402
 from polyprims.polynomial import Polynomial  # noqa: E402
 from polyprims.shapes import CSG, Poly  # noqa: E402
 
@@ -63,7 +62,7 @@ def surfaces():
 
 def deviation(m):
     """Measure the true deviation of a mesh (sampled; see the module docstring), world units."""
-    return sampled_deviation(m, Supports(m.sources, (), 1.0).value_gradient) if len(m.faces) else 0.0
+    return sampled_deviation(m) if len(m.faces) else 0.0
 
 
 def uniform(shape, bounds, res):

@@ -1,10 +1,12 @@
 """Meshes that meet an asked accuracy: every point of every triangle within ``tolerance`` of its surface.
 
 :func:`mesh_to_tolerance` is what ``polyprims.mesh(shape, bounds=..., tolerance=t)`` runs: a uniform
-exact-vertex mesh at a start resolution (the leaf driver, or the tree layer for CSG), then
-:func:`polyprims.meshing.tolerance.driver.refine`. Modules: :mod:`.supports` (what a face stands for,
-projection), :mod:`.topology` (edges, flips), :mod:`.operations` (split, flip, smoothing rounds),
-:mod:`.certify` (certificates), :mod:`.driver` (the loop), :mod:`.sampling` (sampled deviation, quality).
+exact-vertex mesh at a coarse start resolution (the leaf driver, or the tree layer for CSG), then
+:func:`.refine.refine` (sizing from the exact Hessian, coarse anisotropic remeshing, level-wise subdivision,
+certification and local fixes). Modules: :mod:`.surface` (what a face stands for, projection onto it),
+:mod:`.sizing` (curvature metric, predicted deviation), :mod:`.edges` (half-edge tables: split, flip,
+collapse, subdivision), :mod:`.remesh` (the coarse remeshing operations), :mod:`.refine` (the stages),
+:mod:`.certify` (certificates), :mod:`.sampling` (sampled deviation, quality figures).
 """
 
 from dataclasses import replace
@@ -24,7 +26,7 @@ __all__ = ["mesh_to_tolerance", "default_start_resolution"]
 def default_start_resolution(tolerance, size):
     """Choose the start grid (nodes along the longest side) when ``resolution`` is not given.
 
-    The coarse remeshing sets the sizes from the curvature, so the start only has to show the topology: 16
+    The coarse remeshing sets the sizes from the curvature, so the start only has to show the topology: 8
     nodes (the mesher's hidden-crossing scan refines it where thin parts need it).
     """
     del tolerance, size
@@ -109,7 +111,6 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         **quality(m),
     )
     report(1.0, f"done: {len(faces)} triangles")
-    m.debug = info
     return m
 
 

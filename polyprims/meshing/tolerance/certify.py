@@ -122,6 +122,14 @@ class SourceBounds:
         self.global_error = self.factor * float(np.sum(np.abs(vals) * radius**deg)) + self.constant
 
 
+def _local(ids, n):
+    """Return the used ids among ``0 .. n-1`` (sorted) and the map from every id to its position (-1 if unused)."""
+    used = np.zeros(n, bool)
+    used[ids.ravel()] = True
+    where = np.cumsum(used) - 1
+    return np.flatnonzero(used), where
+
+
 class Layout:
     """Where each domain point of the faces of one support comes from: a shared vertex, edge or the face itself.
 
@@ -140,53 +148,89 @@ class Layout:
     ----------
     vertices, edges : ndarray
         The global vertex and edge ids used (local ids are positions in these).
-    gather : ndarray (F, N)
-        For each face and lattice point its row in the stacked values ``[vertex points, edge points (E_s, n-1),
-        interior points (F, I)]``.
+    corners, edge_corners : ndarray
+        Local vertex ids of the faces' corners (F, 3) and of the used edges' ends (E_s, 2).
+    gather : ndarray (N, F)
+        For each lattice point and face its row in the stacked values: the vertex points (V_s), then the edge
+        points by step (``n - 1`` blocks of E_s), then the interior points by lattice point (I blocks of F);
+        ``inner[p]`` is the interior block of lattice point ``p`` (-1 for points on the boundary), whose rows are
+        the faces in order.
     """
 
     def __init__(self, faces, face_edges, edge_ends, n):
         idx, _, _ = tables(n)
         nf = len(faces)
-        self.vertices, vloc = np.unique(faces.ravel(), return_inverse=True)
-        vloc = vloc.reshape(nf, 3)
-        self.edges, eloc = np.unique(face_edges.ravel(), return_inverse=True)
-        eloc = eloc.reshape(nf, 3)
+        self.vertices, vmap = _local(faces, int(max(faces.max(), edge_ends.max())) + 1 if nf else 0)
+        self.edges, emap = _local(face_edges, len(edge_ends))
+        self.corners = vmap[faces]
+        self.edge_corners = vmap[edge_ends[self.edges]]
+        eloc = emap[face_edges]
         nv, ne = len(self.vertices), len(self.edges)
         forward = edge_ends[face_edges, 0] == faces  # the edge from corner k is stored from corner k
         inner = np.flatnonzero((idx > 0).all(axis=1))
         self.n, self.n_inner = n, len(inner)
-        gather = np.empty((nf, len(idx)), np.int64)
+        self.gather = np.zeros((len(idx), nf), np.int64)
+        self.inner_block = np.full(len(idx), -1)
+        self.inner_block[inner] = np.arange(len(inner))
         for p, (i, j, k) in enumerate(idx.tolist()):
             a = (i, j, k)
             zeros = [c for c in range(3) if a[c] == 0]
             if a.count(n) == 1:  # a corner
-                gather[:, p] = vloc[:, a.index(n)]
+                self.gather[p] = self.corners[:, a.index(n)]
             elif len(zeros) == 1:  # on the edge opposite the zero corner: from corner z+1 to z+2
                 c = (zeros[0] + 1) % 3  # the edge c -> c+1
                 step = a[(c + 1) % 3]  # i/n of the way from corner c
                 pos = np.where(forward[:, c], step, n - step) - 1
-                gather[:, p] = nv + eloc[:, c] * (n - 1) + pos
-            else:
-                gather[:, p] = nv + ne * (n - 1) + np.arange(nf) * len(inner) + int(np.searchsorted(inner, p))
-        self.gather = gather
+                self.gather[p] = nv + pos * ne + eloc[:, c]
         self.inner = idx[inner] / n  # (I, 3) barycentrics of the interior points
 
-    def points(self, corner_points, edge_ends_local, face_corners):
-        """Domain points (3, R) in the order of ``gather``'s rows, for one offset side.
+    @property
+    def size(self):
+        """Number of domain points of one side."""
+        return len(self.vertices) + len(self.edges) * (self.n - 1) + len(self.corners) * self.n_inner
 
-        ``corner_points`` (V_s, 3) per used vertex; ``edge_ends_local`` (E_s, 2) local vertex ids of the used
-        edges; ``face_corners`` (F, 3) local vertex ids of the faces.
+    def evaluate(self, polynomial, corner_points):
+        """Values (size,) of ``polynomial`` at the domain points, in the order of ``gather``'s rows.
+
+        ``corner_points`` (3, V_s) are the corners of one side in object space. The points are made and
+        evaluated block by block, so that they stay in cache.
         """
-        n = self.n
-        u = np.arange(1, n) / n
-        a, b = corner_points[edge_ends_local[:, 0]], corner_points[edge_ends_local[:, 1]]
-        on_edges = (a[:, None, :] * (1.0 - u)[None, :, None] + b[:, None, :] * u[None, :, None]).reshape(-1, 3)
-        parts = [corner_points, on_edges]
-        if self.n_inner:
-            c = corner_points[face_corners]  # (F, 3, 3)
-            parts.append(np.einsum("ik,fkd->fid", self.inner, c).reshape(-1, 3))
-        return np.concatenate(parts).T
+        n, nv, ne, nf = self.n, len(self.vertices), len(self.edges), len(self.corners)
+        out = np.empty(self.size)
+
+        def value(x):
+            return polynomial.at_coordinates(x, [0])[0]
+
+        for c0 in range(0, nv, _POINTS):
+            out[c0 : min(c0 + _POINTS, nv)] = value(corner_points[:, c0 : c0 + _POINTS])
+        for c0 in range(0, ne, _POINTS):
+            ends = self.edge_corners[c0 : c0 + _POINTS]
+            a, b = corner_points[:, ends[:, 0]], corner_points[:, ends[:, 1]]
+            for i in range(1, n):
+                start = nv + (i - 1) * ne + c0
+                out[start : start + len(ends)] = value(a * (1.0 - i / n) + b * (i / n))
+        base = nv + ne * (n - 1)
+        for c0 in range(0, nf if self.n_inner else 0, _POINTS):
+            cor = self.corners[c0 : c0 + _POINTS]
+            c = [corner_points[:, cor[:, k]] for k in range(3)]
+            for j, w in enumerate(self.inner):
+                start = base + j * nf + c0
+                out[start : start + len(cor)] = value(c[0] * w[0] + c[1] * w[1] + c[2] * w[2])
+        return out
+
+    def values(self, flat, start, stop):
+        """Values (N, stop - start) of faces ``start .. stop`` gathered from one side's values ``flat``."""
+        nd = len(self.gather)
+        out = np.empty((nd, stop - start))
+        base = len(self.vertices) + len(self.edges) * (self.n - 1)
+        nf = len(self.corners)
+        for p in range(nd):
+            j = self.inner_block[p]
+            if j < 0:
+                out[p] = flat[self.gather[p, start:stop]]
+            else:
+                out[p] = flat[base + j * nf + start : base + j * nf + stop]
+        return out
 
 
 def certify_faces(vertices, faces, face_edges, edge_ends, surfaces, s, bounds, t, *, levels=3):
@@ -199,68 +243,66 @@ def certify_faces(vertices, faces, face_edges, edge_ends, surfaces, s, bounds, t
     _, m, _ = tables(n)
     nd = m.shape[0]
     lay = Layout(faces, face_edges, edge_ends, n)
-    vloc = np.searchsorted(lay.vertices, faces)
-    eloc_ends = np.searchsorted(lay.vertices, edge_ends[lay.edges])
     p = vertices[lay.vertices].T.copy()
     _, g = surfaces.value_gradient(s, p)
     gl = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
     offset = np.where(gl > 0, t * (1.0 - 64 * EPS) / np.where(gl > 0, gl, 1.0), 0.0) * g  # (3, V_s)
-    plus = lay.points((p + offset).T, eloc_ends, vloc)
-    minus = lay.points((p - offset).T, eloc_ends, vloc)
-    rows = plus.shape[1]
-    values = surfaces.value(s, np.concatenate([plus, minus], axis=1))
-    v = np.stack([values[:rows][lay.gather], values[rows:][lay.gather]])  # (2, F, N)
-    b = (v @ m.T).transpose(1, 0, 2)  # (F, 2, N)
+    poly = surfaces.sources[s].polynomial
+    sides = [lay.evaluate(poly, surfaces.object_coordinates(s, p + sign * offset)) for sign in (1.0, -1.0)]
+    nf = len(faces)
+    ok = (gl[lay.corners] > 0).all(axis=1)
     row_norm = np.abs(m).sum(axis=1).max()
-    eb = 2.0 * row_norm * (bounds.global_error + (nd + 2) * EPS * np.abs(v).max(axis=2))  # (2, F)
-    eb = np.broadcast_to(eb.T[:, :, None], b.shape)
-    good = (gl[vloc] > 0).all(axis=1)
-    ok = good & _subdivided(b, eb, levels)
-    redo = np.flatnonzero(~ok & good)
+    for c0 in range(0, nf, _BLOCK):  # blocks of faces that stay in cache
+        c1 = min(c0 + _BLOCK, nf)
+        v = np.empty((nd, 2, c1 - c0))
+        v[:, 0], v[:, 1] = lay.values(sides[0], c0, c1), lay.values(sides[1], c0, c1)
+        b = (m @ v.reshape(nd, -1)).reshape(nd, 2, -1)
+        e = 2.0 * row_norm * (bounds.global_error + (nd + 2) * EPS * np.abs(v).max(axis=0))  # (2, C)
+        ok[c0:c1] &= _subdivided(b, e, levels)
+    redo = np.flatnonzero(~ok & (gl[lay.corners] > 0).all(axis=1))
     if redo.size:
         corners = vertices[faces[redo]]
-        off = offset.T[vloc[redo]]
+        off = offset.T[lay.corners[redo]]
         for c0 in range(0, len(redo), _CHUNK):
             sl = slice(c0, c0 + _CHUNK)
             ok[redo[sl]] = _precise(surfaces, s, bounds, corners[sl] + off[sl], corners[sl] - off[sl], levels)
     return ok
 
 
-_WANT = np.array([1.0, -1.0])[None, :, None]  # f > 0 on T+, f < 0 on T-
+_BLOCK = 1 << 14
+"""Faces a block of the first pass."""
+
+_POINTS = 1 << 13
+"""Domain points made and evaluated at a time."""
 
 
-def _subdivided(b, eb, levels):
-    """Sign test on Bernstein nets ``b`` (F, 2, N) with error bounds ``eb``, subdividing what is inconclusive.
+def _subdivided(b, e, levels):
+    """Sign test on Bernstein nets ``b`` (N, 2, F) with error bounds ``e`` (2, F), subdividing what is inconclusive.
 
-    A face passes when its nets have the wanted signs beyond their bounds, or, after up to ``levels``
-    subdivisions into four, every piece does (the values at the domain points must have the wanted signs for
-    a subdivision to be tried: otherwise the sign is wrong, not unproven).
+    A face passes when its nets have the wanted signs (positive on side 0, negative on side 1) beyond their
+    bounds, or, after up to ``levels`` subdivisions into four, every piece of each side does. The subdivision
+    matrices' rows are convex combinations, so a child's coefficients are off by at most the parent's bound plus
+    the rounding of the product, ``2 (N + 2) eps max |b|``. Each side is subdivided on its own (a convex part
+    of the surface is close on one side only).
     """
-    nd = b.shape[2]
-    ok = _signed(b, eb, _WANT)
-    subs = tables(_degree_of(nd))[2]
-    owner = np.flatnonzero(~ok)
-    if not owner.size or not levels:
-        return ok
-    candidates = owner
-    pb, pe = b[owner], eb[owner]
-    s_all = subs.transpose(2, 0, 1).reshape(nd, 4 * nd)  # the four children's coefficients in one product
-    sa_all = np.abs(s_all)
-    for _ in range(levels):
-        if not owner.size:
-            break
-        count = len(owner)
-        b2, e2 = pb.reshape(-1, nd), pe.reshape(-1, nd)
-        pe = 2.0 * (e2 @ sa_all + (nd + 2) * EPS * (np.abs(b2) @ sa_all))
-        pb = b2 @ s_all
-        pb = pb.reshape(count, 2, 4, nd).transpose(0, 2, 1, 3).reshape(-1, 2, nd)
-        pe = pe.reshape(count, 2, 4, nd).transpose(0, 2, 1, 3).reshape(-1, 2, nd)
-        owner = np.repeat(owner, 4)
-        still = ~_signed(pb, pe, _WANT)
-        pb, pe, owner = pb[still], pe[still], owner[still]
-    passed = np.ones(len(b), bool)
-    passed[owner] = False
-    ok[candidates] = passed[candidates]
+    nd = b.shape[0]
+    ok = np.ones(b.shape[2], bool)
+    stack = tables(_degree_of(nd))[2].reshape(4 * nd, nd)  # the four children's coefficients in one product
+    for side, sign in ((0, 1.0), (1, -1.0)):
+        net = b[:, side] * sign  # wanted: positive
+        bound = e[side]
+        fail = net.min(axis=0) <= bound
+        owner = np.flatnonzero(fail)
+        pb, pe = net[:, owner], bound[owner]
+        for _ in range(levels):
+            if not owner.size:
+                break
+            pe = pe + 2.0 * (nd + 2) * EPS * np.abs(pb).max(axis=0)
+            kids = (stack @ pb).reshape(4, nd, -1)
+            still = kids.min(axis=1) <= pe  # (4, P)
+            which, cols = np.nonzero(still)
+            pb, pe, owner = kids[which, :, cols].T, pe[cols], owner[cols]
+        ok[owner] = False
     return ok
 
 
@@ -282,12 +324,8 @@ def _precise(surfaces, s, bounds, plus, minus, levels):
     ev = (bounds.factor * vm[1] + bounds.constant).reshape(2, nf, nd).transpose(1, 0, 2).reshape(-1, nd)
     mabs = np.abs(m)
     b = (v @ m.T).reshape(-1, 2, nd)
-    eb = (2.0 * (ev @ mabs.T + (nd + 2) * EPS * (np.abs(v) @ mabs.T))).reshape(-1, 2, nd)
-    return _subdivided(b, eb, levels)
-
-
-def _signed(b, eb, want):
-    return np.all(b * want - eb > 0, axis=(1, 2))
+    eb = (2.0 * (ev @ mabs.T + (nd + 2) * EPS * (np.abs(v) @ mabs.T))).reshape(-1, 2, nd).max(axis=2)
+    return _subdivided(b.transpose(2, 1, 0).copy(), eb.T.copy(), levels)
 
 
 def vertex_errors(surfaces, s, bounds, points, radius):

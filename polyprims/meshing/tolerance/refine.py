@@ -87,13 +87,14 @@ def refine(start, box, t, *, progress=None, max_faces=TOLERANCE_MAX_FACES, max_r
     support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(sources))
     surfaces = Surfaces(sources, planes, size)
     mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
-    sizer = _Sizer(surfaces, t, size)
+    sizer = _Sizer(surfaces, t, size, float(np.max(start.stats["step"])))
     clock("setup")
     _coarse(mesh, surfaces, sizer, t)
+    frozen = sizer(mesh).frozen
     clock("coarse")
     report(0.2, f"coarse mesh: {len(mesh.faces)} triangles")
     messages = []
-    unprojected = _subdivide(mesh, surfaces, t, max_faces, messages, clock, report)
+    unprojected = _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report)
     subdivided = len(mesh.faces)
     report(0.7, f"subdivided: {len(mesh.faces)} triangles")
     bounds = [certify.SourceBounds(s, box, 2 * t) for s in sources]
@@ -136,38 +137,47 @@ def refine(start, box, t, *, progress=None, max_faces=TOLERANCE_MAX_FACES, max_r
     return mesh.vertices, mesh.faces, face_source, info
 
 
-def _coarse(mesh, surfaces, sizer, t, *, rounds=10, smoothing=4):
+def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
     """Stage 2 (module docstring): remesh towards the coarse metric; its scale follows the predicted deviations.
 
     After each round the projected edge midpoints give every face's predicted deviation at its design level;
-    the metric is scaled so that nine faces in ten are predicted within ``_SPREAD`` tolerances.
+    the metric is scaled so that 49 faces in 50 are predicted within ``_SPREAD`` tolerances. The rounds stop
+    when few edges change and the scale has settled. Vertices where the mesh does not resolve the surface
+    (next to singular points) are left as they are: the certification stage refines there.
     """
     for r in range(rounds):
-        metric, density, level = sizer(mesh)
-        remesh.split_long(mesh, surfaces, metric)
-        for _ in range(3):
-            metric, density, level = sizer(mesh)
-            if remesh.collapse_short(mesh, metric) < 0.02 * len(mesh.faces):
-                break
-        remesh.flip_delaunay(mesh, metric=metric)
+        sizes = sizer(mesh)
+        split = remesh.split_long(mesh, surfaces, sizes.metric, frozen=sizes.frozen)
+        sizes.extend(mesh, split)
+        collapsed = remesh.collapse_short(mesh, sizes.metric, frozen=sizes.frozen)
+        remesh.flip_delaunay(mesh, metric=sizes.metric)
         for _ in range(smoothing):
-            remesh.smooth(mesh, surfaces, density, odt=_ODT)
-        remesh.flip_delaunay(mesh, metric=metric)
-        if r < rounds - 1:
-            ed = mesh.edges
-            _, ok, sag = remesh.project_midpoints(mesh, surfaces, np.arange(len(ed)))
-            dev = sizing.deviation_from_sagittas(np.where(ok, sag, 0.0)[ed.of_half].reshape(-1, 3))
-            surface = ~surfaces.is_plane(mesh.support)
-            ratio = dev[surface] / (np.exp2(2 * level[mesh.faces[surface]].max(axis=1)) * t)
-            if ratio.size:
-                sizer.scale *= float(np.clip(np.sqrt(_SPREAD / np.percentile(ratio, 98)), 0.5, 2.0))
+            remesh.smooth(mesh, surfaces, sizes.density, odt=True, frozen=sizes.frozen)
+        remesh.flip_delaunay(mesh, metric=sizes.metric)
+        ed = mesh.edges
+        _, ok, sag = remesh.project_midpoints(mesh, surfaces, np.arange(len(ed)))
+        dev = sizing.deviation_from_sagittas(np.where(ok, sag, 0.0)[ed.of_half].reshape(-1, 3))
+        level = sizes.level[mesh.faces].max(axis=1)
+        use = ~surfaces.is_plane(mesh.support) & ~sizes.frozen[mesh.faces].any(axis=1)
+        change = 1.0
+        if use.any():
+            ratio = dev[use] / (np.exp2(2 * level[use]) * t)
+            change = float(np.clip(np.sqrt(_SPREAD / np.percentile(ratio, 98)), 0.5, 2.0))
+            sizer.scale *= change
+            if _EQUALIZE:
+                weight = np.ones(len(mesh.faces))
+                weight[use] = np.clip(ratio / np.median(ratio), 0.25, 4.0) ** _EQUALIZE
+                remesh.smooth(mesh, surfaces, sizes.density, odt=True, frozen=sizes.frozen, face_weight=weight)
+        if r >= 2 and len(split) + collapsed < 0.01 * len(mesh.faces) and abs(change - 1.0) < 0.03:
+            break
     # the metric allows long triangles; where one came out below 20 degrees, Euclidean flips and smoothing
     for _ in range(2):
         bad = _min_angles(mesh) < _MIN_ANGLE
         if not bad.any():
             break
         remesh.flip_delaunay(mesh, candidates=_touching(mesh, bad), rounds=2)
-        remesh.smooth(mesh, surfaces, sizer(mesh)[1], odt=_ODT)
+        sizes = sizer(mesh)
+        remesh.smooth(mesh, surfaces, sizes.density, odt=True, frozen=sizes.frozen)
     mesh.compact()
 
 
@@ -186,54 +196,69 @@ def _min_angles(mesh):
     return np.degrees(out)
 
 
-_ODT = True
-
 _SPREAD = 0.98
-"""The coarse metric is scaled until nine faces in ten are predicted within this many tolerances."""
+"""The coarse metric is scaled until 49 faces in 50 are predicted within this many tolerances."""
 
 _STRETCH = 2.0
 """Triangles are at most this many times longer along a direction of low curvature than across it."""
 
 
+class _Sizes:
+    """Per-vertex targets of one coarse round: metric (V, 3, 3), area density (V,), level (V,), frozen (V,)."""
+
+    def __init__(self, metric, density, level, frozen):
+        self.metric, self.density, self.level, self.frozen = metric, density, level, frozen
+
+    def extend(self, mesh, ends):
+        """Give the vertices appended at the midpoints of the edges ``ends`` (N, 2) their ends' mean targets."""
+        if not len(ends):
+            return
+        self.metric = np.concatenate([self.metric, 0.5 * (self.metric[ends[:, 0]] + self.metric[ends[:, 1]])])
+        self.density = np.concatenate([self.density, 0.5 * (self.density[ends[:, 0]] + self.density[ends[:, 1]])])
+        self.level = np.concatenate([self.level, np.minimum(self.level[ends[:, 0]], self.level[ends[:, 1]])])
+        self.frozen = np.concatenate([self.frozen, np.zeros(len(ends), bool)])
+
+
 class _Sizer:
     """Per-vertex coarse metric ``M / 4^k`` and level ``k`` (module docstring, stage 1)."""
 
-    def _touches_plane(self, mesh):
-        """(V,) bool: vertices of a cap face."""
-        on = np.zeros(len(mesh.vertices), bool)
-        on[mesh.faces[self.surfaces.is_plane(mesh.support)].ravel()] = True
-        return on
-
-    def __init__(self, surfaces, t, size):
+    def __init__(self, surfaces, t, size, step):
         self.surfaces = surfaces
         self.deviation = _TARGET * t
         self.longest = 0.5 * size
-        self.shortest = max(0.5 * t, 1e-6 * size)
+        self.finest = 0.25 * step
         self.scale = 1.0
 
     def __call__(self, mesh):
-        """Return (metric (V, 3, 3), area density (V,), level (V,)) at the vertices of ``mesh``."""
+        """Return the :class:`_Sizes` at the vertices of ``mesh``."""
         v, faces, support = mesh.vertices, mesh.faces, mesh.support
         nv = len(v)
+        ed = mesh.edges.ends
+        length = mesh.edges.lengths(v)
+        count = np.bincount(ed.ravel(), minlength=nv)
+        local = np.bincount(ed.ravel(), weights=np.repeat(length, 2), minlength=nv) / np.maximum(count, 1)
         level = np.full(nv, float(_MAX_LEVELS))
+        frozen = np.zeros(nv, bool)
         parts = []
         e = self.deviation
-        for s in np.unique(support[~self.surfaces.is_plane(support)]).tolist():
+        plane = self.surfaces.is_plane(support)
+        for s in np.unique(support[~plane]).tolist():
             on = np.zeros(nv, bool)
             on[faces[support == s].ravel()] = True
             idx = np.flatnonzero(on)
             g, h = self.surfaces.gradient_hessian(s, v[idx].T)
             k1, k2, d1, d2 = sizing.principal_curvatures(g, h)
+            gl = np.sqrt((g * g).sum(axis=0))
+            # unresolved: the surface turns by a radian or more within an edge of a mesh already finer than the
+            # start (or the gradient vanishes): next to a singular point, where refining does not resolve it
+            stiff = (gl == 0) | ((np.abs(k1) * local[idx] >= _UNRESOLVED) & (local[idx] <= self.finest))
+            frozen[idx] |= stiff
             m1 = np.abs(k1) / (6.0 * e)
             m2 = np.maximum(np.abs(k2) / (6.0 * e), m1 / _STRETCH**2)
-            singular = np.sqrt((g * g).sum(axis=0)) == 0
-            m1[singular] = m2[singular] = 1.0 / self.shortest**2
             with np.errstate(divide="ignore"):
                 k = np.round(np.log2(_GEOMETRY / np.sqrt(6.0 * e * np.abs(k1))))
-            k[singular] = 0
-            level[idx] = np.minimum(level[idx], np.clip(k, 0, _MAX_LEVELS))
-            parts.append((idx, m1, m2, d1, d2, g / np.maximum(np.sqrt((g * g).sum(axis=0)), 1e-300)))
-        ed = mesh.edges.ends
+            level[idx] = np.minimum(level[idx], np.where(stiff, 0, np.clip(k, 0, _MAX_LEVELS)))
+            parts.append((idx, m1, m2, d1, d2, g / np.maximum(gl, 1e-300)))
         for _ in range(_MAX_LEVELS):  # at most one level more than a neighbour
             lower = level.copy()
             np.minimum.at(lower, ed[:, 0], level[ed[:, 1]] + 1)
@@ -245,8 +270,10 @@ class _Sizer:
         floor = 1.0 / self.longest**2
         metric = np.zeros((nv, 3, 3))
         density = np.zeros(nv)
-        count = np.zeros(nv)
-        cap_side = self._touches_plane(mesh)
+        top = np.zeros(nv)
+        covered = np.zeros(nv, bool)
+        cap_side = np.zeros(nv, bool)
+        cap_side[faces[plane].ravel()] = True
         for idx, m1, m2, d1, d2, n in parts:
             c1 = np.maximum(m1 * shrink[idx], floor)
             c2 = np.maximum(m2 * shrink[idx], floor)
@@ -255,14 +282,17 @@ class _Sizer:
             m = c1 * d1[:, None] * d1[None] + c2 * d2[:, None] * d2[None] + cn * n[:, None] * n[None]
             metric[idx] += m.transpose(2, 0, 1)
             density[idx] += np.sqrt(c1 * c2)
-            count[idx] += 1
-        bare = count == 0  # inside caps
-        metric[bare] = floor * np.eye(3)
-        density[bare] = floor
+            top[idx] += c1
+            covered[idx] = True
+        metric[~covered] = floor * np.eye(3)  # inside caps
+        density[~covered] = top[~covered] = floor
+        # unresolved vertices keep their size: the remeshing leaves them (and the certification refines there)
+        keep = 1.0 / np.maximum(local[frozen], 1e-300) ** 2
+        metric[frozen] = keep[:, None, None] * np.eye(3)
+        density[frozen] = top[frozen] = keep
         metric += floor * np.eye(3) * 1e-3  # the normal direction, so that no length is zero
         # grade: the smallest side grows by at most _GRADE of the distance
-        side = 1.0 / np.sqrt(np.maximum(np.linalg.eigvalsh(metric)[:, -1], floor))
-        length = mesh.edges.lengths(v)
+        side = 1.0 / np.sqrt(np.maximum(top, floor))
         graded = side
         for _ in range(8):
             lower = graded.copy()
@@ -272,17 +302,28 @@ class _Sizer:
                 break
             graded = lower
         boost = np.square(side / graded)
-        return metric * boost[:, None, None], density * boost, level.astype(np.int64)
+        return _Sizes(metric * boost[:, None, None], density * boost, level.astype(np.int64), frozen)
 
 
-def _face_levels(mesh, sagitta, t, surfaces):
-    """Levels per face from the signed sagittas (F, 3) of its edges, at most one apart across an edge."""
+_EQUALIZE = 1
+"""Smoothing pulls towards faces in proportion to their predicted deviation to this power (evens them out)."""
+
+_UNRESOLVED = 1.0
+"""A vertex is unresolved where the largest curvature times its mean edge length reaches this."""
+
+
+def _face_levels(mesh, sagitta, t, surfaces, frozen):
+    """Levels per face from the signed sagittas (F, 3) of its edges, at most one apart across an edge.
+
+    Faces at an unresolved vertex (``frozen``, (V,)) get no levels of their own: next to a singular point the
+    deviation does not fall fourfold a level, and the certification stage refines only what fails there.
+    """
     dev = sizing.deviation_from_sagittas(sagitta)
     with np.errstate(divide="ignore"):
         level = np.ceil(np.log(np.maximum(dev / (_LEVEL_SLACK * t), 1.0)) / np.log(4.0) - 1e-9)
     level = np.clip(level, 0, _MAX_LEVELS).astype(np.int64)
     plane = surfaces.is_plane(mesh.support)
-    level[plane] = 0
+    level[plane | frozen[mesh.faces].any(axis=1)] = 0
     pair = mesh.edges.half // 3
     # a cap face beside the surface refines with it: the closure then lies inside the cap, where flips are free
     for a, b in ((0, 1), (1, 0)):
@@ -298,12 +339,12 @@ def _face_levels(mesh, sagitta, t, surfaces):
     return level
 
 
-def _subdivide(mesh, surfaces, t, max_faces, messages, clock, report):
+def _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report):
     """Stage 3 (module docstring); returns the number of vertices left at chord midpoints."""
     ed = mesh.edges
     all_points, all_ok, sag = remesh.project_midpoints(mesh, surfaces, np.arange(len(ed)))
     sagitta = np.where(all_ok, sag, 0.0)[ed.of_half].reshape(-1, 3)
-    level = _face_levels(mesh, sagitta, t, surfaces)
+    level = _face_levels(mesh, sagitta, t, surfaces, frozen)
     clock("levels")
     unprojected = 0
     while level.max(initial=0) > 0:

@@ -130,17 +130,24 @@ def metric_lengths(vertices, a, b, metric):
     return np.sqrt(0.5 * np.maximum(np.einsum("ni,nij,nj->n", d, m, d), 0.0))
 
 
-def split_long(mesh, surfaces, metric, *, factor=4.0 / 3.0):
-    """Split the edges longer than ``factor`` in the metric (V, 3, 3); returns how many."""
+def split_long(mesh, surfaces, metric, *, frozen=None, factor=4.0 / 3.0):
+    """Split the edges longer than ``factor`` in the metric (V, 3, 3), none at a ``frozen`` vertex.
+
+    Returns the ends (N, 2) of the edges split, in the order of the new vertices.
+    """
     ed = mesh.edges
-    rows = np.flatnonzero(metric_lengths(mesh.vertices, ed.ends[:, 0], ed.ends[:, 1], metric) > factor)
+    long = metric_lengths(mesh.vertices, ed.ends[:, 0], ed.ends[:, 1], metric) > factor
+    if frozen is not None:
+        long &= ~(frozen[ed.ends[:, 0]] | frozen[ed.ends[:, 1]])
+    rows = np.flatnonzero(long)
     if not rows.size:
-        return 0
+        return np.zeros((0, 2), np.int64)
     points, ok, _ = project_midpoints(mesh, surfaces, rows)
     rows, points = rows[ok], points[ok]
+    ends = ed.ends[rows].copy()
     if rows.size:
         split_at(mesh, rows, points)
-    return len(rows)
+    return ends
 
 
 def _csr(keys, n):
@@ -159,12 +166,18 @@ def _expand(starts, rows):
     return owner, starts[rows][owner] + offset
 
 
-def collapse_short(mesh, metric, *, factor=0.8, grow=4.0 / 3.0, min_quality=0.05):
-    """Collapse the edges shorter than ``factor`` in the metric (V, 3, 3) (module docstring); returns how many."""
+def collapse_short(mesh, metric, *, frozen=None, factor=0.8, grow=4.0 / 3.0, min_quality=0.05):
+    """Collapse the edges shorter than ``factor`` in the metric (V, 3, 3) (module docstring); returns how many.
+
+    No edge at a ``frozen`` vertex collapses.
+    """
     ed = mesh.edges
     v, faces = mesh.vertices, mesh.faces
     length = metric_lengths(v, ed.ends[:, 0], ed.ends[:, 1], metric)
-    cand = np.flatnonzero(length < factor)
+    short = length < factor
+    if frozen is not None:
+        short &= ~(frozen[ed.ends[:, 0]] | frozen[ed.ends[:, 1]])
+    cand = np.flatnonzero(short)
     if not cand.size:
         return 0
     cls, lo, hi = mesh.classes()
@@ -427,10 +440,13 @@ _HUGE = 1e30
 """Stands for the sagitta of an edge whose midpoint could not be projected."""
 
 
-def smooth(mesh, surfaces, density, *, weight=0.5, odt=False):
+def smooth(mesh, surfaces, density, *, weight=0.5, odt=False, frozen=None, face_weight=None):
     """One round of tangential smoothing with projection (module docstring); returns the number of vertices moved.
 
-    ``density`` (V,) weights the faces' centroids (with their areas): the metric's area density.
+    ``density`` (V,) weights the faces' centroids (with their areas): the metric's area density. ``odt`` moves
+    towards the weighted mean of the faces' circumcentres instead (optimal Delaunay triangulation smoothing,
+    which shapes the triangles themselves). ``frozen`` vertices stay. ``face_weight`` (F,) multiplies the
+    faces' weights (larger ones pull harder, so shrink).
     """
     v, faces = mesh.vertices, mesh.faces
     nv = len(v)
@@ -438,11 +454,16 @@ def smooth(mesh, surfaces, density, *, weight=0.5, odt=False):
     tri = v[faces]
     fn = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = norm(fn)
-    w = np.repeat(area * density[faces].mean(axis=1), 3)
+    w = area * density[faces].mean(axis=1)
+    w = np.repeat(w if face_weight is None else w * face_weight, 3)
     fv = faces.ravel()
     cen = _circumcentres(tri) if odt else tri.mean(axis=1)
     wsum = np.bincount(fv, weights=w, minlength=nv)
-    free = np.flatnonzero((cls == 0) & (wsum > 0))
+    free = (cls == 0) & (wsum > 0)
+    if frozen is not None:
+        cls = np.where(frozen, 3, cls)
+        free &= ~frozen
+    free = np.flatnonzero(free)
     if not free.size:
         return 0
     acc = np.stack([np.bincount(fv, weights=w * np.repeat(cen[:, k], 3), minlength=nv)[free] for k in range(3)], 1)

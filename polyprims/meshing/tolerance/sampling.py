@@ -15,7 +15,7 @@ from .geometry import cross, dot, norm
 
 
 def sample_points(mesh):
-    """(points (3, N), source (N,)): the sample points of the surface faces (see module docstring)."""
+    """Return (points (3, N), source (N,)): the sample points of the surface faces (see module docstring)."""
     surf = np.flatnonzero(mesh.face_source >= 0)
     f = mesh.faces[surf]
     src = mesh.face_source[surf]
