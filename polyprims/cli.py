@@ -34,6 +34,10 @@ def _build_parser():
         sp.add_argument(
             "-I", "--include", action="append", default=[], metavar="DIR", help="extra #include folder (repeatable)"
         )
+        sp.add_argument(
+            "--time-limit", type=float, default=600.0, metavar="S", help="processor seconds the parse may use (600)"
+        )
+        sp.add_argument("--progress", action="store_true", help="report parsing progress on stderr")
 
     sp = sub.add_parser("info", help="list the objects, declarations and warnings of a scene")
     scene_args(sp)
@@ -49,7 +53,8 @@ def _build_parser():
         nargs=6,
         type=float,
         metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
-        help="meshing box (default: the object's own finite bounds)",
+        help="meshing box (default: the object's own finite bounds; for an infinite object the box of the "
+        "scene's finite objects grown by 10 %% and reaching its planes)",
     )
     sp.add_argument(
         "--resolution",
@@ -74,7 +79,11 @@ def _build_parser():
 def _load(args):
     from .pov import load
 
-    return load(args.file, include_path=tuple(args.include))
+    def report(p):
+        print(f"parsing: {p.seconds:.1f} s, {p.tokens} tokens, {p.filename}:{p.line}", file=sys.stderr, flush=True)
+
+    progress = report if args.progress else None
+    return load(args.file, include_path=tuple(args.include), time_limit=args.time_limit, progress=progress)
 
 
 def _pick(scene, name, filename):
@@ -181,6 +190,7 @@ def _cmd_classify(args, out):
 
 
 def _cmd_mesh(args, out):
+    from .extents import finite_box, scene_box
     from .meshing import mesh
 
     if not args.output.lower().endswith((".ply", ".obj", ".stl")):
@@ -193,6 +203,10 @@ def _cmd_mesh(args, out):
         if not np.all(np.isfinite(b)) or np.any(b[1] <= b[0]):
             raise _UsageError("--bounds must be finite with X0 < X1, Y0 < Y1 and Z0 < Z1")
         bounds = (tuple(b[0]), tuple(b[1]))
+    elif finite_box(shape) is None:  # a ground plane, say: the rule the Blender import follows too
+        box = scene_box(scene.objects, camera=getattr(scene, "camera", None))
+        bounds = (box.lo, box.hi)
+        out.write(f"note: {args.object or 'the scene'} is infinite; meshed within {box.describe()} (--bounds)\n")
     if args.tolerance is not None and not (np.isfinite(args.tolerance) and args.tolerance > 0):
         raise _UsageError(f"--tolerance must be a positive number, got {args.tolerance!r}")
     progress = _Progress(args.stderr)
