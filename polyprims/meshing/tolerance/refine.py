@@ -161,7 +161,11 @@ def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
         use = ~surfaces.is_plane(mesh.support) & ~sizes.frozen[mesh.faces].any(axis=1)
         change = 1.0
         if use.any():
-            ratio = dev[use] / (np.exp2(2 * level[use]) * t)
+            # a face the remeshing has not brought into the range of square metric lengths a remeshed face has
+            # counts as if it had (the deviation goes with it): no wind-up of the scale while the mesh lags
+            lm = remesh.metric_lengths(mesh.vertices, ed.ends[:, 0], ed.ends[:, 1], sizes.metric)
+            lm2 = np.maximum(np.square(lm)[ed.of_half].reshape(-1, 3).mean(axis=1)[use], 1e-12)
+            ratio = dev[use] * np.clip(lm2, *_FILL) / (np.exp2(2 * level[use]) * t * lm2)
             change = float(np.clip(np.sqrt(_SPREAD / np.percentile(ratio, 98)), 0.5, 2.0))
             sizer.scale *= change
             if _EQUALIZE:
@@ -304,6 +308,9 @@ class _Sizer:
         boost = np.square(side / graded)
         return _Sizes(metric * boost[:, None, None], density * boost, level.astype(np.int64), frozen)
 
+
+_FILL = (0.64, 1.0)
+"""The range of a remeshed face's mean square metric length (its edges are kept between 4/5 and 4/3)."""
 
 _EQUALIZE = 1
 """Smoothing pulls towards faces in proportion to their predicted deviation to this power (evens them out)."""
