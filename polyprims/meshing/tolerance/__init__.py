@@ -23,11 +23,20 @@ from .refine import refine
 __all__ = ["mesh_to_tolerance", "default_start_resolution"]
 
 
+_WIDEST = 16.0
+"""Necks at nodes wider than this many tolerances after the subdivision send meshing back to a finer start."""
+
+_FINEST_RETRY = 32
+"""The finest start grid such a retry goes to (the mesher's hidden-crossing scan refines it at the nodes)."""
+
+
 def default_start_resolution(tolerance, size):
     """Choose the start grid (nodes along the longest side) when ``resolution`` is not given.
 
     The coarse remeshing sets the sizes from the curvature, so the start only has to show the topology: 8
-    nodes (the mesher's hidden-crossing scan refines it where thin parts need it).
+    nodes (the mesher's hidden-crossing scan refines it where thin parts need it). Where the certification
+    finds the necks of the start mesh at nodes too wide to pull in (:func:`.refine.refine`, ``widest``),
+    :func:`mesh_to_tolerance` starts again from twice the resolution, up to 32.
     """
     del tolerance, size
     return 8
@@ -71,28 +80,40 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
 
     t0 = perf_counter()
     report = progress or (lambda fraction, message: None)
-    if resolution is None:
+    retry = resolution is None
+    if retry:
         box0, _ = root_bounds(shape, bounds, 16)
         size0 = float(np.max(box0[1] - box0[0]))
         resolution = default_start_resolution(check_tolerance(tolerance, size0) if size0 > 0 else tolerance, size0)
-    start = mesh_uniform(shape, bounds, resolution, cache, options)
-    box = np.asarray(start.stats["bounds"] or root_bounds(shape, bounds, resolution)[0], dtype=np.float64)
-    t = check_tolerance(tolerance, float(np.max(box[1] - box[0])))
-    report(0.05, f"start mesh: {len(start.faces)} triangles")
-    if not len(start.faces) or not start.is_closed():
-        messages = list(start.stats["messages"])
-        if len(start.faces):
-            messages.append(Message("tolerance-open", "open results (clipped_by) are not refined to a tolerance"))
-        start.stats = replace(start.stats, tolerance=t, messages=merge_messages(messages))
-        return start
-    t1 = perf_counter()
-    vertices, faces, face_source, info = refine(start, box, t, progress=lambda f, m: report(0.05 + 0.9 * f, m))
-    t2 = perf_counter()
+    abandoned = 0.0  # seconds spent on starts given up
+    while True:
+        t_start = perf_counter()
+        start = mesh_uniform(shape, bounds, resolution, cache, options)
+        box = np.asarray(start.stats["bounds"] or root_bounds(shape, bounds, resolution)[0], dtype=np.float64)
+        t = check_tolerance(tolerance, float(np.max(box[1] - box[0])))
+        report(0.05, f"start mesh: {len(start.faces)} triangles")
+        if not len(start.faces) or not start.is_closed():
+            messages = list(start.stats["messages"])
+            if len(start.faces):
+                messages.append(Message("tolerance-open", "open results (clipped_by) are not refined to a tolerance"))
+            start.stats = replace(start.stats, tolerance=t, messages=merge_messages(messages))
+            return start
+        t1 = perf_counter()
+        again = retry and 2 * resolution <= _FINEST_RETRY
+        vertices, faces, face_source, info = refine(
+            start, box, t, progress=lambda f, m: report(0.05 + 0.9 * f, m), widest=_WIDEST if again else None
+        )
+        t2 = perf_counter()
+        if not info["too_wide"]:
+            break
+        abandoned += t2 - t_start
+        resolution *= 2  # the necks at nodes are too wide to pull in from this start: a finer one
+        report(0.05, f"necks at singular points too wide: starting again from resolution {resolution}")
     sources = start.sources
     normals = _normals(vertices, faces, face_source, sources)
     m = Mesh(vertices, faces, normals, face_source, list(sources))
     sampled = sampled_deviation(m)
-    times = {"start": t1 - t0, **info["time"], "output": perf_counter() - t2}
+    times = {"abandoned": abandoned, "start": t1 - t_start, **info["time"], "output": perf_counter() - t2}
     times["total"] = perf_counter() - t0
     m.stats = replace(
         start.stats,

@@ -29,7 +29,10 @@ corners ``v_i +- t N_i`` and of ``|N_i|``.
 *Vertex certificate.* A tiny triangle near a singular point, where ``f`` has no strict sign on either offset (a
 cone's other nappe), is within ``t`` when a vertex ``v`` is within ``e_v`` of the surface and every point of the
 triangle within ``t - e_v`` of ``v`` (the longest edge from ``v``). ``e_v`` is certified by two points within
-``e_v`` of ``v`` at which ``f`` has opposite strict signs.
+``e_v`` of ``v`` at which ``f`` has opposite strict signs. The same holds for any point ``p`` so certified in
+place of a vertex (a node found by Newton's method on the gradient): a triangle whose corners all lie within
+``t - e_p`` of ``p`` is within ``t`` (:func:`certify_by_point`), which certifies the neck a manifold mesh must
+keep at a node once it is narrow enough.
 """
 
 from functools import cache
@@ -331,14 +334,14 @@ def _precise(surfaces, s, bounds, plus, minus, levels):
 def vertex_errors(surfaces, s, bounds, points, radius):
     """Certify distance bounds (N,) from points (N, 3) to the surface of source ``s``.
 
-    The bound is ``radius`` where two points within ``radius`` of a point have opposite strict signs of ``f``,
-    else ``inf``.
+    The bound is ``radius`` where two points within ``radius`` of a point have opposite strict signs of ``f``
+    (beyond their rounding bounds), else ``inf``. The points tried are the 26 neighbours of a cube around the
+    point and the two along the gradient: at a node (no gradient) a cone's two signs lie apart in some of them.
     """
-    dirs = np.concatenate([np.eye(3), -np.eye(3)])
     g = surfaces.value_gradient(s, points.T)[1].T
     gl = np.linalg.norm(g, axis=1, keepdims=True)
     gn = np.where(gl > 0, g / np.where(gl > 0, gl, 1.0), 0.0)
-    cand = np.concatenate([dirs[None].repeat(len(points), 0), gn[:, None], -gn[:, None]], axis=1)  # (N, 8, 3)
+    cand = np.concatenate([_AROUND[None].repeat(len(points), 0), gn[:, None], -gn[:, None]], axis=1)  # (N, 28, 3)
     pts = points[:, None, :] + radius[:, None, None] * cand
     coords = surfaces.object_coordinates(s, pts.reshape(-1, 3).T)
     vm = surfaces.sources[s].polynomial.at_coordinates(coords, [0], magnitude=True)
@@ -349,6 +352,10 @@ def vertex_errors(surfaces, s, bounds, points, radius):
     return np.where(pos & neg, radius, np.inf)
 
 
+_AROUND = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if i or j or k], float)
+_AROUND /= np.linalg.norm(_AROUND, axis=1, keepdims=True)
+
+
 def certify_by_vertex(tri, verr, t):
     """Vertex certificate: (F,) bool for triangles (F, 3, 3) with vertex distance bounds ``verr`` (F, 3)."""
     ok = np.zeros(len(tri), bool)
@@ -356,3 +363,12 @@ def certify_by_vertex(tri, verr, t):
         far = np.maximum(norm(tri[:, (k + 1) % 3] - tri[:, k]), norm(tri[:, (k + 2) % 3] - tri[:, k]))
         ok |= far * (1 + 4 * EPS) + verr[:, k] <= t
     return ok
+
+
+def certify_by_point(tri, points, perr, t):
+    """Point certificate (module docstring): (F,) bool for triangles (F, 3, 3), points (F, 3) within ``perr`` (F,).
+
+    The farthest point of a triangle from ``p`` is one of its corners.
+    """
+    far = norm(tri - points[:, None, :]).max(axis=1)
+    return far * (1 + 4 * EPS) + perr <= t

@@ -57,7 +57,9 @@ class _Clock:
         self.t = now
 
 
-def refine(start, box, t, *, progress=None, max_faces=TOLERANCE_MAX_FACES, max_rounds=TOLERANCE_MAX_ROUNDS):
+def refine(
+    start, box, t, *, progress=None, max_faces=TOLERANCE_MAX_FACES, max_rounds=TOLERANCE_MAX_ROUNDS, widest=None
+):
     """Refine ``start`` until every triangle is within ``t`` of its surface (module docstring).
 
     Parameters
@@ -72,11 +74,14 @@ def refine(start, box, t, *, progress=None, max_faces=TOLERANCE_MAX_FACES, max_r
         ``progress(fraction, message)``.
     max_faces, max_rounds : int, keyword-only
         Budget: refinement stops (and says so) beyond these.
+    widest : float, optional, keyword-only
+        Certification stops when the neck at a node is wider than this many tolerances (``info["too_wide"]``;
+        the caller starts again from a finer grid).
 
     Returns
     -------
     vertices, faces, face_source, info
-        ``info``: ``uncertified``, ``uncertified_box``, ``by_vertex``, ``rounds``, ``messages`` (coded
+        ``info``: ``uncertified``, ``uncertified_box``, ``by_vertex``, ``rounds``, ``too_wide``, ``messages`` (coded
         :class:`~polyprims.meshing.stats.Message`) and ``time`` (seconds per stage).
     """
     clock = _Clock()
@@ -99,6 +104,7 @@ def refine(start, box, t, *, progress=None, max_faces=TOLERANCE_MAX_FACES, max_r
     report(0.7, f"subdivided: {len(mesh.faces)} triangles")
     bounds = [certify.SourceBounds(s, box, 2 * t) for s in sources]
     fixer = _Fixer(mesh, surfaces, bounds, t, max_faces, max_rounds, clock)
+    fixer.widest = None if widest is None else widest * t
     fixer.run(report)
     if fixer.budget:
         messages.append(
@@ -128,7 +134,8 @@ def refine(start, box, t, *, progress=None, max_faces=TOLERANCE_MAX_FACES, max_r
         "uncertified_box": where,
         "by_vertex": fixer.by_vertex,
         "rounds": fixer.rounds,
-        "unprojected": unprojected + fixer.unprojected,
+        "unprojected": unprojected,
+        "too_wide": fixer.too_wide,
         "first_failures": fixer.first_failures,
         "subdivided_faces": subdivided,
         "messages": messages,
@@ -347,7 +354,7 @@ def _face_levels(mesh, sagitta, t, surfaces, frozen):
 
 
 def _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report):
-    """Stage 3 (module docstring); returns the number of vertices left at chord midpoints."""
+    """Stage 3 (module docstring); returns the number of edges left whole (their midpoints did not project)."""
     ed = mesh.edges
     all_points, all_ok, sag = remesh.project_midpoints(mesh, surfaces, np.arange(len(ed)))
     sagitta = np.where(all_ok, sag, 0.0)[ed.of_half].reshape(-1, 3)
@@ -373,6 +380,9 @@ def _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report):
             all_points = None
         else:
             points, ok, _ = remesh.project_midpoints(mesh, surfaces, split)
+        if not ok.all():
+            # no vertex off the surface (next to a node it would never be certified): those edges stay whole
+            split, points, every = split[ok], points[ok], False
         unprojected += int((~ok).sum())
         if every:
             mesh.faces, mesh.edges = E.subdivide(mesh.faces, ed, len(mesh.vertices))
@@ -388,6 +398,36 @@ def _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report):
     return unprojected
 
 
+_CONTRACTIONS = 8
+"""At most this many contractions towards nodes (each halves a neck)."""
+
+_WIDE = 8.0
+"""Necks wider than this many tolerances are pulled in to a quarter, narrower ones to half."""
+
+_FALLOFF = 3.0
+"""A contraction moves the vertices up to this many reaches from the node (less with the distance)."""
+
+_NECK = 1.0
+"""A failed face is part of a node's neck when its corners are within this many of its longest edges of it."""
+
+_NODE_STARTS = 4096
+"""Newton's method for nodes starts from at most this many corners, and at most this many nodes are kept."""
+
+_NODE_STEPS = 12
+
+_NODE_REACH = 64
+"""A node counts only within this many tolerances of the corner Newton's method started from."""
+
+
+def _nearest(points, nodes, *, chunk=1 << 12):
+    """Index (N,) of the nearest of ``nodes`` (K, 3) to each of ``points`` (N, 3)."""
+    out = np.empty(len(points), np.int64)
+    for c0 in range(0, len(points), chunk):
+        d = points[c0 : c0 + chunk, None, :] - nodes[None]
+        out[c0 : c0 + chunk] = np.argmin(dot(d, d), axis=1)
+    return out
+
+
 def _touching(mesh, faces_mask):
     """(E,) bool: edges with a face in ``faces_mask``."""
     f = mesh.edges.half // 3
@@ -400,10 +440,12 @@ class _Fixer:
     def __init__(self, mesh, surfaces, bounds, t, max_faces, max_rounds, clock):
         self.mesh, self.surfaces, self.bounds, self.t = mesh, surfaces, bounds, t
         self.max_faces, self.max_rounds, self.clock = max_faces, max_rounds, clock
-        self.rounds = self.by_vertex = self.unprojected = 0
+        self.rounds = self.by_vertex = 0
         self.budget = False
         self.certified = np.zeros(len(mesh.faces), bool)
         self.min_edge = max(t / 4, 1e-9 * surfaces.size)
+        self.nodes = {}
+        self.widest, self.too_wide = None, False  # world units
 
     def check(self, rows):
         """Certify faces ``rows`` (those of planes pass); returns the ones that fail."""
@@ -430,24 +472,144 @@ class _Fixer:
                 vok = certify.certify_by_vertex(mesh.vertices[corners], err[inv.reshape(-1, 3)], self.t)
                 ok[rest[vok]] = True
                 self.by_vertex += int(vok.sum())
+            if s in self.nodes and not ok.all():
+                rest = np.flatnonzero(~ok)
+                nodes, err = self.nodes[s]
+                tri = mesh.vertices[mesh.faces[f[rest]]]
+                near = _nearest(tri[:, 0], nodes)
+                pok = certify.certify_by_point(tri, nodes[near], err[near], self.t)
+                ok[rest[pok]] = True
+                self.by_vertex += int(pok.sum())
             passed[sel] = ok
         self.certified[rows[passed]] = True
         self.clock("certify")
         return rows[~passed]
 
     def run(self, report):
-        """Certify every face, then split and certify again while faces fail (within the budget)."""
+        """Certify every face, then split and certify again while faces fail (within the budget).
+
+        When splitting stalls (next to a node the neck of a manifold mesh shrinks only by a constant per level),
+        the mesh around the nodes next to the faces left is pulled in (:meth:`contract`), up to
+        ``_CONTRACTIONS`` times.
+        """
         failed = self.check(np.arange(len(self.mesh.faces)))
         self.first_failures = len(failed)
-        best, stalls = len(failed), 0
-        while failed.size and self.rounds < self.max_rounds and stalls < 3:
-            new = self.split(failed)
+        best, stalls, contractions = len(failed), 0, 0
+        while self.rounds < self.max_rounds and not self.certified.all():
+            new = self.split(failed) if stalls < 3 and failed.size else None
             if new is None:
-                break
+                if self.budget or contractions >= _CONTRACTIONS:
+                    break
+                contractions += 1
+                new = self.contract(np.flatnonzero(~self.certified))
+                if new is None:
+                    break
+                new = np.union1d(new, np.flatnonzero(~self.certified))
+                stalls, best = 0, len(new)
             failed = self.check(new)
             stalls = stalls + 1 if len(failed) > 0.9 * best else 0
             best = min(best, len(failed))
             report(min(0.7 + 0.01 * self.rounds, 0.95), f"certifying: {len(failed)} triangles left")
+
+    def find_nodes(self, s, faces):
+        """Store the singular points of source ``s`` next to ``faces``, with their certified distances.
+
+        Newton's method on ``grad f = 0`` from the faces' corners; a point counts where the gradient vanishes
+        (to 1e-9 of its typical size on the mesh) and :func:`.certify.vertex_errors` puts it within ``t / 20``
+        of the surface. Returns the nodes (K, 3).
+        """
+        mesh, surfaces = self.mesh, self.surfaces
+        start = np.unique(mesh.faces[faces].ravel())
+        if len(start) > _NODE_STARTS:
+            start = start[np.linspace(0, len(start) - 1, _NODE_STARTS).astype(np.int64)]
+        p = mesh.vertices[start].T.copy()
+        scale = float(np.median(norm(surfaces.value_gradient(s, p)[1].T)))
+        with np.errstate(all="ignore"):
+            for _ in range(_NODE_STEPS):
+                g, h = surfaces.gradient_hessian(s, p)
+                p = p - np.einsum("nij,jn->in", np.linalg.pinv(h.transpose(2, 0, 1)), g)
+            g = surfaces.gradient_hessian(s, p)[0]
+            moved = norm((p - mesh.vertices[start].T).T)
+            good = np.isfinite(p).all(axis=0) & (norm(g.T) <= 1e-9 * scale) & (moved <= _NODE_REACH * self.t)
+        nodes = p[:, good].T
+        if len(nodes):
+            cell = np.round(nodes / (0.01 * self.t)).astype(np.int64)
+            _, first = np.unique(cell, axis=0, return_index=True)
+            nodes = nodes[np.sort(first)][:_NODE_STARTS]
+            err = certify.vertex_errors(surfaces, s, self.bounds[s], nodes, np.full(len(nodes), 0.05 * self.t))
+            nodes, err = nodes[np.isfinite(err)], err[np.isfinite(err)]
+        if len(nodes):
+            self.nodes[s] = (nodes, err)
+        return nodes
+
+    def contract(self, failed):
+        """Pull the mesh around the nodes next to ``failed`` faces halfway in; returns the faces touched or None.
+
+        A node's reach ``r`` is the farthest corner of the failed faces nearest it that lie about it (within
+        ``_NECK`` times their longest edge); vertices within ``r`` move
+        halfway towards it, those between ``r`` and ``2 r`` less (none beyond), along the line to the node
+        (a cone's generator), then onto the surface by Newton's method. Moves that would turn a face over are
+        undone. The neck a manifold mesh keeps at a node so narrows by half, until the point certificate
+        holds for it.
+        """
+        mesh, surfaces = self.mesh, self.surfaces
+        v = mesh.vertices
+        cls, lo, _ = mesh.classes()
+        sup = mesh.support[failed]
+        movers, targets = [], []
+        for s in np.unique(sup[~surfaces.is_plane(sup)]).tolist():
+            f = failed[sup == s]
+            nodes = self.find_nodes(s, f)
+            if not len(nodes):
+                continue
+            tri = v[mesh.faces[f]]
+            near = _nearest(tri[:, 0], nodes)
+            far = norm(tri - nodes[near][:, None, :]).max(axis=1)
+            # a neck: faces about the node, not faces at some distance that splitting refines
+            neck = far <= np.maximum(_NECK * norm(tri - tri[:, [1, 2, 0]]).max(axis=1), 4 * self.t)
+            reach = np.zeros(len(nodes))
+            np.maximum.at(reach, near[neck], far[neck])
+            if self.widest is not None and reach.max(initial=0.0) > self.widest:
+                self.too_wide = True
+                return None
+            own = np.flatnonzero((cls == 0) & (lo == s))
+            k = _nearest(v[own], nodes)
+            r = norm(v[own] - nodes[k])
+            keep = r < _FALLOFF * reach[k]
+            own, k, r = own[keep], k[keep], r[keep]
+            if not own.size:
+                continue
+            inner = np.where(reach[k] > _WIDE * self.t, 0.25, 0.5)
+            factor = inner + (1.0 - inner) * np.clip((r / np.maximum(reach[k], 1e-300) - 1.0) / (_FALLOFF - 1.0), 0, 1)
+            start = nodes[k] + factor[:, None] * (v[own] - nodes[k])
+            q, ok = surfaces._newton(s, start.T, norm(start - v[own]) + 0.25 * r)
+            movers.append(own[ok])
+            targets.append(q.T[ok])
+        if not movers or not sum(len(m) for m in movers):
+            return None
+        moved, target = np.concatenate(movers), np.concatenate(targets)
+        faces = mesh.faces
+        before = mesh.face_normals()
+        old = v[moved].copy()
+        v[moved] = target
+        for _ in range(4):  # undo moves that turned a face over or made a sliver
+            n2 = mesh.face_normals()
+            bad = dot(n2, before) <= 0.2 * norm(n2) * norm(before)
+            back = np.zeros(len(v), bool)
+            back[faces[bad].ravel()] = True
+            back = back[moved] & np.any(v[moved] != old, axis=1)
+            if not back.any():
+                break
+            v[moved[back]] = old[back]
+        touched = np.zeros(len(v), bool)
+        touched[moved[np.any(v[moved] != old, axis=1)]] = True
+        hit = touched[faces].any(axis=1)
+        if not hit.any():
+            return None
+        self.certified[hit] = False
+        self.rounds += 1
+        self.clock("fix")
+        return np.flatnonzero(hit)
 
     def split(self, failed):
         """Split, in each failed face, the edge whose midpoint is farthest from the surface; returns the new faces."""
@@ -457,10 +619,9 @@ class _Fixer:
         long_enough = mesh.edges.lengths(mesh.vertices)[rows] > self.min_edge
         rows, inv = rows, inv.reshape(-1, 3)
         points, ok, sag = remesh.project_midpoints(mesh, self.surfaces, rows)
-        # no projection next to a singular point: the chord midpoint still lets refinement close in
-        chord = ~ok & (mesh.edges.lengths(mesh.vertices)[rows] > self.t)
-        score = np.where(ok, np.abs(sag), np.where(chord, 0.0, -np.inf))
-        score = np.where(long_enough, score, -np.inf)
+        # no vertex off the surface: an edge whose midpoint does not project (next to a node) stays whole, and
+        # the contraction towards the node narrows what is left
+        score = np.where(ok & long_enough, np.abs(sag), -np.inf)
         best = np.argmax(score[inv], axis=1)
         pick = inv[np.arange(len(failed)), best]
         pick = np.unique(pick[np.isfinite(score[pick])])
@@ -469,17 +630,13 @@ class _Fixer:
         if len(mesh.faces) + 4 * len(pick) > self.max_faces:
             self.budget = True
             return None
-        self.unprojected += int(chord[pick].sum())
         asked = np.zeros(len(mesh.edges), bool)
         asked[rows[pick]] = True
         grown = np.flatnonzero(E.longest_edge_closure(mesh.edges, mesh.edges.lengths(mesh.vertices), asked))
         extra = np.setdiff1d(grown, rows[pick])
         rows, points = rows[pick], points[pick]
         if extra.size:
-            more, more_ok, _ = remesh.project_midpoints(mesh, self.surfaces, extra)
-            chord = ~more_ok & (mesh.edges.lengths(mesh.vertices)[extra] > self.t)
-            self.unprojected += int(chord.sum())
-            use = more_ok | chord
+            more, use, _ = remesh.project_midpoints(mesh, self.surfaces, extra)
             rows, points = np.concatenate([rows, extra[use]]), np.concatenate([points, more[use]])
         hit = np.zeros(len(mesh.faces), bool)
         hit[mesh.edges.half[rows].ravel() // 3] = True
