@@ -5,7 +5,7 @@ Run: ``.venv/bin/python bench/bench_tolerance.py [--surfaces torus,sphere] [--to
 For every surface and tolerance ``t`` (a fraction of the box's longest side):
 
 - *uniform*: the first resolution whose true deviation is within ``t`` (the mesher's default options, every
-  vertex exact). The true deviation is sampled at every edge midpoint and at two interior points of every
+  vertex exact). The true deviation is sampled at every edge midpoint and at an interior point of every
   triangle (:func:`polyprims.meshing.tolerance.sampling.sampled_deviation`, second-order accurate). The search starts
   from the chordal-error law (deviation falls with the square of the step), then steps the resolution up
   (or down) by 2% until it brackets the first one that meets ``t``. Memory budget 8 GiB and at most
@@ -162,6 +162,18 @@ HEADER = (
 )
 
 
+STAGES = (
+    (("abandoned",), "start given up (necks too wide)"),
+    (("start",), "start mesh"),
+    (("setup", "coarse"), "coarse remeshing"),
+    (("levels", "subdivide"), "subdivision"),
+    (("certify",), "certificates"),
+    (("fix",), "local fixes"),
+    (("output",), "output"),
+)
+"""The stages of ``stats["time"]`` (polyprims.meshing.tolerance) in the table of where the time went."""
+
+
 def write(table, curves, path_md, path_png):
     lines = [
         "# Meshing to a tolerance (bench/bench_tolerance.py)",
@@ -176,17 +188,13 @@ def write(table, curves, path_md, path_png):
         "",
         "Where the time of tolerance meshing went (seconds, last repeat):",
         "",
-        "| surface | t / box | start mesh and shaping | refine: measure | split | edges | flips | certificates "
-        "| output |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| surface | t / box | " + " | ".join(label for _, label in STAGES) + " | total |",
+        "|---|---|" + "---|" * (len(STAGES) + 1),
     ]
     for r in table:
         tm = r["time"]
-        start = tm["total"] - tm["refine_total"] - tm["output"] + tm["shape"]
-        lines.append(
-            f"| {r['surface']} | {r['rel']:g} | {start:.2f} | {tm['measure']:.2f} | {tm['split']:.2f} | "
-            f"{tm['edges']:.2f} | {tm['flips']:.2f} | {tm['certificates']:.2f} | {tm['output']:.2f} |"
-        )
+        cells = " | ".join(f"{sum(tm.get(k, 0.0) for k in keys):.2f}" for keys, _ in STAGES)
+        lines.append(f"| {r['surface']} | {r['rel']:g} | {cells} | {tm['total']:.2f} |")
     with open(path_md, "w") as fh:
         fh.write("\n".join(lines) + "\n")
     try:

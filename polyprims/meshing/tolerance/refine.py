@@ -14,10 +14,14 @@
    by level (new vertices at edge midpoints projected onto the exact surface), faces beside refined ones are
    closed conformingly and their new edges flipped. Children of good triangles are good triangles, so the
    quality of the coarse mesh carries over to the fine one at the cost of one projection per new vertex.
-4. *Certification* (:mod:`.certify`): every surface face is checked; the longest edge of each face that fails
-   is split (with the edge's other face), the new edges are flipped and the new faces checked again, until all
-   pass or the budget (faces, rounds, edge length) is spent. Cap faces lie in their box plane and need no
-   certificate.
+4. *Certification* (:mod:`.certify`): every surface face is checked; the edge of each face that fails whose
+   midpoint moves most onto the surface is split (with the edge's other face), the new edges are flipped and
+   the new faces checked again, until all pass or the budget (faces, rounds, edge length) is spent. Cap faces
+   lie in their box plane and need no certificate. New vertices are always on the surface: an edge whose
+   midpoint does not project stays whole. At a node (Kummer's, Barth's) a manifold mesh keeps a neck that
+   splitting does not narrow: the nodes are found by Newton's method on the gradient, the mesh around them
+   is pulled in (:meth:`_Fixer.contract`) until the neck lies within ``t`` of the node (the point
+   certificate), and a neck too wide for that sends meshing back to a finer start grid.
 """
 
 from time import perf_counter
@@ -543,14 +547,15 @@ class _Fixer:
         return nodes
 
     def contract(self, failed):
-        """Pull the mesh around the nodes next to ``failed`` faces halfway in; returns the faces touched or None.
+        """Pull the mesh around the nodes next to ``failed`` faces in; returns the faces touched or None.
 
         A node's reach ``r`` is the farthest corner of the failed faces nearest it that lie about it (within
-        ``_NECK`` times their longest edge); vertices within ``r`` move
-        halfway towards it, those between ``r`` and ``2 r`` less (none beyond), along the line to the node
-        (a cone's generator), then onto the surface by Newton's method. Moves that would turn a face over are
-        undone. The neck a manifold mesh keeps at a node so narrows by half, until the point certificate
-        holds for it.
+        ``_NECK`` times their longest edge, or ``4 t``). Vertices within ``r`` move half the way to the node (a
+        quarter of it beyond ``_WIDE`` tolerances), those up to ``_FALLOFF r`` less (none beyond), along the
+        line to the node (a cone's generator), then onto the surface by Newton's method. Moves that would turn
+        a face over are undone. The neck a manifold mesh keeps at a node so narrows until the point
+        certificate holds for it. With ``widest`` set, a reach beyond it stops the certification instead
+        (``too_wide``).
         """
         mesh, surfaces = self.mesh, self.surfaces
         v = mesh.vertices
