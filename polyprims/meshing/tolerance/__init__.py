@@ -26,7 +26,7 @@ __all__ = ["mesh_to_tolerance", "default_start_resolution"]
 _WIDEST = 16.0
 """Necks at nodes wider than this many tolerances after the subdivision send meshing back to a finer start."""
 
-_FINEST_RETRY = 32
+_FINEST_RETRY = 16
 """The finest start grid such a retry goes to (the mesher's hidden-crossing scan refines it at the nodes)."""
 
 
@@ -36,7 +36,8 @@ def default_start_resolution(tolerance, size):
     The coarse remeshing sets the sizes from the curvature, so the start only has to show the topology: 8
     nodes (the mesher's hidden-crossing scan refines it where thin parts need it). Where the certification
     finds the necks of the start mesh at nodes too wide to pull in (:func:`.refine.refine`, ``widest``),
-    :func:`mesh_to_tolerance` starts again from twice the resolution, up to 32.
+    :func:`mesh_to_tolerance` starts again from twice the resolution, up to 16 (finer
+    starts explode at the nodes: the hidden-crossing scan).
     """
     del tolerance, size
     return 8

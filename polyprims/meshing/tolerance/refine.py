@@ -420,7 +420,10 @@ _NODE_STARTS = 4096
 _NODE_STEPS = 12
 
 _NODE_REACH = 64
-"""A node counts only within this many tolerances of the corner Newton's method started from."""
+"""A node counts only within this many tolerances (or four longest edges of its faces, or ``_NODE_SPAN`` of the
+box) of the corner Newton's method started from."""
+
+_NODE_SPAN = 0.02
 
 
 def _nearest(points, nodes, *, chunk=1 << 12):
@@ -519,13 +522,17 @@ class _Fixer:
         """Store the singular points of source ``s`` next to ``faces``, with their certified distances.
 
         Newton's method on ``grad f = 0`` from the faces' corners; a point counts where the gradient vanishes
-        (to 1e-9 of its typical size on the mesh) and :func:`.certify.vertex_errors` puts it within ``t / 20``
+        (to 1e-9 of its typical size on the mesh) and :func:`.certify.vertex_errors` puts it within ``t / 4``
         of the surface. Returns the nodes (K, 3).
         """
         mesh, surfaces = self.mesh, self.surfaces
         start = np.unique(mesh.faces[faces].ravel())
         if len(start) > _NODE_STARTS:
             start = start[np.linspace(0, len(start) - 1, _NODE_STARTS).astype(np.int64)]
+        longest = np.zeros(len(mesh.vertices))
+        tri = mesh.vertices[mesh.faces[faces]]
+        np.maximum.at(longest, mesh.faces[faces].ravel(), np.repeat(norm(tri - tri[:, [1, 2, 0]]).max(axis=1), 3))
+        limit = np.maximum(np.maximum(_NODE_REACH * self.t, 4 * longest[start]), _NODE_SPAN * surfaces.size)
         p = mesh.vertices[start].T.copy()
         scale = float(np.median(norm(surfaces.value_gradient(s, p)[1].T)))
         with np.errstate(all="ignore"):
@@ -534,13 +541,14 @@ class _Fixer:
                 p = p - np.einsum("nij,jn->in", np.linalg.pinv(h.transpose(2, 0, 1)), g)
             g = surfaces.gradient_hessian(s, p)[0]
             moved = norm((p - mesh.vertices[start].T).T)
-            good = np.isfinite(p).all(axis=0) & (norm(g.T) <= 1e-9 * scale) & (moved <= _NODE_REACH * self.t)
+            good = np.isfinite(p).all(axis=0) & (norm(g.T) <= 1e-9 * scale) & (moved <= limit)
         nodes = p[:, good].T
         if len(nodes):
             cell = np.round(nodes / (0.01 * self.t)).astype(np.int64)
             _, first = np.unique(cell, axis=0, return_index=True)
             nodes = nodes[np.sort(first)][:_NODE_STARTS]
-            err = certify.vertex_errors(surfaces, s, self.bounds[s], nodes, np.full(len(nodes), 0.05 * self.t))
+            # f grows only quadratically away from a node: its sign shows beyond rounding at a quarter of t
+            err = certify.vertex_errors(surfaces, s, self.bounds[s], nodes, np.full(len(nodes), 0.25 * self.t))
             nodes, err = nodes[np.isfinite(err)], err[np.isfinite(err)]
         if len(nodes):
             self.nodes[s] = (nodes, err)
