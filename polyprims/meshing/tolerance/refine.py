@@ -501,6 +501,10 @@ class _Fixer:
         """
         failed = self.check(np.arange(len(self.mesh.faces)))
         self.first_failures = len(failed)
+        if self.widest is not None and failed.size:
+            self.contract(failed, probe=True)  # a neck too wide already: no use refining this start
+            if self.too_wide:
+                return
         best, stalls, contractions = len(failed), 0, 0
         while self.rounds < self.max_rounds and not self.certified.all():
             new = self.split(failed) if stalls < 3 and failed.size else None
@@ -554,7 +558,7 @@ class _Fixer:
             self.nodes[s] = (nodes, err)
         return nodes
 
-    def contract(self, failed):
+    def contract(self, failed, *, probe=False):
         """Pull the mesh around the nodes next to ``failed`` faces in; returns the faces touched or None.
 
         A node's reach ``r`` is the farthest corner of the failed faces nearest it that lie about it (within
@@ -563,7 +567,7 @@ class _Fixer:
         line to the node (a cone's generator), then onto the surface by Newton's method. Moves that would turn
         a face over are undone. The neck a manifold mesh keeps at a node so narrows until the point
         certificate holds for it. With ``widest`` set, a reach beyond it stops the certification instead
-        (``too_wide``).
+        (``too_wide``); ``probe`` only looks for that.
         """
         mesh, surfaces = self.mesh, self.surfaces
         v = mesh.vertices
@@ -585,6 +589,8 @@ class _Fixer:
             if self.widest is not None and reach.max(initial=0.0) > self.widest:
                 self.too_wide = True
                 return None
+            if probe:
+                continue
             own = np.flatnonzero((cls == 0) & (lo == s))
             k = _nearest(v[own], nodes)
             r = norm(v[own] - nodes[k])
