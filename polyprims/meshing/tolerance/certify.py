@@ -1,30 +1,38 @@
 """Certificates that every point of a triangle lies within ``t`` of the surface it stands for.
 
-*Offset certificate.* For a triangle ``T`` with unit normal ``n``, if ``f`` has one strict sign on all of
-``T + t n`` and the opposite strict sign on all of ``T - t n``, every segment ``p - t n .. p + t n``
-(``p`` in ``T``) changes sign, so it meets the surface, and every point of ``T`` is within ``t`` of it.
-``f`` restricted to a planar triangle is a bivariate polynomial of degree ``n`` (the source's degree); its
-Bernstein-Bezier coefficients are a fixed linear map ``M`` of its values at the ``(n+1)(n+2)/2`` domain
-points (the lattice ``i/n``), and all of one sign imply that sign on the whole triangle. Where the
-coefficients are inconclusive, the triangle's polynomial is subdivided into four (exact de Casteljau
-matrices) once or twice before giving up: the control net converges to the values quadratically.
+*Offset certificate.* Let ``N_i`` be the unit normals (exact unit gradients of ``f``) at the corners ``v_i`` of a
+triangle ``T``, and ``T+``, ``T-`` the triangles with corners ``v_i + t N_i`` and ``v_i - t N_i``. The point of
+``T`` at barycentric ``l`` and the points of ``T+`` and ``T-`` at the same ``l`` are ``p`` and ``p +- t n(l)``
+with ``n(l) = sum l_i N_i``, ``|n(l)| <= 1``. If ``f > 0`` on all of ``T+`` and ``f < 0`` on all of ``T-``, the
+segment between them crosses the surface, so ``p`` is within ``t |n(l)| <= t`` of it. ``f`` on ``T+-``, as a
+function of ``l``, is a bivariate polynomial of degree ``n`` (the source's degree); its Bernstein-Bezier
+coefficients are a fixed linear map ``M`` of its values at the ``(n+1)(n+2)/2`` domain points (the lattice
+``l = (i, j, k) / n``), and all of one sign imply that sign on the whole triangle. Neighbouring triangles share
+the corners and edges of ``T+-`` (the normals are per vertex), so the values at vertex and edge domain points
+are computed once and gathered per face: 4 evaluations a triangle for a quadric instead of 12, 16 for a quartic
+instead of 30. Where the coefficients are inconclusive, the polynomial (not the mesh) is subdivided into four
+by exact de Casteljau matrices once or twice: the control net converges to the values quadratically (one
+level takes a quadric triangle from ``h < 4 t`` to ``h < 5.3 t`` of the exact ``h < 6 t``, ``h`` its curvature
+times its side squared).
 
 *Rounding.* ``M`` and the subdivision matrices are computed exactly over the rationals (python-flint) and
-rounded once. A first pass bounds every value's error by one constant for the box (``sum |c_t| R^|e_t|``
-for the largest object-space coordinate ``R``) and every coefficient's by the row norm of ``|M|``; the
-triangles it does not certify are redone with per-point bounds, as follows.
+rounded once. A first pass bounds every value's error by one constant for the box (``sum |c_t| R^|e_t|`` for
+the largest object-space coordinate ``R``) and every coefficient's by the row norm of ``|M|``; the triangles it
+does not certify are redone with per-point bounds: a value at a computed domain point differs from ``f`` at
+the exact one by its evaluation error (at most ``2 (deg + terms + 4) eps`` times ``sum |c_t| |m_t|``, the
+magnitude row of :meth:`polyprims.polynomial.Polynomial.at_coordinates`) plus ``G delta``, ``delta`` bounding
+the coordinate error of the computed points and ``G`` the gradient of ``f`` over the box. Those bounds are
+carried through the matrix products (``|M| e + (N + 2) eps |M| |v|``, doubled) and a coefficient counts only
+when its sign holds beyond its bound. The offset used is ``t (1 - 64 eps)``, which covers the rounding of the
+corners ``v_i +- t N_i`` and of ``|N_i|``.
 
-A value at a computed domain point differs from ``f`` at the exact one by its evaluation
-error (at most ``2 (deg + terms + 4) eps`` times ``sum |c_t| |m_t|``, the magnitude row of
-:meth:`polyprims.polynomial.Polynomial.at_coordinates`) plus ``G delta``: ``delta`` bounds the coordinate
-error of the computed points and ``G`` the gradient of ``f`` over the box (from the coefficients'
-magnitudes). Those bounds are carried through the matrix products (``|M| e + (N + 2) eps |M| |v|``,
-doubled) and a coefficient counts only when its sign holds beyond its bound.
-
-*Vertex certificate.* A tiny triangle near a singular point, where ``f`` has no strict sign on either
-offset (a cone's other nappe), is within ``t`` when a vertex ``v`` is within ``e_v`` of the surface and every
-point of the triangle within ``t - e_v`` of ``v`` (the longest edge from ``v``). ``e_v`` is certified by
-two points within ``e_v`` of ``v`` at which ``f`` has opposite strict signs.
+*Vertex certificate.* A tiny triangle near a singular point, where ``f`` has no strict sign on either offset (a
+cone's other nappe), is within ``t`` when a vertex ``v`` is within ``e_v`` of the surface and every point of the
+triangle within ``t - e_v`` of ``v`` (the longest edge from ``v``). ``e_v`` is certified by two points within
+``e_v`` of ``v`` at which ``f`` has opposite strict signs. The same holds for any point ``p`` so certified in
+place of a vertex (a node found by Newton's method on the gradient): a triangle whose corners all lie within
+``t - e_p`` of ``p`` is within ``t`` (:func:`certify_by_point`), which certifies the neck a manifold mesh must
+keep at a node once it is narrow enough.
 """
 
 from functools import cache
@@ -32,10 +40,10 @@ from itertools import product
 
 import numpy as np
 
-from .geometry import cross, norm
+from .geometry import norm
 
 EPS = np.finfo(float).eps
-_CHUNK = 1 << 13  # triangles a block: about 6 MiB of domain points at degree 4
+_CHUNK = 1 << 14  # faces a block of the precise pass
 
 
 @cache
@@ -44,8 +52,8 @@ def tables(n):
 
     Returns
     -------
-    lam : ndarray (N, 3)
-        Barycentric domain points ``(i, j, k) / n``.
+    idx : ndarray (N, 3) of int
+        The lattice ``(i, j, k)``, ``i + j + k = n`` (barycentric domain points ``idx / n``).
     m : ndarray (N, N)
         Values at the domain points -> Bernstein coefficients.
     subdivide : ndarray (4, N, N)
@@ -59,34 +67,33 @@ def tables(n):
         fact.append(fact[-1] * k)
 
     def basis_matrix(points):
-        rows = []
-        for lam in points:
-            rows.append(
+        return flint.fmpq_mat(
+            [
                 [
                     flint.fmpq(fact[n], fact[i] * fact[j] * fact[k]) * lam[0] ** i * lam[1] ** j * lam[2] ** k
                     for i, j, k in idx
                 ]
-            )
-        return flint.fmpq_mat(rows)
+                for lam in points
+            ]
+        )
 
     dom = [tuple(flint.fmpq(c, n) for c in e) for e in idx]
     m = basis_matrix(dom).inv()
     half = flint.fmpq(1, 2)
-    corners = [(1, 0, 0), (0, 1, 0), (0, 0, 1)]
-    mids = [[(half if a in (p, q) else 0) for a in range(3)] for p, q in ((0, 1), (1, 2), (2, 0))]
+    corners = [[flint.fmpq(int(a == c)) for a in range(3)] for c in range(3)]
+    mids = [[(half if a in (p, q) else flint.fmpq(0)) for a in range(3)] for p, q in ((0, 1), (1, 2), (2, 0))]
     # children in parent barycentrics: corner triangles at v0, v1, v2 and the middle one
     kids = [
-        ([flint.fmpq(c) for c in corners[0]], mids[0], mids[2]),
-        (mids[0], [flint.fmpq(c) for c in corners[1]], mids[1]),
-        (mids[2], mids[1], [flint.fmpq(c) for c in corners[2]]),
+        (corners[0], mids[0], mids[2]),
+        (mids[0], corners[1], mids[1]),
+        (mids[2], mids[1], corners[2]),
         (mids[0], mids[1], mids[2]),
     ]
     subs = []
     for k0, k1, k2 in kids:
         pts = [tuple(lam[0] * k0[a] + lam[1] * k1[a] + lam[2] * k2[a] for a in range(3)) for lam in dom]
         subs.append(_to_float(m * basis_matrix(pts)))
-    lam = np.array(idx, dtype=np.float64) / n
-    return lam, _to_float(m), np.stack(subs)
+    return np.array(idx, dtype=np.int64), _to_float(m), np.stack(subs)
 
 
 def _to_float(mat):
@@ -118,129 +125,235 @@ class SourceBounds:
         self.global_error = self.factor * float(np.sum(np.abs(vals) * radius**deg)) + self.constant
 
 
-def certify_offset(source, bounds, tri, t, *, levels=2):
-    """Offset certificate for triangles of one source.
+def _local(ids, n):
+    """Return the used ids among ``0 .. n-1`` (sorted) and the map from every id to its position (-1 if unused)."""
+    used = np.zeros(n, bool)
+    used[ids.ravel()] = True
+    where = np.cumsum(used) - 1
+    return np.flatnonzero(used), where
+
+
+class Layout:
+    """Where each domain point of the faces of one support comes from: a shared vertex, edge or the face itself.
 
     Parameters
     ----------
-    source : Poly
-    bounds : SourceBounds
-    tri : ndarray (F, 3, 3)
-        Corner coordinates.
-    t : float
-        The tolerance (offset distance).
-    levels : int
-        Subdivisions tried on inconclusive triangles.
+    faces : ndarray (F, 3)
+        The faces (global vertex ids).
+    face_edges : ndarray (F, 3)
+        Edge id of each face's edge ``k -> k+1``.
+    edge_ends : ndarray (E, 2)
+        Ends of every edge (global ids).
+    n : int
+        The degree.
 
-    Returns
-    -------
-    ndarray of bool (F,)
+    Attributes
+    ----------
+    vertices, edges : ndarray
+        The global vertex and edge ids used (local ids are positions in these).
+    corners, edge_corners : ndarray
+        Local vertex ids of the faces' corners (F, 3) and of the used edges' ends (E_s, 2).
+    gather : ndarray (N, F)
+        For each lattice point and face its row in the stacked values: the vertex points (V_s), then the edge
+        points by step (``n - 1`` blocks of E_s), then the interior points by lattice point (I blocks of F);
+        ``inner[p]`` is the interior block of lattice point ``p`` (-1 for points on the boundary), whose rows are
+        the faces in order.
     """
-    out = np.zeros(len(tri), bool)
-    for s in range(0, len(tri), _CHUNK):
-        part = tri[s : s + _CHUNK]
-        ok = _certify_chunk(source, bounds, part, t, 0, precise=False)
-        redo = np.flatnonzero(~ok)
-        if redo.size:
-            ok[redo] = _certify_chunk(source, bounds, part[redo], t, levels, precise=True)
-        out[s : s + _CHUNK] = ok
-    return out
+
+    def __init__(self, faces, face_edges, edge_ends, n):
+        idx, _, _ = tables(n)
+        nf = len(faces)
+        self.vertices, vmap = _local(faces, int(max(faces.max(), edge_ends.max())) + 1 if nf else 0)
+        self.edges, emap = _local(face_edges, len(edge_ends))
+        self.corners = vmap[faces]
+        self.edge_corners = vmap[edge_ends[self.edges]]
+        eloc = emap[face_edges]
+        nv, ne = len(self.vertices), len(self.edges)
+        forward = edge_ends[face_edges, 0] == faces  # the edge from corner k is stored from corner k
+        inner = np.flatnonzero((idx > 0).all(axis=1))
+        self.n, self.n_inner = n, len(inner)
+        self.gather = np.zeros((len(idx), nf), np.int64)
+        self.inner_block = np.full(len(idx), -1)
+        self.inner_block[inner] = np.arange(len(inner))
+        for p, (i, j, k) in enumerate(idx.tolist()):
+            a = (i, j, k)
+            zeros = [c for c in range(3) if a[c] == 0]
+            if a.count(n) == 1:  # a corner
+                self.gather[p] = self.corners[:, a.index(n)]
+            elif len(zeros) == 1:  # on the edge opposite the zero corner: from corner z+1 to z+2
+                c = (zeros[0] + 1) % 3  # the edge c -> c+1
+                step = a[(c + 1) % 3]  # i/n of the way from corner c
+                pos = np.where(forward[:, c], step, n - step) - 1
+                self.gather[p] = nv + pos * ne + eloc[:, c]
+        self.inner = idx[inner] / n  # (I, 3) barycentrics of the interior points
+
+    @property
+    def size(self):
+        """Number of domain points of one side."""
+        return len(self.vertices) + len(self.edges) * (self.n - 1) + len(self.corners) * self.n_inner
+
+    def evaluate(self, polynomial, corner_points):
+        """Values (size,) of ``polynomial`` at the domain points, in the order of ``gather``'s rows.
+
+        ``corner_points`` (3, V_s) are the corners of one side in object space. The points are made and
+        evaluated block by block, so that they stay in cache.
+        """
+        n, nv, ne, nf = self.n, len(self.vertices), len(self.edges), len(self.corners)
+        out = np.empty(self.size)
+
+        def value(x):
+            return polynomial.at_coordinates(x, [0])[0]
+
+        for c0 in range(0, nv, _POINTS):
+            out[c0 : min(c0 + _POINTS, nv)] = value(corner_points[:, c0 : c0 + _POINTS])
+        for c0 in range(0, ne, _POINTS):
+            ends = self.edge_corners[c0 : c0 + _POINTS]
+            a, b = corner_points[:, ends[:, 0]], corner_points[:, ends[:, 1]]
+            for i in range(1, n):
+                start = nv + (i - 1) * ne + c0
+                out[start : start + len(ends)] = value(a * (1.0 - i / n) + b * (i / n))
+        base = nv + ne * (n - 1)
+        for c0 in range(0, nf if self.n_inner else 0, _POINTS):
+            cor = self.corners[c0 : c0 + _POINTS]
+            c = [corner_points[:, cor[:, k]] for k in range(3)]
+            for j, w in enumerate(self.inner):
+                start = base + j * nf + c0
+                out[start : start + len(cor)] = value(c[0] * w[0] + c[1] * w[1] + c[2] * w[2])
+        return out
+
+    def values(self, flat, start, stop):
+        """Values (N, stop - start) of faces ``start .. stop`` gathered from one side's values ``flat``."""
+        nd = len(self.gather)
+        out = np.empty((nd, stop - start))
+        base = len(self.vertices) + len(self.edges) * (self.n - 1)
+        nf = len(self.corners)
+        for p in range(nd):
+            j = self.inner_block[p]
+            if j < 0:
+                out[p] = flat[self.gather[p, start:stop]]
+            else:
+                out[p] = flat[base + j * nf + start : base + j * nf + stop]
+        return out
 
 
-def _offset_coordinates(source, tri, t, lam):
-    """Compute the object-space domain points of ``T + t n`` and ``T - t n``.
+def certify_faces(vertices, faces, face_edges, edge_ends, surfaces, s, bounds, t, *, levels=3):
+    """Offset certificate (module docstring) of the faces of source ``s``: (F,) bool.
 
-    Returns them as (3, 2 * F * N) (side, face, point) and whether each face has a normal.
+    The first pass shares domain points between faces and uses one rounding constant for the box; the faces it
+    leaves are redone face by face with per-point rounding bounds and up to ``levels`` subdivisions.
     """
-    normal = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    length = norm(normal)
-    good = length > 0
-    tn = normal * (t / np.where(good, length, 1.0))[:, None]
-    affine = source.world_to_object
-    a3 = affine[:, :3]
-    nd = len(lam)
-    coords = np.empty((3, 2, len(tri), nd))
-    for i in range(3):
-        corners = a3[i, 0] * tri[:, :, 0] + a3[i, 1] * tri[:, :, 1] + a3[i, 2] * tri[:, :, 2]  # (F, 3)
-        base = corners @ lam.T + affine[i, 3]  # (F, N)
-        shift = (a3[i, 0] * tn[:, 0] + a3[i, 1] * tn[:, 1] + a3[i, 2] * tn[:, 2])[:, None]
-        np.add(base, shift, out=coords[i, 0])
-        np.subtract(base, shift, out=coords[i, 1])
-    return coords.reshape(3, -1), good
-
-
-def _certify_chunk(source, bounds, tri, t, levels, *, precise):
-    lam, m, subs = tables(bounds.degree)
-    nd = len(lam)
-    coords, good = _offset_coordinates(source, tri, t, lam)
-    if not precise:
-        v = source.polynomial.at_coordinates(coords, [0])[0].reshape(2 * len(tri), nd)
-        b = (v @ m.T).reshape(2, len(tri), nd)
-        row_norm = np.abs(m).sum(axis=1).max()
-        eb = (2.0 * row_norm * (bounds.global_error + (nd + 2) * EPS * np.abs(v).max(axis=1))).reshape(2, -1, 1)
-        sign = np.where(b[0, :, :1] > 0, 1.0, -1.0)  # the plus side's sign; the minus side must have the other
-        return np.all(b[0] * sign > eb[0], axis=1) & np.all(b[1] * sign < -eb[1], axis=1) & good
-    vm = source.polynomial.at_coordinates(coords, [0], magnitude=True)
-    v = vm[0].reshape(2, len(tri), nd).transpose(1, 0, 2).reshape(-1, nd)  # (face, side) rows
-    ev = bounds.factor * vm[1].reshape(2, len(tri), nd).transpose(1, 0, 2).reshape(-1, nd) + bounds.constant
-    mabs = np.abs(m)
-    b = (v @ m.T).reshape(-1, 2, nd)
-    eb = (2.0 * (ev @ mabs.T + (nd + 2) * EPS * (np.abs(v) @ mabs.T))).reshape(-1, 2, nd)
-    v, ev = v.reshape(-1, 2, nd), ev.reshape(-1, 2, nd)
-    sign = np.where(b[:, 0, 0] > 0, 1.0, -1.0)  # the plus side's sign to test; the minus side must have the other
-    want = np.stack([sign, -sign], axis=1)[:, :, None]
-    ok = _signed(b, eb, want) & good
-    # Inconclusive triangles whose values at the domain points have the wanted signs: subdivide the
-    # polynomial (not the mesh) and certify the pieces; a triangle passes when no piece is left open.
-    owner = np.flatnonzero(~ok & good & _signed(v, ev, want))
-    candidates = owner
-    pb, pe, pw = b[owner], eb[owner], want[owner]
-    # the four children's coefficients from the parent's in one product: (P * 2, N) @ (N, 4 N)
-    s_all = subs.transpose(2, 0, 1).reshape(nd, 4 * nd)
-    sa_all = np.abs(s_all)
-    for _ in range(levels):
-        if not owner.size:
-            break
-        rows = len(owner)
-        b2, e2 = pb.reshape(-1, nd), pe.reshape(-1, nd)
-        pe = 2.0 * (e2 @ sa_all + (nd + 2) * EPS * (np.abs(b2) @ sa_all))
-        pb = b2 @ s_all
-        # (P, 2, 4, N) -> (P, 4, 2, N) -> pieces (4 P, 2, N)
-        pb = pb.reshape(rows, 2, 4, nd).transpose(0, 2, 1, 3).reshape(-1, 2, nd)
-        pe = pe.reshape(rows, 2, 4, nd).transpose(0, 2, 1, 3).reshape(-1, 2, nd)
-        owner, pw = np.repeat(owner, 4), np.repeat(pw, 4, axis=0)
-        still = ~_signed(pb, pe, pw)
-        pb, pe, pw, owner = pb[still], pe[still], pw[still], owner[still]
-    passed = np.ones(len(tri), bool)
-    passed[owner] = False
-    ok[candidates] = passed[candidates]
+    n = bounds.degree
+    _, m, _ = tables(n)
+    nd = m.shape[0]
+    lay = Layout(faces, face_edges, edge_ends, n)
+    p = vertices[lay.vertices].T.copy()
+    _, g = surfaces.value_gradient(s, p)
+    gl = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
+    offset = np.where(gl > 0, t * (1.0 - 64 * EPS) / np.where(gl > 0, gl, 1.0), 0.0) * g  # (3, V_s)
+    poly = surfaces.sources[s].polynomial
+    sides = [lay.evaluate(poly, surfaces.object_coordinates(s, p + sign * offset)) for sign in (1.0, -1.0)]
+    nf = len(faces)
+    ok = (gl[lay.corners] > 0).all(axis=1)
+    row_norm = np.abs(m).sum(axis=1).max()
+    for c0 in range(0, nf, _BLOCK):  # blocks of faces that stay in cache
+        c1 = min(c0 + _BLOCK, nf)
+        v = np.empty((nd, 2, c1 - c0))
+        v[:, 0], v[:, 1] = lay.values(sides[0], c0, c1), lay.values(sides[1], c0, c1)
+        b = (m @ v.reshape(nd, -1)).reshape(nd, 2, -1)
+        e = 2.0 * row_norm * (bounds.global_error + (nd + 2) * EPS * np.abs(v).max(axis=0))  # (2, C)
+        ok[c0:c1] &= _subdivided(b, e, levels)
+    redo = np.flatnonzero(~ok & (gl[lay.corners] > 0).all(axis=1))
+    if redo.size:
+        corners = vertices[faces[redo]]
+        off = offset.T[lay.corners[redo]]
+        for c0 in range(0, len(redo), _CHUNK):
+            sl = slice(c0, c0 + _CHUNK)
+            ok[redo[sl]] = _precise(surfaces, s, bounds, corners[sl] + off[sl], corners[sl] - off[sl], levels)
     return ok
 
 
-def _signed(b, eb, want):
-    return np.all(b * want - eb > 0, axis=(1, 2))
+_BLOCK = 1 << 14
+"""Faces a block of the first pass."""
+
+_POINTS = 1 << 13
+"""Domain points made and evaluated at a time."""
 
 
-def vertex_errors(source, bounds, points, radius):
-    """Certify distance bounds (N,) from points (N, 3) to the source's surface.
+def _subdivided(b, e, levels):
+    """Sign test on Bernstein nets ``b`` (N, 2, F) with error bounds ``e`` (2, F), subdividing what is inconclusive.
 
-    The bound is ``radius`` where two points within ``radius`` of a point have opposite strict signs of ``f``,
-    else ``inf``.
+    A face passes when its nets have the wanted signs (positive on side 0, negative on side 1) beyond their
+    bounds, or, after up to ``levels`` subdivisions into four, every piece of each side does. The subdivision
+    matrices' rows are convex combinations, so a child's coefficients are off by at most the parent's bound plus
+    the rounding of the product, ``2 (N + 2) eps max |b|``. Each side is subdivided on its own (a convex part
+    of the surface is close on one side only).
     """
-    dirs = np.concatenate([np.eye(3), -np.eye(3)])
-    g = source.world_value_gradient(points, value=False)[1].T
+    nd = b.shape[0]
+    ok = np.ones(b.shape[2], bool)
+    stack = tables(_degree_of(nd))[2].reshape(4 * nd, nd)  # the four children's coefficients in one product
+    for side, sign in ((0, 1.0), (1, -1.0)):
+        net = b[:, side] * sign  # wanted: positive
+        bound = e[side]
+        fail = net.min(axis=0) <= bound
+        owner = np.flatnonzero(fail)
+        pb, pe = net[:, owner], bound[owner]
+        for _ in range(levels):
+            if not owner.size:
+                break
+            pe = pe + 2.0 * (nd + 2) * EPS * np.abs(pb).max(axis=0)
+            kids = (stack @ pb).reshape(4, nd, -1)
+            still = kids.min(axis=1) <= pe  # (4, P)
+            which, cols = np.nonzero(still)
+            pb, pe, owner = kids[which, :, cols].T, pe[cols], owner[cols]
+        ok[owner] = False
+    return ok
+
+
+def _degree_of(nd):
+    """Return the degree ``n`` that has ``(n + 1)(n + 2) / 2 = nd`` domain points."""
+    return int(round((np.sqrt(8 * nd + 1) - 3) / 2))
+
+
+def _precise(surfaces, s, bounds, plus, minus, levels):
+    """Per-face certificate with per-point rounding bounds and subdivision: (F,) bool for corners (F, 3, 3)."""
+    idx, m, _ = tables(bounds.degree)
+    nd = len(idx)
+    lam = idx / bounds.degree
+    pts = np.stack([np.einsum("pk,fkd->fpd", lam, c) for c in (plus, minus)])  # (2, F, N, 3)
+    coords = surfaces.object_coordinates(s, pts.reshape(-1, 3).T)
+    vm = surfaces.sources[s].polynomial.at_coordinates(coords, [0], magnitude=True)
+    nf = plus.shape[0]
+    v = vm[0].reshape(2, nf, nd).transpose(1, 0, 2).reshape(-1, nd)  # (face, side) rows
+    ev = (bounds.factor * vm[1] + bounds.constant).reshape(2, nf, nd).transpose(1, 0, 2).reshape(-1, nd)
+    mabs = np.abs(m)
+    b = (v @ m.T).reshape(-1, 2, nd)
+    eb = (2.0 * (ev @ mabs.T + (nd + 2) * EPS * (np.abs(v) @ mabs.T))).reshape(-1, 2, nd).max(axis=2)
+    return _subdivided(b.transpose(2, 1, 0).copy(), eb.T.copy(), levels)
+
+
+def vertex_errors(surfaces, s, bounds, points, radius):
+    """Certify distance bounds (N,) from points (N, 3) to the surface of source ``s``.
+
+    The bound is ``radius`` where two points within ``radius`` of a point have opposite strict signs of ``f``
+    (beyond their rounding bounds), else ``inf``. The points tried are the 26 neighbours of a cube around the
+    point and the two along the gradient: at a node (no gradient) a cone's two signs lie apart in some of them.
+    """
+    g = surfaces.value_gradient(s, points.T)[1].T
     gl = np.linalg.norm(g, axis=1, keepdims=True)
     gn = np.where(gl > 0, g / np.where(gl > 0, gl, 1.0), 0.0)
-    cand = np.concatenate([dirs[None].repeat(len(points), 0), gn[:, None], -gn[:, None]], axis=1)  # (N, 8, 3)
+    cand = np.concatenate([_AROUND[None].repeat(len(points), 0), gn[:, None], -gn[:, None]], axis=1)  # (N, 28, 3)
     pts = points[:, None, :] + radius[:, None, None] * cand
-    affine = source.world_to_object
-    coords = affine[:, :3] @ pts.reshape(-1, 3).T + affine[:, 3:]
-    vm = source.polynomial.at_coordinates(coords, [0], magnitude=True)
+    coords = surfaces.object_coordinates(s, pts.reshape(-1, 3).T)
+    vm = surfaces.sources[s].polynomial.at_coordinates(coords, [0], magnitude=True)
     v = vm[0].reshape(len(points), -1)
     e = (bounds.factor * vm[1] + bounds.constant).reshape(len(points), -1)
     pos = np.any(v - e > 0, axis=1)
     neg = np.any(v + e < 0, axis=1)
     return np.where(pos & neg, radius, np.inf)
+
+
+_AROUND = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if i or j or k], float)
+_AROUND /= np.linalg.norm(_AROUND, axis=1, keepdims=True)
 
 
 def certify_by_vertex(tri, verr, t):
@@ -250,3 +363,12 @@ def certify_by_vertex(tri, verr, t):
         far = np.maximum(norm(tri[:, (k + 1) % 3] - tri[:, k]), norm(tri[:, (k + 2) % 3] - tri[:, k]))
         ok |= far * (1 + 4 * EPS) + verr[:, k] <= t
     return ok
+
+
+def certify_by_point(tri, points, perr, t):
+    """Point certificate (module docstring): (F,) bool for triangles (F, 3, 3), points (F, 3) within ``perr`` (F,).
+
+    The farthest point of a triangle from ``p`` is one of its corners.
+    """
+    far = norm(tri - points[:, None, :]).max(axis=1)
+    return far * (1 + 4 * EPS) + perr <= t

@@ -1,0 +1,676 @@
+"""Refine an exact-vertex start mesh until every triangle is certified within a tolerance of what it stands for.
+
+:func:`refine` takes a closed mesh from the uniform mesher or the tree layer (its ``face_source`` and
+``sources``; faces with ``face_source`` -1 lie on planes of the box) and runs four stages:
+
+1. *Sizing* (:mod:`.sizing`). At every vertex the exact Hessian gives the principal curvatures, hence the side
+   ``L`` of the triangles that meet the tolerance there, and the number ``k`` of subdivision levels the surface
+   allows above it (a coarse edge ``2^k L`` stays below half the curvature radius): the coarse target is
+   ``2^k L``, graded so that it grows by at most ``_GRADE`` of the distance.
+2. *Coarse remeshing* (:mod:`.remesh`): a few rounds of split, collapse, flip and smoothing on the small mesh
+   bring its edges to the coarse targets and its triangles close to equilateral.
+3. *Subdivision*. The projected midpoints of the coarse edges give each face's predicted deviation
+   (:func:`.sizing.deviation_from_sagittas`) and so its number of levels; faces are split into four, level
+   by level (new vertices at edge midpoints projected onto the exact surface), faces beside refined ones are
+   closed conformingly and their new edges flipped. Children of good triangles are good triangles, so the
+   quality of the coarse mesh carries over to the fine one at the cost of one projection per new vertex.
+4. *Certification* (:mod:`.certify`): every surface face is checked; the edge of each face that fails whose
+   midpoint moves most onto the surface is split (with the edge's other face), the new edges are flipped and
+   the new faces checked again, until all pass or the budget (faces, rounds, edge length) is spent. Cap faces
+   lie in their box plane and need no certificate. New vertices are always on the surface: an edge whose
+   midpoint does not project stays whole. At a node (Kummer's, Barth's) a manifold mesh keeps a neck that
+   splitting does not narrow: the nodes are found by Newton's method on the gradient, the mesh around them
+   is pulled in (:meth:`_Fixer.contract`) until the neck lies within ``t`` of the node (the point
+   certificate), and a neck too wide for that sends meshing back to a finer start grid.
+"""
+
+from time import perf_counter
+
+import numpy as np
+
+from ...limits import TOLERANCE_MAX_FACES, TOLERANCE_MAX_ROUNDS
+from ..stats import Message
+from . import certify, remesh, sizing
+from . import edges as E
+from .geometry import dot, norm
+from .surface import Surfaces, cap_planes
+
+_TARGET = 0.8
+"""Design deviation of the final triangles, as a fraction of the tolerance."""
+
+_GEOMETRY = 0.3
+"""A coarse edge is at most this fraction of the curvature radius."""
+
+_GRADE = 0.5
+"""Coarse targets grow by at most this fraction of the distance."""
+
+_LEVEL_SLACK = 1.2
+"""A face gets the fewest levels that bring its predicted deviation below this many tolerances."""
+
+_MAX_LEVELS = 8
+
+
+class _Clock:
+    def __init__(self):
+        self.times = {}
+        self.t = perf_counter()
+
+    def __call__(self, stage):
+        now = perf_counter()
+        self.times[stage] = self.times.get(stage, 0.0) + now - self.t
+        self.t = now
+
+
+def refine(
+    start, box, t, *, progress=None, max_faces=TOLERANCE_MAX_FACES, max_rounds=TOLERANCE_MAX_ROUNDS, widest=None
+):
+    """Refine ``start`` until every triangle is within ``t`` of its surface (module docstring).
+
+    Parameters
+    ----------
+    start : Mesh
+        Closed, exact-vertex start mesh with ``face_source`` (-1 for cap faces on box planes) and ``sources``.
+    box : array_like (2, 3)
+        The meshing box (for scales and rounding bounds).
+    t : float
+        The tolerance, world units.
+    progress : callable, optional, keyword-only
+        ``progress(fraction, message)``.
+    max_faces, max_rounds : int, keyword-only
+        Budget: refinement stops (and says so) beyond these.
+    widest : float, optional, keyword-only
+        Certification stops when the neck at a node is wider than this many tolerances (``info["too_wide"]``;
+        the caller starts again from a finer grid).
+
+    Returns
+    -------
+    vertices, faces, face_source, info
+        ``info``: ``uncertified``, ``uncertified_box``, ``by_vertex``, ``rounds``, ``too_wide``, ``messages`` (coded
+        :class:`~polyprims.meshing.stats.Message`) and ``time`` (seconds per stage).
+    """
+    clock = _Clock()
+    report = progress or (lambda fraction, message: None)
+    box = np.asarray(box, dtype=np.float64)
+    size = float(np.max(box[1] - box[0]))
+    sources = start.sources
+    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(sources))
+    surfaces = Surfaces(sources, planes, size)
+    mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
+    sizer = _Sizer(surfaces, t, size, float(np.max(start.stats["step"])))
+    clock("setup")
+    _coarse(mesh, surfaces, sizer, t)
+    frozen = sizer(mesh).frozen
+    clock("coarse")
+    report(0.2, f"coarse mesh: {len(mesh.faces)} triangles")
+    messages = []
+    unprojected = _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report)
+    subdivided = len(mesh.faces)
+    report(0.7, f"subdivided: {len(mesh.faces)} triangles")
+    bounds = [certify.SourceBounds(s, box, 2 * t) for s in sources]
+    fixer = _Fixer(mesh, surfaces, bounds, t, max_faces, max_rounds, clock)
+    fixer.widest = None if widest is None else widest * t
+    fixer.run(report)
+    if fixer.budget:
+        messages.append(
+            Message(
+                "tolerance-budget",
+                f"certification stopped at {len(mesh.faces)} triangles and {fixer.rounds} rounds "
+                f"(max {max_faces} triangles, {max_rounds} rounds)",
+            )
+        )
+    mesh.compact()
+    certified = fixer.certified
+    uncertified = int((~certified).sum())
+    where = None
+    if uncertified:
+        corners = mesh.vertices[mesh.faces[~certified]].reshape(-1, 3)
+        where = (tuple(corners.min(axis=0).tolist()), tuple(corners.max(axis=0).tolist()))
+        messages.append(
+            Message(
+                "tolerance-unmet",
+                f"{uncertified} triangles could not be certified within tolerance {t:g} inside the box "
+                f"{np.round(where[0], 6).tolist()} to {np.round(where[1], 6).tolist()} (singular points or budget)",
+            )
+        )
+    face_source = np.where(surfaces.is_plane(mesh.support), -1, mesh.support).astype(np.int32)
+    info = {
+        "uncertified": uncertified,
+        "uncertified_box": where,
+        "by_vertex": fixer.by_vertex,
+        "rounds": fixer.rounds,
+        "unprojected": unprojected,
+        "too_wide": fixer.too_wide,
+        "first_failures": fixer.first_failures,
+        "subdivided_faces": subdivided,
+        "messages": messages,
+        "time": clock.times,
+    }
+    return mesh.vertices, mesh.faces, face_source, info
+
+
+def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
+    """Stage 2 (module docstring): remesh towards the coarse metric; its scale follows the predicted deviations.
+
+    After each round the projected edge midpoints give every face's predicted deviation at its design level;
+    the metric is scaled so that 49 faces in 50 are predicted within ``_SPREAD`` tolerances. The rounds stop
+    when few edges change and the scale has settled. Vertices where the mesh does not resolve the surface
+    (next to singular points) are left as they are: the certification stage refines there.
+    """
+    for r in range(rounds):
+        sizes = sizer(mesh)
+        split = remesh.split_long(mesh, surfaces, sizes.metric, frozen=sizes.frozen)
+        sizes.extend(mesh, split)
+        collapsed = remesh.collapse_short(mesh, sizes.metric, frozen=sizes.frozen)
+        remesh.flip_delaunay(mesh, metric=sizes.metric)
+        for _ in range(smoothing):
+            remesh.smooth(mesh, surfaces, sizes.density, odt=True, frozen=sizes.frozen)
+        remesh.flip_delaunay(mesh, metric=sizes.metric)
+        ed = mesh.edges
+        _, ok, sag = remesh.project_midpoints(mesh, surfaces, np.arange(len(ed)))
+        dev = sizing.deviation_from_sagittas(np.where(ok, sag, 0.0)[ed.of_half].reshape(-1, 3))
+        level = sizes.level[mesh.faces].max(axis=1)
+        use = ~surfaces.is_plane(mesh.support) & ~sizes.frozen[mesh.faces].any(axis=1)
+        change = 1.0
+        if use.any():
+            # a face the remeshing has not brought into the range of square metric lengths a remeshed face has
+            # counts as if it had (the deviation goes with it): no wind-up of the scale while the mesh lags
+            lm = remesh.metric_lengths(mesh.vertices, ed.ends[:, 0], ed.ends[:, 1], sizes.metric)
+            lm2 = np.maximum(np.square(lm)[ed.of_half].reshape(-1, 3).mean(axis=1)[use], 1e-12)
+            ratio = dev[use] * np.clip(lm2, *_FILL) / (np.exp2(2 * level[use]) * t * lm2)
+            change = float(np.clip(np.sqrt(_SPREAD / np.percentile(ratio, 98)), 0.5, 2.0))
+            sizer.scale *= change
+            if _EQUALIZE:
+                weight = np.ones(len(mesh.faces))
+                weight[use] = np.clip(ratio / np.median(ratio), 0.25, 4.0) ** _EQUALIZE
+                remesh.smooth(mesh, surfaces, sizes.density, odt=True, frozen=sizes.frozen, face_weight=weight)
+        if r >= 2 and len(split) + collapsed < 0.01 * len(mesh.faces) and abs(change - 1.0) < 0.03:
+            break
+    # the metric allows long triangles; where one came out below 20 degrees, Euclidean flips and smoothing
+    for _ in range(2):
+        bad = _min_angles(mesh) < _MIN_ANGLE
+        if not bad.any():
+            break
+        remesh.flip_delaunay(mesh, candidates=_touching(mesh, bad), rounds=2)
+        sizes = sizer(mesh)
+        remesh.smooth(mesh, surfaces, sizes.density, odt=True, frozen=sizes.frozen)
+    mesh.compact()
+
+
+_MIN_ANGLE = 20.0
+"""The quality asked for: triangles' smallest angles at least this many degrees (on smooth surfaces)."""
+
+
+def _min_angles(mesh):
+    """Smallest angle of every face, degrees (F,)."""
+    tri = mesh.vertices[mesh.faces]
+    out = np.full(len(tri), np.pi)
+    for k in range(3):
+        u = tri[:, (k + 1) % 3] - tri[:, k]
+        w = tri[:, (k + 2) % 3] - tri[:, k]
+        out = np.minimum(out, np.arctan2(norm(np.cross(u, w)), dot(u, w)))
+    return np.degrees(out)
+
+
+_SPREAD = 0.98
+"""The coarse metric is scaled until 49 faces in 50 are predicted within this many tolerances."""
+
+_STRETCH = 2.0
+"""Triangles are at most this many times longer along a direction of low curvature than across it."""
+
+
+class _Sizes:
+    """Per-vertex targets of one coarse round: metric (V, 3, 3), area density (V,), level (V,), frozen (V,)."""
+
+    def __init__(self, metric, density, level, frozen):
+        self.metric, self.density, self.level, self.frozen = metric, density, level, frozen
+
+    def extend(self, mesh, ends):
+        """Give the vertices appended at the midpoints of the edges ``ends`` (N, 2) their ends' mean targets."""
+        if not len(ends):
+            return
+        self.metric = np.concatenate([self.metric, 0.5 * (self.metric[ends[:, 0]] + self.metric[ends[:, 1]])])
+        self.density = np.concatenate([self.density, 0.5 * (self.density[ends[:, 0]] + self.density[ends[:, 1]])])
+        self.level = np.concatenate([self.level, np.minimum(self.level[ends[:, 0]], self.level[ends[:, 1]])])
+        self.frozen = np.concatenate([self.frozen, np.zeros(len(ends), bool)])
+
+
+class _Sizer:
+    """Per-vertex coarse metric ``M / 4^k`` and level ``k`` (module docstring, stage 1)."""
+
+    def __init__(self, surfaces, t, size, step):
+        self.surfaces = surfaces
+        self.deviation = _TARGET * t
+        self.longest = 0.5 * size
+        self.finest = 0.25 * step
+        self.scale = 1.0
+
+    def __call__(self, mesh):
+        """Return the :class:`_Sizes` at the vertices of ``mesh``."""
+        v, faces, support = mesh.vertices, mesh.faces, mesh.support
+        nv = len(v)
+        ed = mesh.edges.ends
+        length = mesh.edges.lengths(v)
+        count = np.bincount(ed.ravel(), minlength=nv)
+        local = np.bincount(ed.ravel(), weights=np.repeat(length, 2), minlength=nv) / np.maximum(count, 1)
+        level = np.full(nv, float(_MAX_LEVELS))
+        frozen = np.zeros(nv, bool)
+        parts = []
+        e = self.deviation
+        plane = self.surfaces.is_plane(support)
+        for s in np.unique(support[~plane]).tolist():
+            on = np.zeros(nv, bool)
+            on[faces[support == s].ravel()] = True
+            idx = np.flatnonzero(on)
+            g, h = self.surfaces.gradient_hessian(s, v[idx].T)
+            k1, k2, d1, d2 = sizing.principal_curvatures(g, h)
+            gl = np.sqrt((g * g).sum(axis=0))
+            # unresolved: the surface turns by a radian or more within an edge of a mesh already finer than the
+            # start (or the gradient vanishes): next to a singular point, where refining does not resolve it
+            stiff = (gl == 0) | ((np.abs(k1) * local[idx] >= _UNRESOLVED) & (local[idx] <= self.finest))
+            frozen[idx] |= stiff
+            m1 = np.abs(k1) / (6.0 * e)
+            m2 = np.maximum(np.abs(k2) / (6.0 * e), m1 / _STRETCH**2)
+            with np.errstate(divide="ignore"):
+                k = np.round(np.log2(_GEOMETRY / np.sqrt(6.0 * e * np.abs(k1))))
+            level[idx] = np.minimum(level[idx], np.where(stiff, 0, np.clip(k, 0, _MAX_LEVELS)))
+            parts.append((idx, m1, m2, d1, d2, g / np.maximum(gl, 1e-300)))
+        for _ in range(_MAX_LEVELS):  # at most one level more than a neighbour
+            lower = level.copy()
+            np.minimum.at(lower, ed[:, 0], level[ed[:, 1]] + 1)
+            np.minimum.at(lower, ed[:, 1], level[ed[:, 0]] + 1)
+            if np.array_equal(lower, level):
+                break
+            level = lower
+        shrink = np.exp2(-2 * level) / self.scale**2
+        floor = 1.0 / self.longest**2
+        metric = np.zeros((nv, 3, 3))
+        density = np.zeros(nv)
+        top = np.zeros(nv)
+        covered = np.zeros(nv, bool)
+        cap_side = np.zeros(nv, bool)
+        cap_side[faces[plane].ravel()] = True
+        for idx, m1, m2, d1, d2, n in parts:
+            c1 = np.maximum(m1 * shrink[idx], floor)
+            c2 = np.maximum(m2 * shrink[idx], floor)
+            # on a cap boundary the surface's normal lies in the cap: as fine there as across the surface
+            cn = np.where(cap_side[idx], c1, 0.0)
+            m = c1 * d1[:, None] * d1[None] + c2 * d2[:, None] * d2[None] + cn * n[:, None] * n[None]
+            metric[idx] += m.transpose(2, 0, 1)
+            density[idx] += np.sqrt(c1 * c2)
+            top[idx] += c1
+            covered[idx] = True
+        metric[~covered] = floor * np.eye(3)  # inside caps
+        density[~covered] = top[~covered] = floor
+        # unresolved vertices keep their size: the remeshing leaves them (and the certification refines there)
+        keep = 1.0 / np.maximum(local[frozen], 1e-300) ** 2
+        metric[frozen] = keep[:, None, None] * np.eye(3)
+        density[frozen] = top[frozen] = keep
+        metric += floor * np.eye(3) * 1e-3  # the normal direction, so that no length is zero
+        # grade: the smallest side grows by at most _GRADE of the distance
+        side = 1.0 / np.sqrt(np.maximum(top, floor))
+        graded = side
+        for _ in range(8):
+            lower = graded.copy()
+            np.minimum.at(lower, ed[:, 0], graded[ed[:, 1]] + _GRADE * length)
+            np.minimum.at(lower, ed[:, 1], graded[ed[:, 0]] + _GRADE * length)
+            if np.array_equal(lower, graded):
+                break
+            graded = lower
+        boost = np.square(side / graded)
+        return _Sizes(metric * boost[:, None, None], density * boost, level.astype(np.int64), frozen)
+
+
+_FILL = (0.64, 1.0)
+"""The range of a remeshed face's mean square metric length (its edges are kept between 4/5 and 4/3)."""
+
+_EQUALIZE = 1
+"""Smoothing pulls towards faces in proportion to their predicted deviation to this power (evens them out)."""
+
+_UNRESOLVED = 1.0
+"""A vertex is unresolved where the largest curvature times its mean edge length reaches this."""
+
+
+def _face_levels(mesh, sagitta, t, surfaces, frozen):
+    """Levels per face from the signed sagittas (F, 3) of its edges, at most one apart across an edge.
+
+    Faces at an unresolved vertex (``frozen``, (V,)) get no levels of their own: next to a singular point the
+    deviation does not fall fourfold a level, and the certification stage refines only what fails there.
+    """
+    dev = sizing.deviation_from_sagittas(sagitta)
+    with np.errstate(divide="ignore"):
+        level = np.ceil(np.log(np.maximum(dev / (_LEVEL_SLACK * t), 1.0)) / np.log(4.0) - 1e-9)
+    level = np.clip(level, 0, _MAX_LEVELS).astype(np.int64)
+    plane = surfaces.is_plane(mesh.support)
+    level[plane | frozen[mesh.faces].any(axis=1)] = 0
+    pair = mesh.edges.half // 3
+    # a cap face beside the surface refines with it: the closure then lies inside the cap, where flips are free
+    for a, b in ((0, 1), (1, 0)):
+        edge = plane[pair[:, a]] & ~plane[pair[:, b]]
+        np.maximum.at(level, pair[edge, a], level[pair[edge, b]])
+    for _ in range(_MAX_LEVELS + 1):
+        new = level.copy()
+        np.maximum.at(new, pair[:, 0], level[pair[:, 1]] - 1)
+        np.maximum.at(new, pair[:, 1], level[pair[:, 0]] - 1)
+        if np.array_equal(new, level):
+            break
+        level = new
+    return level
+
+
+def _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report):
+    """Stage 3 (module docstring); returns the number of edges left whole (their midpoints did not project)."""
+    ed = mesh.edges
+    all_points, all_ok, sag = remesh.project_midpoints(mesh, surfaces, np.arange(len(ed)))
+    sagitta = np.where(all_ok, sag, 0.0)[ed.of_half].reshape(-1, 3)
+    level = _face_levels(mesh, sagitta, t, surfaces, frozen)
+    clock("levels")
+    unprojected = 0
+    while level.max(initial=0) > 0:
+        marked = level > 0
+        if len(mesh.faces) + 3 * int(marked.sum()) > max_faces:
+            messages.append(
+                Message("tolerance-budget", f"subdivision stopped at {len(mesh.faces)} triangles (max {max_faces})")
+            )
+            break
+        ed = mesh.edges
+        every = bool(marked.all())
+        if every:
+            split = np.arange(len(ed))
+        else:
+            asked = marked[ed.half[:, 0] // 3] | marked[ed.half[:, 1] // 3]
+            split = np.flatnonzero(E.longest_edge_closure(ed, ed.lengths(mesh.vertices), asked))
+        if all_points is not None:
+            points, ok = all_points[split], all_ok[split]
+            all_points = None
+        else:
+            points, ok, _ = remesh.project_midpoints(mesh, surfaces, split)
+        if not ok.all():
+            # no vertex off the surface (next to a node it would never be certified): those edges stay whole
+            split, points, every = split[ok], points[ok], False
+        unprojected += int((~ok).sum())
+        if every:
+            mesh.faces, mesh.edges = E.subdivide(mesh.faces, ed, len(mesh.vertices))
+            mesh.vertices = np.concatenate([mesh.vertices, points])
+            mesh.support = np.repeat(mesh.support, 4)
+            level = np.repeat(level - 1, 4)
+        else:
+            parent, closure = remesh.split_at(mesh, split, points)
+            level = np.where(closure, 0, np.maximum(level[parent] - 1, 0))
+            remesh.flip_delaunay(mesh, surfaces=surfaces, deviation=t, candidates=_touching(mesh, closure))
+        clock("subdivide")
+        report(min(0.2 + 0.1 * len(mesh.faces) / max_faces, 0.7), f"subdividing: {len(mesh.faces)} triangles")
+    return unprojected
+
+
+_CONTRACTIONS = 8
+"""At most this many contractions towards nodes (each halves a neck)."""
+
+_WIDE = 8.0
+"""Necks wider than this many tolerances are pulled in to a quarter, narrower ones to half."""
+
+_FALLOFF = 3.0
+"""A contraction moves the vertices up to this many reaches from the node (less with the distance)."""
+
+_NECK = 1.0
+"""A failed face is part of a node's neck when its corners are within this many of its longest edges of it."""
+
+_NODE_STARTS = 4096
+"""Newton's method for nodes starts from at most this many corners, and at most this many nodes are kept."""
+
+_NODE_STEPS = 12
+
+_NODE_REACH = 64
+"""A node counts only within this many tolerances (or four longest edges of its faces, or ``_NODE_SPAN`` of the
+box) of the corner Newton's method started from."""
+
+_NODE_SPAN = 0.02
+
+
+def _nearest(points, nodes, *, chunk=1 << 12):
+    """Index (N,) of the nearest of ``nodes`` (K, 3) to each of ``points`` (N, 3)."""
+    out = np.empty(len(points), np.int64)
+    for c0 in range(0, len(points), chunk):
+        d = points[c0 : c0 + chunk, None, :] - nodes[None]
+        out[c0 : c0 + chunk] = np.argmin(dot(d, d), axis=1)
+    return out
+
+
+def _touching(mesh, faces_mask):
+    """(E,) bool: edges with a face in ``faces_mask``."""
+    f = mesh.edges.half // 3
+    return faces_mask[f[:, 0]] | faces_mask[f[:, 1]]
+
+
+class _Fixer:
+    """Stage 4 of :func:`refine`: certify, split the longest edge of what fails, again."""
+
+    def __init__(self, mesh, surfaces, bounds, t, max_faces, max_rounds, clock):
+        self.mesh, self.surfaces, self.bounds, self.t = mesh, surfaces, bounds, t
+        self.max_faces, self.max_rounds, self.clock = max_faces, max_rounds, clock
+        self.rounds = self.by_vertex = 0
+        self.budget = False
+        self.certified = np.zeros(len(mesh.faces), bool)
+        self.min_edge = max(t / 4, 1e-9 * surfaces.size)
+        self.nodes = {}
+        self.widest, self.too_wide = None, False  # world units
+
+    def check(self, rows):
+        """Certify faces ``rows`` (those of planes pass); returns the ones that fail."""
+        mesh, surfaces = self.mesh, self.surfaces
+        sup = mesh.support[rows]
+        passed = surfaces.is_plane(sup)
+        face_edges = mesh.edges.of_half.reshape(-1, 3)
+        for s in np.unique(sup[~passed]).tolist():
+            sel = np.flatnonzero(sup == s)
+            f = rows[sel]
+            ok = certify.certify_faces(
+                mesh.vertices, mesh.faces[f], face_edges[f], mesh.edges.ends, surfaces, s, self.bounds[s], self.t
+            )
+            rest = np.flatnonzero(~ok)
+            if rest.size:
+                tri = mesh.vertices[mesh.faces[f[rest]]]
+                small = np.sort(norm(tri - tri[:, [1, 2, 0]]), axis=1)[:, 1] < self.t
+                rest = rest[small]
+            if rest.size:
+                corners = mesh.faces[f[rest]]
+                verts, inv = np.unique(corners.ravel(), return_inverse=True)
+                radius = np.full(len(verts), 0.05 * self.t)
+                err = certify.vertex_errors(surfaces, s, self.bounds[s], mesh.vertices[verts], radius)
+                vok = certify.certify_by_vertex(mesh.vertices[corners], err[inv.reshape(-1, 3)], self.t)
+                ok[rest[vok]] = True
+                self.by_vertex += int(vok.sum())
+            if s in self.nodes and not ok.all():
+                rest = np.flatnonzero(~ok)
+                nodes, err = self.nodes[s]
+                tri = mesh.vertices[mesh.faces[f[rest]]]
+                near = _nearest(tri[:, 0], nodes)
+                pok = certify.certify_by_point(tri, nodes[near], err[near], self.t)
+                ok[rest[pok]] = True
+                self.by_vertex += int(pok.sum())
+            passed[sel] = ok
+        self.certified[rows[passed]] = True
+        self.clock("certify")
+        return rows[~passed]
+
+    def run(self, report):
+        """Certify every face, then split and certify again while faces fail (within the budget).
+
+        When splitting stalls (next to a node the neck of a manifold mesh shrinks only by a constant per level),
+        the mesh around the nodes next to the faces left is pulled in (:meth:`contract`), up to
+        ``_CONTRACTIONS`` times.
+        """
+        failed = self.check(np.arange(len(self.mesh.faces)))
+        self.first_failures = len(failed)
+        if self.widest is not None and failed.size:
+            self.contract(failed, probe=True)  # a neck too wide already: no use refining this start
+            if self.too_wide:
+                return
+        best, stalls, contractions = len(failed), 0, 0
+        while self.rounds < self.max_rounds and not self.certified.all():
+            new = self.split(failed) if stalls < 3 and failed.size else None
+            if new is None:
+                if self.budget or contractions >= _CONTRACTIONS:
+                    break
+                contractions += 1
+                new = self.contract(np.flatnonzero(~self.certified))
+                if new is None:
+                    break
+                new = np.union1d(new, np.flatnonzero(~self.certified))
+                stalls, best = 0, len(new)
+            failed = self.check(new)
+            stalls = stalls + 1 if len(failed) > 0.9 * best else 0
+            best = min(best, len(failed))
+            report(min(0.7 + 0.01 * self.rounds, 0.95), f"certifying: {len(failed)} triangles left")
+
+    def find_nodes(self, s, faces):
+        """Store the singular points of source ``s`` next to ``faces``, with their certified distances.
+
+        Newton's method on ``grad f = 0`` from the faces' corners; a point counts where the gradient vanishes
+        (to 1e-9 of its typical size on the mesh) and :func:`.certify.vertex_errors` puts it within ``t / 4``
+        of the surface. Returns the nodes (K, 3).
+        """
+        mesh, surfaces = self.mesh, self.surfaces
+        start = np.unique(mesh.faces[faces].ravel())
+        if len(start) > _NODE_STARTS:
+            start = start[np.linspace(0, len(start) - 1, _NODE_STARTS).astype(np.int64)]
+        longest = np.zeros(len(mesh.vertices))
+        tri = mesh.vertices[mesh.faces[faces]]
+        np.maximum.at(longest, mesh.faces[faces].ravel(), np.repeat(norm(tri - tri[:, [1, 2, 0]]).max(axis=1), 3))
+        limit = np.maximum(np.maximum(_NODE_REACH * self.t, 4 * longest[start]), _NODE_SPAN * surfaces.size)
+        p = mesh.vertices[start].T.copy()
+        scale = float(np.median(norm(surfaces.value_gradient(s, p)[1].T)))
+        with np.errstate(all="ignore"):
+            for _ in range(_NODE_STEPS):
+                g, h = surfaces.gradient_hessian(s, p)
+                p = p - np.einsum("nij,jn->in", np.linalg.pinv(h.transpose(2, 0, 1)), g)
+            g = surfaces.gradient_hessian(s, p)[0]
+            moved = norm((p - mesh.vertices[start].T).T)
+            good = np.isfinite(p).all(axis=0) & (norm(g.T) <= 1e-9 * scale) & (moved <= limit)
+        nodes = p[:, good].T
+        if len(nodes):
+            cell = np.round(nodes / (0.01 * self.t)).astype(np.int64)
+            _, first = np.unique(cell, axis=0, return_index=True)
+            nodes = nodes[np.sort(first)][:_NODE_STARTS]
+            # f grows only quadratically away from a node: its sign shows beyond rounding at a quarter of t
+            err = certify.vertex_errors(surfaces, s, self.bounds[s], nodes, np.full(len(nodes), 0.25 * self.t))
+            nodes, err = nodes[np.isfinite(err)], err[np.isfinite(err)]
+        if len(nodes):
+            self.nodes[s] = (nodes, err)
+        return nodes
+
+    def contract(self, failed, *, probe=False):
+        """Pull the mesh around the nodes next to ``failed`` faces in; returns the faces touched or None.
+
+        A node's reach ``r`` is the farthest corner of the failed faces nearest it that lie about it (within
+        ``_NECK`` times their longest edge, or ``4 t``). Vertices within ``r`` move half the way to the node (a
+        quarter of it beyond ``_WIDE`` tolerances), those up to ``_FALLOFF r`` less (none beyond), along the
+        line to the node (a cone's generator), then onto the surface by Newton's method. Moves that would turn
+        a face over are undone. The neck a manifold mesh keeps at a node so narrows until the point
+        certificate holds for it. With ``widest`` set, a reach beyond it stops the certification instead
+        (``too_wide``); ``probe`` only looks for that.
+        """
+        mesh, surfaces = self.mesh, self.surfaces
+        v = mesh.vertices
+        cls, lo, _ = mesh.classes()
+        sup = mesh.support[failed]
+        movers, targets = [], []
+        for s in np.unique(sup[~surfaces.is_plane(sup)]).tolist():
+            f = failed[sup == s]
+            nodes = self.find_nodes(s, f)
+            if not len(nodes):
+                continue
+            tri = v[mesh.faces[f]]
+            near = _nearest(tri[:, 0], nodes)
+            far = norm(tri - nodes[near][:, None, :]).max(axis=1)
+            # a neck: faces about the node, not faces at some distance that splitting refines
+            neck = far <= np.maximum(_NECK * norm(tri - tri[:, [1, 2, 0]]).max(axis=1), 4 * self.t)
+            reach = np.zeros(len(nodes))
+            np.maximum.at(reach, near[neck], far[neck])
+            if self.widest is not None and reach.max(initial=0.0) > self.widest:
+                self.too_wide = True
+                return None
+            if probe:
+                continue
+            own = np.flatnonzero((cls == 0) & (lo == s))
+            k = _nearest(v[own], nodes)
+            r = norm(v[own] - nodes[k])
+            keep = r < _FALLOFF * reach[k]
+            own, k, r = own[keep], k[keep], r[keep]
+            if not own.size:
+                continue
+            inner = np.where(reach[k] > _WIDE * self.t, 0.25, 0.5)
+            factor = inner + (1.0 - inner) * np.clip((r / np.maximum(reach[k], 1e-300) - 1.0) / (_FALLOFF - 1.0), 0, 1)
+            start = nodes[k] + factor[:, None] * (v[own] - nodes[k])
+            q, ok = surfaces._newton(s, start.T, norm(start - v[own]) + 0.25 * r)
+            movers.append(own[ok])
+            targets.append(q.T[ok])
+        if not movers or not sum(len(m) for m in movers):
+            return None
+        moved, target = np.concatenate(movers), np.concatenate(targets)
+        faces = mesh.faces
+        before = mesh.face_normals()
+        old = v[moved].copy()
+        v[moved] = target
+        for _ in range(4):  # undo moves that turned a face over or made a sliver
+            n2 = mesh.face_normals()
+            bad = dot(n2, before) <= 0.2 * norm(n2) * norm(before)
+            back = np.zeros(len(v), bool)
+            back[faces[bad].ravel()] = True
+            back = back[moved] & np.any(v[moved] != old, axis=1)
+            if not back.any():
+                break
+            v[moved[back]] = old[back]
+        touched = np.zeros(len(v), bool)
+        touched[moved[np.any(v[moved] != old, axis=1)]] = True
+        hit = touched[faces].any(axis=1)
+        if not hit.any():
+            return None
+        self.certified[hit] = False
+        self.rounds += 1
+        self.clock("fix")
+        return np.flatnonzero(hit)
+
+    def split(self, failed):
+        """Split, in each failed face, the edge whose midpoint is farthest from the surface; returns the new faces."""
+        mesh = self.mesh
+        fe = mesh.edges.of_half.reshape(-1, 3)[failed]
+        rows, inv = np.unique(fe.ravel(), return_inverse=True)
+        long_enough = mesh.edges.lengths(mesh.vertices)[rows] > self.min_edge
+        rows, inv = rows, inv.reshape(-1, 3)
+        points, ok, sag = remesh.project_midpoints(mesh, self.surfaces, rows)
+        # no vertex off the surface: an edge whose midpoint does not project (next to a node) stays whole, and
+        # the contraction towards the node narrows what is left
+        score = np.where(ok & long_enough, np.abs(sag), -np.inf)
+        best = np.argmax(score[inv], axis=1)
+        pick = inv[np.arange(len(failed)), best]
+        pick = np.unique(pick[np.isfinite(score[pick])])
+        if not pick.size:
+            return None
+        if len(mesh.faces) + 4 * len(pick) > self.max_faces:
+            self.budget = True
+            return None
+        asked = np.zeros(len(mesh.edges), bool)
+        asked[rows[pick]] = True
+        grown = np.flatnonzero(E.longest_edge_closure(mesh.edges, mesh.edges.lengths(mesh.vertices), asked))
+        extra = np.setdiff1d(grown, rows[pick])
+        rows, points = rows[pick], points[pick]
+        if extra.size:
+            more, use, _ = remesh.project_midpoints(mesh, self.surfaces, extra)
+            rows, points = np.concatenate([rows, extra[use]]), np.concatenate([points, more[use]])
+        hit = np.zeros(len(mesh.faces), bool)
+        hit[mesh.edges.half[rows].ravel() // 3] = True
+        certified = self.certified[~hit]
+        remesh.split_at(mesh, rows, points)
+        n_old = len(certified)
+        self.certified = np.concatenate([certified, np.zeros(len(mesh.faces) - n_old, bool)])
+        changed = np.zeros(len(mesh.faces), bool)
+        changed[n_old:] = True
+        before = mesh.faces.copy()
+        remesh.flip_delaunay(
+            mesh, surfaces=self.surfaces, deviation=self.t, candidates=_touching(mesh, changed), rounds=2
+        )
+        changed |= (mesh.faces != before).any(axis=1)
+        self.certified[changed] = False
+        self.rounds += 1
+        self.clock("fix")
+        return np.flatnonzero(changed)
