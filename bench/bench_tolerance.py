@@ -224,14 +224,15 @@ def write(table, curves, path_md, path_png):
     fig.savefig(path_png, dpi=110)
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None):
+    """Run the benchmark (``argv``: the command-line options, default ``sys.argv[1:]``)."""
+    ap = argparse.ArgumentParser(prog="bench_tolerance.py", description=__doc__.splitlines()[0])
     ap.add_argument("--surfaces", default=",".join(surfaces()))
     ap.add_argument("--tolerances", default="1e-3,1e-4,1e-5")
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--max-resolution", type=int, default=641)
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "tolerance"))
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     print(HEADER, flush=True)
     table, curves = run(
         args.surfaces.split(","), [float(x) for x in args.tolerances.split(",")], args.repeat, args.max_resolution
