@@ -163,7 +163,12 @@ def test_tolerance_is_met_fine(name):
     [
         1e-3,
         1e-4,
-        pytest.param(1e-5, marks=pytest.mark.xfail(reason="Kummer's nodes: necks of the start mesh not closed in")),
+        pytest.param(
+            1e-5,
+            marks=pytest.mark.xfail(
+                strict=True, reason="Kummer's nodes at 1e-5: about 6% of the triangles near the nodes stay uncertified"
+            ),
+        ),
     ],
 )
 def test_tolerance_kummer(rel):
