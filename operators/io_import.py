@@ -26,7 +26,7 @@ from bpy_extras.io_utils import ImportHelper
 from ..polyprims.errors import PolyprimsError
 from ..polyprims.importplan import plan_file
 from ..polyprims.limits import RESOLUTION_MAX, RESOLUTION_MIN
-from .jobs import HEAVY_CELLS, cancel_job, start_job
+from .jobs import HEAVY_CELLS, WatchedJobs, start_job
 from .object_shapes import MeshingError, estimated_cells
 from .properties import NEW_ACCURACY_ITEMS, RESOLUTION_SOFT_MAX
 from .remesh import remesh_object
@@ -106,7 +106,7 @@ def failure_message(path, exc):
     return f"{text} (nothing imported)"
 
 
-class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
+class IMPORT_SCENE_OT_polyprims_pov(WatchedJobs, bpy.types.Operator, ImportHelper):
     """Import POV-Ray polynomial primitives (poly, cubic, quartic, quadric, plane, polynomial) and their CSG."""
 
     bl_idname = "import_scene.polyprims_pov"
@@ -139,9 +139,6 @@ class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
         description="CSG trees with at most this many primitives get their operands as objects at once "
         "(larger ones keep them packed in the result: Expand Operands)",
     )
-
-    _timer = None
-    _pending = ()
 
     def paths(self):
         """Return the chosen files (several from the file browser, one from drag and drop)."""
@@ -230,42 +227,27 @@ class IMPORT_SCENE_OT_polyprims_pov(bpy.types.Operator, ImportHelper):
             return {"CANCELLED"}
         if not heavy:
             return self._finish(context, tops, self._warnings)
-        self._pending = tuple(heavy)
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.progress_begin(0, 100)
-        context.workspace.status_text_set(f"Importing: meshing {', '.join(self._pending)} … Esc to cancel")
-        wm.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
+        return self.watch(context, heavy, f"Importing: meshing {', '.join(heavy)} … Esc to cancel")
 
     def _abort(self):
-        for name in self._pending:
-            cancel_job(name)
+        self.cancel_jobs()
         self._created.remove()
-
-    def _end(self, context):
-        wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        context.workspace.status_text_set(None)
 
     def modal(self, context, event):
         """Update the progress on the timer; Esc removes everything; report when the meshes are written."""
         if event.type == "ESC":
             self._abort()
-            self._end(context)
+            self.unwatch(context)
             self.report({"WARNING"}, "import cancelled (nothing imported)")
             return {"CANCELLED"}
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
-        jobs = [SESSION.jobs[n] for n in self._pending if n in SESSION.jobs]
-        if jobs:
-            context.window_manager.progress_update(int(100 * min(j.progress() for j in jobs)))
+        if self.slowest(context) is not None:
             return {"RUNNING_MODAL"}
-        self._end(context)
-        errors = [SESSION.job_errors.pop(n) for n in self._pending if n in SESSION.job_errors]
+        self.unwatch(context)
+        errors = self.job_errors()
         if errors:
-            self._pending = ()
+            self._names = ()
             self._created.remove()
             self.report({"ERROR"}, f"{self.paths()[0]}: {'; '.join(errors)} (nothing imported)")
             return {"CANCELLED"}

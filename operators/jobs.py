@@ -113,6 +113,53 @@ def cancel_job(name):
     return job is not None
 
 
+class WatchedJobs:
+    """What a modal operator needs to watch background jobs: the timer, the progress bar and the status text.
+
+    A mixin for ``bpy.types.Operator`` classes: :meth:`watch` starts watching the jobs named, :meth:`slowest`
+    updates the progress bar on each timer event (None once every job has ended), :meth:`unwatch` removes
+    the timer and the progress, :meth:`cancel_jobs` and :meth:`job_errors` act on the jobs watched.
+    """
+
+    _timer = None
+    _names = ()
+
+    def watch(self, context, names, text):
+        """Watch the jobs ``names`` with ``text`` in the status bar; return the modal operator's state."""
+        self._names = tuple(names)
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.progress_begin(0, 100)
+        context.workspace.status_text_set(text)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def slowest(self, context):
+        """Return the job least far on among those still running, after showing its progress, or None."""
+        jobs = [SESSION.jobs[n] for n in self._names if n in SESSION.jobs]
+        if not jobs:
+            return None
+        job = min(jobs, key=lambda j: j.progress())
+        context.window_manager.progress_update(int(100 * job.progress()))
+        return job
+
+    def unwatch(self, context):
+        """Remove the timer, the progress bar and the status text."""
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+
+    def cancel_jobs(self):
+        """Cancel every job watched."""
+        for name in self._names:
+            cancel_job(name)
+
+    def job_errors(self):
+        """Return (and clear) the errors of the jobs watched."""
+        return [SESSION.job_errors.pop(n) for n in self._names if n in SESSION.job_errors]
+
+
 def poll_jobs():
     """Timer: write the results of finished jobs (errors go to the object and ``SESSION.job_errors``)."""
     for name, job in list(SESSION.jobs.items()):

@@ -9,10 +9,9 @@ import time
 
 import bpy
 
-from .jobs import HEAVY_CELLS, cancel_job, start_job
+from .jobs import HEAVY_CELLS, WatchedJobs, start_job
 from .mesh_writer import store_mesh
 from .object_shapes import MeshingError, estimated_cells, mesh_job, object_hash
-from .session import SESSION
 
 
 def remesh_object(obj, *, reason="operator"):
@@ -45,15 +44,12 @@ def _targets(context):
     return objs
 
 
-class OBJECT_OT_polyprim_remesh(bpy.types.Operator):
+class OBJECT_OT_polyprim_remesh(WatchedJobs, bpy.types.Operator):
     """Remesh the selected polyprim objects now (heavy ones in the background: Esc cancels)."""
 
     bl_idname = "object.polyprim_remesh"
     bl_label = "Remesh Polyprim"
     bl_options = {"REGISTER", "UNDO"}
-
-    _timer = None
-    _names = ()
 
     @classmethod
     def poll(cls, context):
@@ -83,42 +79,28 @@ class OBJECT_OT_polyprim_remesh(bpy.types.Operator):
         if not objs or sum(estimated_cells(o) for o in objs) <= HEAVY_CELLS or context.window is None:
             return self.execute(context)
         try:
-            self._names = tuple(start_job(o, "operator").name for o in objs)
+            names = [start_job(o, "operator").name for o in objs]
         except MeshingError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.progress_begin(0, 100)
-        context.workspace.status_text_set(f"Meshing {', '.join(self._names)} … Esc to cancel")
-        wm.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
-
-    def _end(self, context):
-        wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        context.workspace.status_text_set(None)
+        return self.watch(context, names, f"Meshing {', '.join(names)} … Esc to cancel")
 
     def modal(self, context, event):
         """Update the progress on the timer, cancel on Esc, report when the jobs are done."""
         if event.type == "ESC":
-            for name in self._names:
-                cancel_job(name)
-            self._end(context)
+            self.cancel_jobs()
+            self.unwatch(context)
             self.report({"WARNING"}, "meshing cancelled; the previous mesh is kept")
             return {"CANCELLED"}
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
-        jobs = [SESSION.jobs[n] for n in self._names if n in SESSION.jobs]
-        if jobs:
-            slowest = min(jobs, key=lambda j: j.progress())
-            context.window_manager.progress_update(int(100 * slowest.progress()))
+        slowest = self.slowest(context)
+        if slowest is not None:
             if slowest.message:
                 context.workspace.status_text_set(f"Meshing {slowest.name}: {slowest.message} … Esc to cancel")
             return {"RUNNING_MODAL"}
-        self._end(context)
-        errors = [SESSION.job_errors.pop(n) for n in self._names if n in SESSION.job_errors]
+        self.unwatch(context)
+        errors = self.job_errors()
         if errors:
             self.report({"ERROR"}, "; ".join(errors))
             return {"CANCELLED"}

@@ -507,8 +507,8 @@ def body_modal_remesh_progress_cancel_and_errors():
     # The modal loop, driven by hand with a stand-in for the window manager.
     def modal_run():
         reports = []
-        op = SimpleNamespace(_names=(obj.name,), _timer=None, report=lambda kind, msg: reports.append((kind, msg)))
-        op._end = lambda context: Op._end(op, context)
+        op = jobs.WatchedJobs()  # the operator's job watching, without Blender's operator machinery
+        op._names, op.report = (obj.name,), lambda kind, msg: reports.append((kind, msg))
         context = SimpleNamespace(
             window_manager=WindowManager(), workspace=SimpleNamespace(status_text_set=lambda text: None)
         )

@@ -240,18 +240,10 @@ def body_progress_and_escape(path):
 
     def modal_run():
         reports = []
-        op = SimpleNamespace(
-            filepath=str(path),
-            files=[],
-            directory="",
-            resolution=40,
-            accuracy="GRID",
-            expand_limit=8,
-            _pending=(),
-            _timer=None,
-        )
+        op = jobs.WatchedJobs()  # the operator's job watching, without Blender's operator machinery
+        op.__dict__.update(filepath=str(path), files=[], directory="", resolution=40, accuracy="GRID", expand_limit=8)
         op.report = lambda kind, msg: reports.append((kind, msg))
-        for name in ("paths", "_create", "_finish", "_abort", "_end", "run_now"):
+        for name in ("paths", "_create", "_finish", "_abort", "run_now"):
             setattr(op, name, getattr(Op, name).__get__(op))
         context = SimpleNamespace(
             window=object(),
@@ -267,7 +259,7 @@ def body_progress_and_escape(path):
     # Esc while the meshes are computed: everything the import made is removed
     op, context, reports = modal_run()
     assert Op.start(op, context) == {"RUNNING_MODAL"} and context.window_manager.handlers == [op]
-    assert set(op._pending) == {"Board", "Plane"} and len(bpy.data.objects) == 2
+    assert set(op._names) == {"Board", "Plane"} and len(bpy.data.objects) == 2
     assert Op.modal(op, context, mouse) == {"PASS_THROUGH"}
     assert Op.modal(op, context, esc) == {"CANCELLED"} and context.window_manager.ended
     assert reports == [({"WARNING"}, "import cancelled (nothing imported)")]

@@ -258,8 +258,8 @@ def body_background_tolerance_progress_and_escape():
 
     def modal_run():
         reports = []
-        op = SimpleNamespace(_names=(obj.name,), _timer=None, report=lambda kind, msg: reports.append((kind, msg)))
-        op._end = lambda context: Op._end(op, context)
+        op = jobs.WatchedJobs()  # the operator's job watching, without Blender's operator machinery
+        op._names, op.report = (obj.name,), lambda kind, msg: reports.append((kind, msg))
         context = SimpleNamespace(
             window_manager=WindowManager(), workspace=SimpleNamespace(status_text_set=statuses.append)
         )
