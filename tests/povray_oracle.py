@@ -43,6 +43,19 @@ def _run(scene, workdir, include_path, extra):
     return proc
 
 
+def points_near(shape, rng, n):
+    """Return ``n`` points drawn uniformly in ``shape``'s finite box grown by a tenth (and 1e-3) on every side.
+
+    None of them (an empty (0, 3) array) when the shape has no finite box.
+    """
+    box = shape.finite_bounds()
+    if box is None:
+        return np.zeros((0, 3))
+    lo, hi = (np.asarray(b, dtype=np.float64) for b in box)
+    pad = 0.1 * (hi - lo) + 1e-3
+    return rng.uniform(lo - pad, hi + pad, (n, 3))
+
+
 def povray_inside(object_sdl, points, include_path=(), prelude="", object_preludes=None):
     """POV-Ray's ``inside(object, point)`` for every object and point, in one POV-Ray run.
 

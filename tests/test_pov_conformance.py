@@ -14,7 +14,7 @@ import pytest
 import polyprims
 from polyprims.shapes import CSG, Poly
 
-from povray_oracle import POVRAY_SKIP_REASON, povray_inside, povray_render
+from povray_oracle import POVRAY_SKIP_REASON, points_near, povray_inside, povray_render
 
 needs_povray = pytest.mark.skipif(shutil.which("povray") is None, reason=POVRAY_SKIP_REASON)
 
@@ -191,11 +191,7 @@ def test_sample_scene_objects_match_povray():
             texts.append(text)
             preludes.append(f'#include "{path}"\n' if k == 0 else "")
             labels.append(f"{os.path.basename(path)} object {k}")
-            box = shape.finite_bounds()
-            if box is not None:
-                lo, hi = (np.asarray(b, dtype=np.float64) for b in box)
-                pad = 0.1 * (hi - lo) + 1e-3
-                chunks.append(rng.uniform(lo - pad, hi + pad, (150, 3)))
+            chunks.append(points_near(shape, rng, 150))
     pts = np.vstack(chunks)
     theirs = povray_inside(
         texts, pts, include_path=sorted({str(Path(p).parent) for p in SCENE_SAMPLES}), object_preludes=preludes

@@ -18,7 +18,7 @@ from polyprims.pov.directives import DEFAULT_INCLUDE_DIRS
 from polyprims.shapes import Shape
 
 from povray_corpus import SCENES, read_verdicts, scene_files
-from povray_oracle import POVRAY_SKIP_REASON, povray_inside
+from povray_oracle import POVRAY_SKIP_REASON, points_near, povray_inside
 
 VERDICTS = read_verdicts()
 PARSED = sorted(name for name, ok in VERDICTS.items() if ok)
@@ -89,12 +89,7 @@ def test_newly_loading_scene_objects_match_povray(scene):
     assert objects, f"{scene}: no declared poly-family object to compare"
     rng = np.random.default_rng(len(scene))
     chunks = [rng.uniform(-5, 5, (400, 3))]
-    for shape in objects.values():
-        box = shape.finite_bounds()
-        if box is not None:
-            lo, hi = (np.asarray(b, dtype=np.float64) for b in box)
-            pad = 0.1 * (hi - lo) + 1e-3
-            chunks.append(rng.uniform(lo - pad, hi + pad, (200, 3)))
+    chunks += [points_near(shape, rng, 200) for shape in objects.values()]
     pts = np.vstack(chunks)
     theirs = povray_inside(
         [f"object {{ {name} }}" for name in objects],
