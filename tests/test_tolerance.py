@@ -270,3 +270,38 @@ def test_caps_stay_in_their_planes():
     m, _ = _mesh("cylinder", 1e-4)
     y = m.vertices[m.faces[m.face_source < 0]][:, :, 1]
     assert np.all((y == -1.0) | (y == 1.0))
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.01, 0.2, 1.0])
+def test_partial_split_repairs_the_edge_table(fraction):
+    """A split with its closure leaves the edge table a full rebuild gives; faces conform, none is lost or flat."""
+    from polyprims.meshing.tolerance import edges as E
+
+    m = polyprims.mesh(Poly(torus(), "quartic"), bounds=((-1.5,) * 3, (1.5,) * 3), resolution=24)
+    faces, v0 = np.asarray(m.faces, np.int64), np.asarray(m.vertices)
+    ed = E.build(faces, len(v0))
+    rows = np.flatnonzero(np.random.default_rng(7).random(len(ed)) < fraction)
+    rows = E.longest_edge_closure(ed, v0, rows)
+    split_faces = np.unique(ed.half[rows].ravel() // 3)
+    new_vertex = np.full(len(ed), -1)
+    new_vertex[rows] = len(v0) + np.arange(len(rows))
+    v = np.concatenate([v0, 0.5 * (v0[ed.ends[rows, 0]] + v0[ed.ends[rows, 1]])])
+    out, parent, changed, _ = E.split(faces, ed, rows, new_vertex, lambda a, b: ((v[a] - v[b]) ** 2).sum(1), len(v))
+    full = E.build(out, len(v))  # raises if the faces do not close up
+
+    def canonical(e):
+        ends, half = np.sort(e.ends, axis=1), np.sort(e.half, axis=1)
+        order = np.lexsort((ends[:, 1], ends[:, 0]))
+        return ends[order], half[order]
+
+    for a, b in zip(canonical(ed), canonical(full), strict=True):
+        assert np.array_equal(a, b)
+    assert np.array_equal(ed.of_half[ed.half], np.repeat(np.arange(len(ed)), 2).reshape(-1, 2))
+    assert len(out) == len(faces) + 2 * len(rows)  # a face with k split edges becomes k + 1
+    assert np.array_equal(np.unique(parent[changed]), split_faces)
+
+    def areas(f, p):
+        return np.linalg.norm(np.cross(p[f][:, 1] - p[f][:, 0], p[f][:, 2] - p[f][:, 0]), axis=1)
+
+    assert np.isclose(areas(out, v).sum(), areas(faces, v0).sum(), rtol=1e-13)
+    assert np.all(areas(out, v) > 0)

@@ -139,21 +139,29 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
 def _normals(vertices, faces, face_source, sources):
     """Compute unit vertex normals from the exact gradient of one surface each vertex lies on.
 
-    Oriented like the vertex's faces; area-weighted face normals on caps and where the gradient vanishes.
+    Oriented like one of the vertex's faces on that surface; area-weighted face normals on caps and where the
+    gradient vanishes.
     """
-    fallback = _unit_or(area_weighted_normals(vertices, faces), np.array([0.0, 0.0, 1.0]))
-    normals = fallback.copy()
+    tri = vertices[faces]
+    face_normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normals = np.zeros_like(vertices)
     owner = np.full(len(vertices), -1)
     surf = np.flatnonzero(face_source >= 0)
-    owner[faces[surf].ravel()] = np.repeat(face_source[surf], 3)
-    for s in np.unique(owner[owner >= 0]).tolist():
-        idx = np.flatnonzero(owner == s)
+    owner[faces[surf].ravel()] = np.repeat(surf, 3)
+    known = np.zeros(len(vertices), bool)
+    source = np.where(owner >= 0, face_source[owner], -1)
+    for s in np.unique(source[source >= 0]).tolist():
+        idx = np.flatnonzero(source == s)
         g = sources[s].world_value_gradient(vertices[idx], value=False)[1].T
         gl = np.linalg.norm(g, axis=1)
         scale = np.median(gl) if len(gl) else 0.0
         good = gl > 1e-6 * scale
         g = g[good] / gl[good, None]
-        flip = np.einsum("ij,ij->i", g, fallback[idx[good]]) < 0
+        flip = np.einsum("ij,ij->i", g, face_normals[owner[idx[good]]]) < 0
         g[flip] *= -1
         normals[idx[good]] = g
+        known[idx[good]] = True
+    if not known.all():
+        rest = _unit_or(area_weighted_normals(vertices, faces)[~known], np.array([0.0, 0.0, 1.0]))
+        normals[~known] = rest
     return normals

@@ -7,7 +7,8 @@ they replace, so a closed, outward-wound mesh stays so:
 - :func:`subdivide`: every face into four at its edge midpoints (new vertex ``V + e`` on edge ``e``); the new
   edge table follows by index arithmetic, without a sort;
 - :func:`split`: chosen edges at their midpoints; a face with one, two or three split edges becomes two, three
-  or four faces (the conforming closure of a partial refinement);
+  or four faces (the conforming closure of a partial refinement), the edge table repaired around them only;
+- :func:`longest_edge_closure`: the edges a partial refinement must split as well (Rivara), found locally;
 - :func:`flip`: a set of edges that share no face, the edge table updated in place;
 - :func:`collapse`: a set of edges whose neighbourhoods are disjoint, each removing one end vertex.
 """
@@ -56,10 +57,11 @@ class Edges:
         """The two faces of every edge, (E, 2)."""
         return self.half // 3
 
-    def lengths(self, vertices):
-        """Length of every edge (E,)."""
-        d = vertices[self.ends[:, 1]] - vertices[self.ends[:, 0]]
-        return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+    def lengths(self, vertices, rows=None):
+        """Length of every edge (E,), or of the edges ``rows`` (any shape)."""
+        ends = self.ends if rows is None else self.ends[rows]
+        d = vertices[ends[..., 1]] - vertices[ends[..., 0]]
+        return np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2])
 
 
 class OpenMeshError(ValueError):
@@ -77,9 +79,18 @@ def build(faces, n_vertices):
     OpenMeshError
         When an edge does not have exactly two half-edges.
     """
-    tail = faces.ravel()
-    head = faces[:, [1, 2, 0]].ravel()
-    nh = np.int64(len(tail))
+    ends, half = _pair(faces, np.arange(faces.size, dtype=np.int64), n_vertices)
+    of_half = np.empty(faces.size, np.int64)
+    of_half[half[:, 0]] = of_half[half[:, 1]] = np.arange(len(half))
+    return Edges(ends, half, of_half)
+
+
+def _pair(faces, halves, n_vertices):
+    """Pair the half-edges ``halves`` (ids ``3 f + k``) of ``faces`` by their ends: (ends (E, 2), half (E, 2))."""
+    fl = faces.ravel()
+    tail = fl[halves]
+    head = fl[halves - halves % 3 + (halves % 3 + 1) % 3]
+    nh = np.int64(len(halves))
     nv = np.int64(n_vertices)
     key = np.minimum(tail, head) * nv + np.maximum(tail, head)
     if float(nv) * float(nv) * float(max(nh, 1)) < 2.0**62:
@@ -92,12 +103,7 @@ def build(faces, n_vertices):
     if len(sk) % 2 or np.any(sk[0::2] != sk[1::2]) or np.any(sk[2::2] == sk[1:-1:2]):
         raise OpenMeshError("the mesh is not closed and manifold (an edge without exactly two faces)")
     half = order.reshape(-1, 2)
-    ne = len(half)
-    of_half = np.empty(len(sk), np.int64)
-    of_half[half[:, 0]] = np.arange(ne)
-    of_half[half[:, 1]] = np.arange(ne)
-    ends = np.stack([tail[half[:, 0]], head[half[:, 0]]], axis=1)
-    return Edges(ends, half, of_half)
+    return np.stack([tail[half[:, 0]], head[half[:, 0]]], axis=1), halves[half]
 
 
 def opposite(faces, h):
@@ -163,85 +169,134 @@ def _rotated(rows, k):
     return np.take_along_axis(rows, idx, axis=1)
 
 
-def split(faces, edges, new_vertex, lengths2):
-    """Split the edges with a new vertex (``new_vertex[e] >= 0``), closing the faces around them conformingly.
+def split(faces, edges, rows, new_vertex, lengths2, n_vertices):
+    """Split edges ``rows`` at new vertices, closing the faces around them conformingly; ``edges`` in place.
 
     A face with three split edges becomes four (as :func:`subdivide`), with two split edges three (the
     quadrilateral left beside the corner face is cut from the midpoint of the longer split edge, as longest-edge
     bisection would), with one two. With :func:`longest_edge_closure` applied first, every face with a split
     edge has its longest edge split, and the children keep at least about half of the face's smallest angle.
 
+    The work is proportional to the faces split, not to the mesh: a split face's first child takes its row, the
+    other children are appended, and only the edges of the split faces are paired again (their rows in
+    ``edges`` are reused, the further new edges appended).
+
     Parameters
     ----------
     faces : ndarray (F, 3)
     edges : Edges
+        Updated to the new faces.
+    rows : ndarray (N,) of int
+        The edges to split, each once.
     new_vertex : ndarray (E,)
-        The id of the vertex on each split edge, -1 elsewhere.
+        The id of the vertex on each split edge (read at ``rows``; -1 elsewhere).
     lengths2 : callable
         ``lengths2(u, v)``: squared distances between vertex rows ``u`` and ``v`` (N,), for the diagonals.
+    n_vertices : int
+        The number of vertices, new ones included.
 
     Returns
     -------
     faces : ndarray (F', 3)
-        The unsplit faces first (in their order), then the children.
+        The old rows (split faces replaced by their first child), then the other children.
     parent : ndarray (F',)
         The face each row comes from.
-    closure : ndarray of bool (F',)
-        Children of faces with one or two split edges (their shapes are worse: flips should look at them).
+    changed : ndarray of int
+        The rows of the children (the replaced rows, then ``F .. F' - 1``).
+    closure : ndarray of bool (len(changed),)
+        Which of them are children of faces with one or two split edges (their shapes are worse: flips should
+        look at them).
     """
-    mid = new_vertex[edges.of_half].reshape(-1, 3)
+    nf = len(faces)
+    hit = np.unique(edges.half[rows].ravel() // 3)
+    mid = new_vertex[edges.of_half.reshape(-1, 3)[hit]]
     has = mid >= 0
     n = has.sum(axis=1)
-    keep = np.flatnonzero(n == 0)
-    out, parent = [faces[keep]], [keep]
+    kids, owners = [], []
     f1 = np.flatnonzero(n == 1)
     if f1.size:
         k = np.argmax(has[f1], axis=1)
-        v, m = _rotated(faces[f1], k), mid[f1, k]
-        out.append(np.stack([np.stack([v[:, 0], m, v[:, 2]], 1), np.stack([m, v[:, 1], v[:, 2]], 1)], 1).reshape(-1, 3))
-        parent.append(np.repeat(f1, 2))
+        v, m = _rotated(faces[hit[f1]], k), mid[f1, k]
+        kids.append(np.stack([np.stack([v[:, 0], m, v[:, 2]], 1), np.stack([m, v[:, 1], v[:, 2]], 1)], 1))
+        owners.append(f1)
     f2 = np.flatnonzero(n == 2)
     if f2.size:
         k = (np.argmin(has[f2], axis=1) + 1) % 3  # the corner between the two split edges is v[:, 1]
-        v, mm = _rotated(faces[f2], k), _rotated(mid[f2], k)
+        v, mm = _rotated(faces[hit[f2]], k), _rotated(mid[f2], k)
         m0, m1 = mm[:, 0], mm[:, 1]
         # the quadrilateral beside the corner face is cut from the midpoint of the longer split edge
         use_a = (lengths2(v[:, 1], v[:, 2]) >= lengths2(v[:, 0], v[:, 1]))[:, None]
         corner = np.stack([m0, v[:, 1], m1], 1)
         first = np.where(use_a, np.stack([v[:, 0], m0, m1], 1), np.stack([v[:, 0], m0, v[:, 2]], 1))
         second = np.where(use_a, np.stack([v[:, 0], m1, v[:, 2]], 1), np.stack([m0, m1, v[:, 2]], 1))
-        out.append(np.stack([corner, first, second], 1).reshape(-1, 3))
-        parent.append(np.repeat(f2, 3))
+        kids.append(np.stack([corner, first, second], 1))
+        owners.append(f2)
     f3 = np.flatnonzero(n == 3)
     if f3.size:
-        v, m = faces[f3], mid[f3]
-        kids = [
+        v, m = faces[hit[f3]], mid[f3]
+        corners = [
             np.stack([v[:, 0], m[:, 0], m[:, 2]], 1),
             np.stack([m[:, 0], v[:, 1], m[:, 1]], 1),
             np.stack([m[:, 2], m[:, 1], v[:, 2]], 1),
             m,
         ]
-        out.append(np.stack(kids, 1).reshape(-1, 3))
-        parent.append(np.repeat(f3, 4))
-    closure = np.zeros(sum(len(p) for p in parent), bool)
-    closure[len(keep) : len(keep) + 2 * len(f1) + 3 * len(f2)] = True
-    return np.concatenate(out), np.concatenate(parent), closure
+        kids.append(np.stack(corners, 1))
+        owners.append(f3)
+    if not kids:
+        return faces, np.arange(nf), np.zeros(0, np.int64), np.zeros(0, bool)
+    first_rows = hit[np.concatenate(owners)]
+    extra_parent = [np.repeat(hit[o], k.shape[1] - 1) for o, k in zip(owners, kids, strict=True)]
+    out = np.concatenate([faces, *(k[:, 1:].reshape(-1, 3) for k in kids)])
+    out[first_rows] = np.concatenate([k[:, 0] for k in kids])
+    parent = np.concatenate([np.arange(nf), *extra_parent])
+    changed = np.concatenate([first_rows, np.arange(nf, len(out))])
+    # children of faces with one or two split edges (four children: three split edges) are closures
+    closure = np.concatenate(
+        [np.full(len(o), k.shape[1] < 4) for o, k in zip(owners, kids, strict=True)]
+        + [np.full(len(p), k.shape[1] < 4) for p, k in zip(extra_parent, kids, strict=True)]
+    )
+    _repair(edges, out, nf, first_rows, n_vertices)
+    return out, parent, changed, closure
 
 
-def longest_edge_closure(edges, lengths, split):
-    """Grow the split mask (E,) until every face with a split edge has its longest edge split (Rivara's rule).
+def _repair(edges, faces, n_old, replaced, n_vertices):
+    """Update ``edges`` in place after faces ``replaced`` (< ``n_old``) changed and faces from ``n_old`` on came.
 
-    ``lengths`` (E,) of the edges; ``split`` (E,) bool the edges asked for. Terminates: each pass splits edges
-    longer than the ones that caused them.
+    The edges of the replaced faces are dropped; their half-edges in other faces, and all half-edges of the
+    replaced and new faces, are paired again. The new edges take the dropped edges' rows, then are appended.
+    """
+    gone = np.unique(edges.of_half.reshape(-1, 3)[replaced].ravel())
+    is_replaced = np.zeros(len(faces), bool)
+    is_replaced[replaced] = True
+    other = edges.half[gone].ravel()
+    other = other[~is_replaced[other // 3]]
+    fresh = np.concatenate([(3 * replaced[:, None] + np.arange(3)).ravel(), np.arange(3 * n_old, faces.size)])
+    ends, half = _pair(faces, np.concatenate([other, fresh]), n_vertices)
+    ids = np.concatenate([gone, len(edges.ends) + np.arange(len(ends) - len(gone))])
+    edges.ends = np.concatenate([edges.ends, ends[len(gone) :]])
+    edges.half = np.concatenate([edges.half, half[len(gone) :]])
+    edges.ends[gone], edges.half[gone] = ends[: len(gone)], half[: len(gone)]
+    edges.of_half = np.concatenate([edges.of_half, np.empty(faces.size - 3 * n_old, np.int64)])
+    edges.of_half[half[:, 0]] = ids
+    edges.of_half[half[:, 1]] = ids
+
+
+def longest_edge_closure(edges, vertices, rows):
+    """Grow the edges to split ``rows`` until every face with a split edge has its longest edge split.
+
+    Rivara's rule; returns the rows (sorted). Terminates: each pass adds edges longer than the ones that caused
+    them. The work is proportional to the faces reached, not to the mesh.
     """
     face_edges = edges.of_half.reshape(-1, 3)
-    longest = face_edges[np.arange(len(face_edges)), np.argmax(lengths[face_edges], axis=1)]
-    split = split.copy()
-    while True:
-        need = split[face_edges].any(axis=1) & ~split[longest]
-        if not need.any():
-            return split
-        split[longest[need]] = True
+    split = np.zeros(len(edges), bool)
+    split[rows] = True
+    frontier = np.asarray(rows, dtype=np.int64)
+    while frontier.size:
+        fe = face_edges[np.unique(edges.half[frontier].ravel() // 3)]
+        longest = fe[np.arange(len(fe)), np.argmax(edges.lengths(vertices, fe), axis=1)]
+        frontier = np.unique(longest[~split[longest]])
+        split[frontier] = True
+    return np.flatnonzero(split)
 
 
 def independent(items, priority, n):

@@ -33,6 +33,7 @@ from ..stats import Message
 from . import certify, remesh, sizing
 from . import edges as E
 from .geometry import dot, norm
+from .sampling import min_angles
 from .surface import Surfaces, cap_planes
 
 _TARGET = 0.8
@@ -187,10 +188,10 @@ def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
             break
     # the metric allows long triangles; where one came out below 20 degrees, Euclidean flips and smoothing
     for _ in range(2):
-        bad = _min_angles(mesh) < _MIN_ANGLE
+        bad = min_angles(mesh) < _MIN_ANGLE
         if not bad.any():
             break
-        remesh.flip_delaunay(mesh, candidates=_touching(mesh, bad), rounds=2)
+        remesh.flip_delaunay(mesh, candidates=_edges_of(mesh, np.flatnonzero(bad)), rounds=2)
         sizes = sizer(mesh)
         remesh.smooth(mesh, surfaces, sizes.density, odt=True, frozen=sizes.frozen)
     mesh.compact()
@@ -198,17 +199,6 @@ def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
 
 _MIN_ANGLE = 20.0
 """The quality asked for: triangles' smallest angles at least this many degrees (on smooth surfaces)."""
-
-
-def _min_angles(mesh):
-    """Smallest angle of every face, degrees (F,)."""
-    tri = mesh.vertices[mesh.faces]
-    out = np.full(len(tri), np.pi)
-    for k in range(3):
-        u = tri[:, (k + 1) % 3] - tri[:, k]
-        w = tri[:, (k + 2) % 3] - tri[:, k]
-        out = np.minimum(out, np.arctan2(norm(np.cross(u, w)), dot(u, w)))
-    return np.degrees(out)
 
 
 _SPREAD = 0.98
@@ -377,8 +367,7 @@ def _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report):
         if every:
             split = np.arange(len(ed))
         else:
-            asked = marked[ed.half[:, 0] // 3] | marked[ed.half[:, 1] // 3]
-            split = np.flatnonzero(E.longest_edge_closure(ed, ed.lengths(mesh.vertices), asked))
+            split = E.longest_edge_closure(ed, mesh.vertices, _edges_of(mesh, np.flatnonzero(marked)))
         if all_points is not None:
             points, ok = all_points[split], all_ok[split]
             all_points = None
@@ -394,9 +383,10 @@ def _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report):
             mesh.support = np.repeat(mesh.support, 4)
             level = np.repeat(level - 1, 4)
         else:
-            parent, closure = remesh.split_at(mesh, split, points)
-            level = np.where(closure, 0, np.maximum(level[parent] - 1, 0))
-            remesh.flip_delaunay(mesh, surfaces=surfaces, deviation=t, candidates=_touching(mesh, closure))
+            parent, changed, closure = remesh.split_at(mesh, split, points)
+            level = np.maximum(level[parent] - 1, 0)
+            level[changed[closure]] = 0
+            remesh.flip_delaunay(mesh, surfaces=surfaces, deviation=t, candidates=_edges_of(mesh, changed[closure]))
         clock("subdivide")
         report(min(0.2 + 0.1 * len(mesh.faces) / max_faces, 0.7), f"subdividing: {len(mesh.faces)} triangles")
     return unprojected
@@ -426,6 +416,22 @@ box) of the corner Newton's method started from."""
 _NODE_SPAN = 0.02
 
 
+def _newton_step(h, g):
+    """Return the Newton steps ``h^+ g`` (N, 3) for Hessians (N, 3, 3) and gradients (N, 3).
+
+    A linear solve where ``h`` is well conditioned, the pseudo-inverse (minimum norm, so along a double line the
+    step stays across it) where not.
+    """
+    scale = np.abs(h).max(axis=(1, 2))
+    good = np.abs(np.linalg.det(h)) > 1e-9 * scale**3
+    out = np.empty_like(g)
+    out[good] = np.linalg.solve(h[good], g[good][:, :, None])[:, :, 0]
+    bad = ~good
+    if bad.any():
+        out[bad] = np.einsum("nij,nj->ni", np.linalg.pinv(h[bad]), g[bad])
+    return out
+
+
 def _nearest(points, nodes, *, chunk=1 << 12):
     """Index (N,) of the nearest of ``nodes`` (K, 3) to each of ``points`` (N, 3)."""
     out = np.empty(len(points), np.int64)
@@ -435,10 +441,9 @@ def _nearest(points, nodes, *, chunk=1 << 12):
     return out
 
 
-def _touching(mesh, faces_mask):
-    """(E,) bool: edges with a face in ``faces_mask``."""
-    f = mesh.edges.half // 3
-    return faces_mask[f[:, 0]] | faces_mask[f[:, 1]]
+def _edges_of(mesh, faces):
+    """Return the edges (sorted ids) of ``faces`` (face ids)."""
+    return np.unique(mesh.edges.of_half.reshape(-1, 3)[faces].ravel())
 
 
 class _Fixer:
@@ -447,7 +452,7 @@ class _Fixer:
     def __init__(self, mesh, surfaces, bounds, t, max_faces, max_rounds, clock):
         self.mesh, self.surfaces, self.bounds, self.t = mesh, surfaces, bounds, t
         self.max_faces, self.max_rounds, self.clock = max_faces, max_rounds, clock
-        self.rounds = self.by_vertex = 0
+        self.rounds = self.by_vertex = self.splits = 0
         self.budget = False
         self.certified = np.zeros(len(mesh.faces), bool)
         self.min_edge = max(t / 4, 1e-9 * surfaces.size)
@@ -542,7 +547,7 @@ class _Fixer:
         with np.errstate(all="ignore"):
             for _ in range(_NODE_STEPS):
                 g, h = surfaces.gradient_hessian(s, p)
-                p = p - np.einsum("nij,jn->in", np.linalg.pinv(h.transpose(2, 0, 1)), g)
+                p = p - _newton_step(h.transpose(2, 0, 1), g.T).T
             g = surfaces.gradient_hessian(s, p)[0]
             moved = norm((p - mesh.vertices[start].T).T)
             good = np.isfinite(p).all(axis=0) & (norm(g.T) <= 1e-9 * scale) & (moved <= limit)
@@ -631,46 +636,51 @@ class _Fixer:
         return np.flatnonzero(hit)
 
     def split(self, failed):
-        """Split, in each failed face, the edge whose midpoint is farthest from the surface; returns the new faces."""
+        """Split, in each failed face, the edge whose midpoint is farthest from the surface; returns the new faces.
+
+        From the second split on, every edge of a face that still fails is split (it failed after one split
+        already: a second single split rarely suffices, and each round costs passes over the whole mesh).
+        """
         mesh = self.mesh
         fe = mesh.edges.of_half.reshape(-1, 3)[failed]
         rows, inv = np.unique(fe.ravel(), return_inverse=True)
-        long_enough = mesh.edges.lengths(mesh.vertices)[rows] > self.min_edge
-        rows, inv = rows, inv.reshape(-1, 3)
+        long_enough = mesh.edges.lengths(mesh.vertices, rows) > self.min_edge
+        inv = inv.reshape(-1, 3)
         points, ok, sag = remesh.project_midpoints(mesh, self.surfaces, rows)
         # no vertex off the surface: an edge whose midpoint does not project (next to a node) stays whole, and
         # the contraction towards the node narrows what is left
         score = np.where(ok & long_enough, np.abs(sag), -np.inf)
-        best = np.argmax(score[inv], axis=1)
-        pick = inv[np.arange(len(failed)), best]
+        if self.splits:  # faces still failing after one split: all their edges, so that a round is saved
+            pick = inv.ravel()
+        else:
+            pick = inv[np.arange(len(failed)), np.argmax(score[inv], axis=1)]
         pick = np.unique(pick[np.isfinite(score[pick])])
         if not pick.size:
             return None
         if len(mesh.faces) + 4 * len(pick) > self.max_faces:
             self.budget = True
             return None
-        asked = np.zeros(len(mesh.edges), bool)
-        asked[rows[pick]] = True
-        grown = np.flatnonzero(E.longest_edge_closure(mesh.edges, mesh.edges.lengths(mesh.vertices), asked))
+        grown = E.longest_edge_closure(mesh.edges, mesh.vertices, rows[pick])
         extra = np.setdiff1d(grown, rows[pick])
         rows, points = rows[pick], points[pick]
         if extra.size:
             more, use, _ = remesh.project_midpoints(mesh, self.surfaces, extra)
             rows, points = np.concatenate([rows, extra[use]]), np.concatenate([points, more[use]])
-        hit = np.zeros(len(mesh.faces), bool)
-        hit[mesh.edges.half[rows].ravel() // 3] = True
-        certified = self.certified[~hit]
-        remesh.split_at(mesh, rows, points)
-        n_old = len(certified)
-        self.certified = np.concatenate([certified, np.zeros(len(mesh.faces) - n_old, bool)])
-        changed = np.zeros(len(mesh.faces), bool)
-        changed[n_old:] = True
-        before = mesh.faces.copy()
+        _, changed, _ = remesh.split_at(mesh, rows, points)
+        self.certified = np.concatenate([self.certified, np.zeros(len(mesh.faces) - len(self.certified), bool)])
+        flipped = np.zeros(len(mesh.faces), bool)
+        flipped[changed] = True
         remesh.flip_delaunay(
-            mesh, surfaces=self.surfaces, deviation=self.t, candidates=_touching(mesh, changed), rounds=2
+            mesh,
+            surfaces=self.surfaces,
+            deviation=self.t,
+            candidates=_edges_of(mesh, changed),
+            rounds=2,
+            flipped=flipped,
         )
-        changed |= (mesh.faces != before).any(axis=1)
+        changed = np.flatnonzero(flipped)
         self.certified[changed] = False
         self.rounds += 1
+        self.splits += 1
         self.clock("fix")
-        return np.flatnonzero(changed)
+        return changed

@@ -87,7 +87,11 @@ def project_midpoints(mesh, surfaces, rows):
     f = ed.half[rows] // 3
     s1, s2 = mesh.support[f[:, 0]], mesh.support[f[:, 1]]
     lo, hi = np.minimum(s1, s2), np.maximum(s1, s2)
-    direction = unit(unit(mesh.face_normals(f[:, 0])) + unit(mesh.face_normals(f[:, 1])))
+    if 2 * len(rows) > len(mesh.faces):  # many edges: each face's normal once
+        fn = unit(mesh.face_normals())
+        direction = unit(fn[f[:, 0]] + fn[f[:, 1]])
+    else:
+        direction = unit(unit(mesh.face_normals(f[:, 0])) + unit(mesh.face_normals(f[:, 1])))
     reach = 0.5 * norm(b - a)
     out = mid.copy()
     ok = np.zeros(len(rows), bool)
@@ -106,7 +110,10 @@ def project_midpoints(mesh, surfaces, rows):
 
 
 def split_at(mesh, rows, points):
-    """Split edges ``rows`` at ``points`` (N, 3); returns (parent face (F,), closure mask (F,)) of the new faces."""
+    """Split edges ``rows`` at ``points`` (N, 3), the edge table updated.
+
+    Returns (parent face (F,), the rows of the new faces, which of those are closures); see :func:`.edges.split`.
+    """
     nv = len(mesh.vertices)
     new_vertex = np.full(len(mesh.edges), -1, np.int64)
     new_vertex[rows] = nv + np.arange(len(rows))
@@ -117,10 +124,10 @@ def split_at(mesh, rows, points):
         d = v[u] - v[w]
         return dot(d, d)
 
-    faces, parent, closure = E.split(mesh.faces, mesh.edges, new_vertex, lengths2)
-    mesh.faces, mesh.support = faces, mesh.support[parent]
-    mesh.rebuild()
-    return parent, closure
+    faces, parent, changed, closure = E.split(mesh.faces, mesh.edges, rows, new_vertex, lengths2, len(v))
+    mesh.faces = faces
+    mesh.support = np.concatenate([mesh.support, mesh.support[parent[len(mesh.support) :]]])
+    return parent, changed, closure
 
 
 def metric_lengths(vertices, a, b, metric):
@@ -271,28 +278,28 @@ def _greedy(claimed, owner, priority, n, *, passes=4):
     return chosen
 
 
-def flip_delaunay(mesh, *, metric=None, surfaces=None, deviation=0.0, rounds=4, candidates=None, max_turn=0.8):
+def flip_delaunay(
+    mesh, *, metric=None, surfaces=None, deviation=0.0, rounds=4, candidates=None, max_turn=0.8, flipped=None
+):
     """Delaunay flips between faces of one support whose normals differ by less than ``arccos(max_turn)``.
 
     The angles are measured in ``metric`` (V, 3, 3; the mean of the quad's four corners), Euclidean without.
     With ``surfaces``, a flip must also keep the two faces' predicted deviation within ``deviation`` or the old
     faces' (:func:`_no_worse`): on a fine mesh without a metric, that keeps flips from turning long triangles
-    across a direction of high curvature. ``candidates`` (E,) bool limits the first round (later rounds look at the
-    edges of the faces just changed). Returns the number of flips.
+    across a direction of high curvature. ``candidates`` (edge ids) limits the first round (later rounds look at
+    the edges of the faces just changed). ``flipped`` (F,) bool, if given, is set where a face changed. Returns
+    the number of flips.
     """
     total = 0
     faces, ed, v = mesh.faces, mesh.edges, mesh.vertices
     nv = np.int64(len(v))
     for _ in range(rounds):
-        h0, h1 = ed.half[:, 0], ed.half[:, 1]
-        f0, f1 = h0 // 3, h1 // 3
-        cand = mesh.support[f0] == mesh.support[f1]
-        if candidates is not None:
-            cand &= candidates
-        rows = np.flatnonzero(cand)
+        rows = np.arange(len(ed)) if candidates is None else np.asarray(candidates, dtype=np.int64)
+        h0, h1 = ed.half[rows, 0], ed.half[rows, 1]
+        same = mesh.support[h0 // 3] == mesh.support[h1 // 3]
+        rows, h0, h1 = rows[same], h0[same], h1[same]
         if not rows.size:
             break
-        h0, h1 = h0[rows], h1[rows]
         fl = faces.ravel()
         a, b = fl[h0], fl[h0 - h0 % 3 + (h0 % 3 + 1) % 3]
         c, d = E.opposite(faces, h0), E.opposite(faces, h1)
@@ -324,7 +331,11 @@ def flip_delaunay(mesh, *, metric=None, surfaces=None, deviation=0.0, rounds=4, 
             rows, gain, c, d = rows[keep], gain[keep], c[keep], d[keep]
         if not rows.size:
             break
-        keys = np.sort(np.minimum(ed.ends[:, 0], ed.ends[:, 1]) * nv + np.maximum(ed.ends[:, 0], ed.ends[:, 1]))
+        # the new edge c-d must not exist already: look among the edges at the c's
+        at_c = np.zeros(len(v), bool)
+        at_c[c] = True
+        near = ed.ends[at_c[ed.ends[:, 0]] | at_c[ed.ends[:, 1]]]
+        keys = np.sort(np.minimum(near[:, 0], near[:, 1]) * nv + np.maximum(near[:, 0], near[:, 1]))
         k = np.minimum(c, d) * nv + np.maximum(c, d)
         pos = np.minimum(np.searchsorted(keys, k), len(keys) - 1)
         fresh = keys[pos] != k
@@ -337,9 +348,10 @@ def flip_delaunay(mesh, *, metric=None, surfaces=None, deviation=0.0, rounds=4, 
             break
         E.flip(faces, ed, rows)
         total += len(rows)
-        touched = np.zeros(len(faces), bool)
-        touched[ed.half[rows].ravel() // 3] = True
-        candidates = touched[ed.half[:, 0] // 3] | touched[ed.half[:, 1] // 3]
+        touched = ed.half[rows].ravel() // 3
+        if flipped is not None:
+            flipped[touched] = True
+        candidates = np.unique(ed.of_half.reshape(-1, 3)[touched].ravel())
     return total
 
 

@@ -19,18 +19,16 @@ def sample_points(mesh):
     surf = np.flatnonzero(mesh.face_source >= 0)
     f = mesh.faces[surf]
     src = mesh.face_source[surf]
-    v = mesh.vertices
+    v = mesh.vertices.T.copy()  # (3, V): gathers of whole coordinate rows
     # edge midpoints, each edge once (from its half-edge with the smaller vertex first)
     tail, head = f.ravel(), f[:, [1, 2, 0]].ravel()
     own = tail < head
-    mids = 0.5 * (v[tail[own]] + v[head[own]])
+    mids = 0.5 * (v[:, tail[own]] + v[:, head[own]])
     # one interior point a face, halfway between the centroid and a corner (the corner cycles): barycentric
     # (4, 1, 1) / 6 rotated
-    k = np.arange(len(f)) % 3
-    w = np.full((len(f), 3), 1.0 / 6.0)
-    w[np.arange(len(f)), k] = 4.0 / 6.0
-    inner = w[:, 0, None] * v[f[:, 0]] + w[:, 1, None] * v[f[:, 1]] + w[:, 2, None] * v[f[:, 2]]
-    return np.concatenate([mids, inner]).T.copy(), np.concatenate([np.repeat(src, 3)[own], src])
+    corner = f[np.arange(len(f)), np.arange(len(f)) % 3]
+    inner = (v[:, f[:, 0]] + v[:, f[:, 1]] + v[:, f[:, 2]]) / 6.0 + 0.5 * v[:, corner]
+    return np.concatenate([mids, inner], axis=1), np.concatenate([np.repeat(src, 3)[own], src])
 
 
 def sampled_deviation(mesh, *, chunk=1 << 16):
@@ -65,14 +63,15 @@ def _dot(a, b):
 
 
 def min_angles(mesh):
-    """Smallest angle of every triangle, degrees (F,)."""
-    tri = [mesh.vertices[mesh.faces[:, k]] for k in range(3)]
-    out = np.full(len(mesh.faces), np.pi)
-    for k in range(3):
-        u = tri[(k + 1) % 3] - tri[k]
-        w = tri[(k + 2) % 3] - tri[k]
-        out = np.minimum(out, np.arctan2(norm(cross(u, w)), dot(u, w)))
-    return np.degrees(out)
+    """Smallest angle of every triangle, degrees (F,).
+
+    ``mesh`` has ``vertices`` (V, 3) and ``faces`` (F, 3). Every corner's angle is ``arctan2(|e0 x e1|, cos part)``
+    with the same first argument (twice the area), so the smallest is the one with the largest dot product.
+    """
+    p = [mesh.vertices[mesh.faces[:, k]] for k in range(3)]
+    e = [p[(k + 1) % 3] - p[k] for k in range(3)]  # edge k runs from corner k to corner k + 1
+    largest = np.maximum.reduce([-dot(e[k], e[k - 1]) for k in range(3)])
+    return np.degrees(np.arctan2(norm(cross(e[0], e[1])), largest))
 
 
 def quality(mesh):
