@@ -7,7 +7,8 @@ from bpy_extras import object_utils
 from ..polyprims import presets as preset_lib
 from ..polyprims.limits import MAX_ORDER, RESOLUTION_MAX, RESOLUTION_MIN
 from . import axes
-from .object_shapes import MeshingError
+from .jobs import HEAVY_CELLS, WatchedJobs, start_job
+from .object_shapes import MeshingError, estimated_cells
 from .properties import FIXED_ORDER, KIND_ITEMS, NEW_ACCURACY_ITEMS, RESOLUTION_SOFT_MAX
 from .remesh import remesh_object
 
@@ -73,8 +74,18 @@ def new_polyprim_object(
     return obj
 
 
-class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectHelper):
-    """Add a POV-Ray polynomial primitive (plane, quadric, cubic, quartic, poly or a named surface)."""
+def in_background(context, obj):
+    """Tell whether the new ``obj`` is meshed in the background: heavy, and there is a window to wait in."""
+    return context.window is not None and not bpy.app.background and estimated_cells(obj) > HEAVY_CELLS
+
+
+class MESH_OT_primitive_polyprim_add(WatchedJobs, bpy.types.Operator, object_utils.AddObjectHelper):
+    """Add a POV-Ray polynomial primitive (plane, quadric, cubic, quartic, poly or a named surface).
+
+    Meshing estimated to take more than about a second (a fine tolerance, a singular surface) runs in the
+    background: from the menu with progress in the status bar and Esc to cancel (which adds nothing), from the
+    redo panel or a script with a window without (the mesh appears when done); headless, at once.
+    """
 
     bl_idname = "mesh.primitive_polyprim_add"
     bl_label = "Add POV Polynomial"
@@ -108,8 +119,15 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
         layout.prop(self, "location")
         layout.prop(self, "rotation")
 
-    def execute(self, context):
-        """Create the object from the preset or the kind's default polynomial and mesh it."""
+    cancel_text = "adding cancelled (nothing added)"
+    _added = ""
+
+    def invoke(self, context, event):
+        """Add as :meth:`execute` does, watching background meshing (progress, Esc)."""
+        return self.execute(context, watch=True)
+
+    def execute(self, context, *, watch=False):
+        """Create the object from the preset or the kind's default polynomial and mesh it (heavy: in the background)."""
         try:
             if self.preset != "NONE":
                 preset = preset_lib.get(self.preset)
@@ -130,6 +148,12 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
                 settings={"resolution": self.resolution, "preset": "" if self.preset == "NONE" else self.preset}
                 | ({} if self.accuracy == "GRID" else {"accuracy": self.accuracy}),
             )
+            if in_background(context, obj):
+                self._added = start_job(obj, "add").name
+                if watch:
+                    return self.watch(context, [self._added], f"Meshing {self._added} … Esc to cancel")
+                self.report({"INFO"}, f"{self._added}: meshing in the background")
+                return {"FINISHED"}
             remesh_object(obj, reason="add")
         except (MeshingError, ValueError, KeyError) as exc:
             self.report({"ERROR"}, str(exc))
@@ -138,6 +162,15 @@ class MESH_OT_primitive_polyprim_add(bpy.types.Operator, object_utils.AddObjectH
             self.report({"ERROR"}, f"adding the polyprim failed: {exc}")
             return {"CANCELLED"}
         return {"FINISHED"}
+
+    def on_cancel(self, context):
+        """Remove the object whose meshing was cancelled."""
+        obj = bpy.data.objects.get(self._added)
+        if obj is not None:
+            mesh = obj.data
+            bpy.data.objects.remove(obj)
+            if mesh is not None and mesh.users == 0:
+                bpy.data.meshes.remove(mesh)
 
 
 class VIEW3D_MT_polyprim_presets(bpy.types.Menu):

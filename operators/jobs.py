@@ -119,10 +119,37 @@ class WatchedJobs:
     A mixin for ``bpy.types.Operator`` classes: :meth:`watch` starts watching the jobs named, :meth:`slowest`
     updates the progress bar on each timer event (None once every job has ended), :meth:`unwatch` removes
     the timer and the progress, :meth:`cancel_jobs` and :meth:`job_errors` act on the jobs watched.
+    :meth:`modal` is the loop of an operator that only meshes; :meth:`on_cancel` is what Esc does besides.
     """
 
     _timer = None
     _names = ()
+    cancel_text = "meshing cancelled; the previous mesh is kept"
+
+    def on_cancel(self, context):
+        """Undo what the operator did besides starting the jobs, on Esc (nothing by default)."""
+
+    def modal(self, context, event):
+        """Update the progress on the timer, cancel on Esc, report when the jobs are done."""
+        if event.type == "ESC":
+            self.cancel_jobs()
+            self.unwatch(context)
+            self.on_cancel(context)
+            self.report({"WARNING"}, self.cancel_text)
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        slowest = self.slowest(context)
+        if slowest is not None:
+            if slowest.message:
+                context.workspace.status_text_set(f"Meshing {slowest.name}: {slowest.message} … Esc to cancel")
+            return {"RUNNING_MODAL"}
+        self.unwatch(context)
+        errors = self.job_errors()
+        if errors:
+            self.report({"ERROR"}, "; ".join(errors))
+            return {"CANCELLED"}
+        return {"FINISHED"}
 
     def watch(self, context, names, text):
         """Watch the jobs ``names`` with ``text`` in the status bar; return the modal operator's state."""

@@ -85,26 +85,5 @@ class OBJECT_OT_polyprim_remesh(WatchedJobs, bpy.types.Operator):
             return {"CANCELLED"}
         return self.watch(context, names, f"Meshing {', '.join(names)} … Esc to cancel")
 
-    def modal(self, context, event):
-        """Update the progress on the timer, cancel on Esc, report when the jobs are done."""
-        if event.type == "ESC":
-            self.cancel_jobs()
-            self.unwatch(context)
-            self.report({"WARNING"}, "meshing cancelled; the previous mesh is kept")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        slowest = self.slowest(context)
-        if slowest is not None:
-            if slowest.message:
-                context.workspace.status_text_set(f"Meshing {slowest.name}: {slowest.message} … Esc to cancel")
-            return {"RUNNING_MODAL"}
-        self.unwatch(context)
-        errors = self.job_errors()
-        if errors:
-            self.report({"ERROR"}, "; ".join(errors))
-            return {"CANCELLED"}
-        return {"FINISHED"}
-
 
 CLASSES = (OBJECT_OT_polyprim_remesh,)

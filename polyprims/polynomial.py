@@ -350,6 +350,15 @@ class Polynomial:
         monos = np.array(list(rows), dtype=np.int64).reshape(-1, 3)
         return monos, np.array(list(rows.values()), dtype=np.float64).reshape(-1, 4).T
 
+    def _rows_tables(self, rows: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """The monomials and the matrix of :attr:`_point_tables` that the rows ``rows`` use (kept per rows)."""
+        kept = self.__dict__.setdefault("_rows_cache", {})
+        if rows not in kept:
+            monos, matrix = self._point_tables
+            used = np.flatnonzero(np.any(matrix[list(rows)] != 0, axis=0))
+            kept[rows] = (monos[used], matrix[np.ix_(np.asarray(rows), used)])
+        return kept[rows]
+
     def at_coordinates(
         self, coords: np.ndarray, rows: Sequence[int], *, magnitude: bool = False, chunk: int | None = None
     ) -> np.ndarray:
@@ -370,9 +379,7 @@ class Polynomial:
         -------
         ndarray, shape (len(rows) + magnitude, N)
         """
-        monos, matrix = self._point_tables
-        used = np.flatnonzero(np.any(matrix[list(rows)] != 0, axis=0))
-        monos, matrix = monos[used], matrix[np.ix_(np.asarray(rows), used)]
+        monos, matrix = self._rows_tables(tuple(rows))
         n_points = coords.shape[1]
         out = np.zeros((len(rows) + magnitude, n_points))
         chunk = chunk or max(1 << 10, min(1 << 13, (1 << 17) // max(len(monos), 1)))

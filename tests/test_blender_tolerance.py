@@ -358,3 +358,40 @@ def body_panel_shows_the_figures_and_the_unmet_warning():
     assert "Max deviation not certified: 12 triangles (asked 2.90e-03)" in lines and str(unmet) in lines, lines
     at = next(i for i, entry in enumerate(log) if entry[1] == str(unmet))
     assert ("alert", True, None) in log[:at] and log[at][2] == "ERROR"
+
+
+def test_heavy_add_meshes_in_the_background(tmp_path):
+    run_addon(tmp_path, body_heavy_add_meshes_in_the_background, timeout=300)
+
+
+def body_heavy_add_meshes_in_the_background():
+    from types import SimpleNamespace
+
+    import bpy
+    from polyprims_addon.operators import add_menu, jobs
+    from polyprims_addon.operators.session import SESSION
+    from test_blender_addon import WindowManager
+
+    # headless Blender has no window to wait in: pretend it has one, so the operator takes its background path
+    add_menu.in_background = lambda context, obj: True
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", accuracy="DRAFT"))
+    obj = bpy.context.active_object
+    assert obj.name in SESSION.jobs and len(obj.data.polygons) == 0  # added at once, meshed later
+    jobs.wait_jobs(120)
+    assert len(obj.data.polygons) > 0 and obj.polyprim.stat_tolerance > 0 and not SESSION.jobs
+
+    # from the menu the operator watches its job; Esc cancels it and removes the object (nothing added)
+    ok(bpy.ops.mesh.primitive_polyprim_add(preset="TORUS", accuracy="FINE"))
+    obj = bpy.context.active_object
+    name, mesh_name = obj.name, obj.data.name
+    op = add_menu.MESH_OT_primitive_polyprim_add
+    watcher = type("Watcher", (jobs.WatchedJobs,), {"on_cancel": op.on_cancel, "cancel_text": op.cancel_text})()
+    reports = []
+    watcher._names, watcher._added = (name,), name
+    watcher.report = lambda kind, msg: reports.append((kind, msg))
+    context = SimpleNamespace(window_manager=WindowManager(), workspace=SimpleNamespace(status_text_set=print))
+    assert watcher.modal(context, SimpleNamespace(type="ESC")) == {"CANCELLED"}
+    assert reports == [({"WARNING"}, "adding cancelled (nothing added)")]
+    assert name not in bpy.data.objects and mesh_name not in bpy.data.meshes and name not in SESSION.jobs
+    jobs.wait_jobs(60)
+    assert name not in bpy.data.objects  # the cancelled job writes nothing
