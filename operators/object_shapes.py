@@ -33,6 +33,11 @@ from ..polyprims.limits import MAX_NESTING
 from . import axes
 from .session import SESSION
 
+#: The max deviation of each accuracy preset, as a fraction of the longest side of the bounds. Draft meshes the
+#: sphere and torus in a few tenths of a second (live editing), Standard in up to a second, Fine takes seconds
+#: (background beyond a second; README, "Tolerance meshing in Blender").
+ACCURACY = {"DRAFT": 1e-3, "STANDARD": 1e-4, "FINE": 1e-5}
+
 
 class MeshingError(Exception):
     """A user-facing failure while building or meshing an object (message is shown as it is)."""
@@ -366,8 +371,20 @@ def job_tolerance(pg, bounds):
 
 
 def preset_of(pg):
-    """Return the accuracy preset whose tolerance the settings hold ('' for a grid or Custom)."""
-    return pg.accuracy if pg.deviation_mode != "GRID" and pg.accuracy != "CUSTOM" else ""
+    """Return the accuracy preset whose tolerance the settings hold ('' for a grid or another tolerance).
+
+    A relative max deviation set by hand to a preset's value counts as that preset, so that choosing the
+    preset afterwards (which remeshes nothing) shows the time it took.
+    """
+    if pg.deviation_mode == "GRID":
+        return ""
+    if pg.accuracy != "CUSTOM":
+        return pg.accuracy
+    if pg.deviation_mode == "RELATIVE":
+        for name, relative in ACCURACY.items():
+            if abs(pg.max_deviation_relative - relative) <= 1e-6 * relative:  # the property is a float32
+                return name
+    return ""
 
 
 def mesh_options(pg):

@@ -33,6 +33,7 @@ from bpy.props import (
 from ..polyprims.limits import MAX_ORDER, RESOLUTION_MAX, RESOLUTION_MIN, TOLERANCE_MIN_RELATIVE
 from ..polyprims.polynomial import Polynomial, pov_terms, term_count
 from .bounds import place_empty
+from .object_shapes import ACCURACY
 
 KIND_ITEMS = [
     ("PLANE", "Plane", "plane { <A, B, C>, D }: the half-space below a plane", "MESH_PLANE", 0),
@@ -64,11 +65,8 @@ DEVIATION_ITEMS = [
     ("ABSOLUTE", "Absolute", "Max deviation in the object's units (certified)"),
 ]
 
-#: The max deviation of each accuracy preset, as a fraction of the longest side of the bounds. Draft meshes the
-#: sphere, torus and heart in 0.06 to 0.25 s (live editing), Standard the sphere, torus and Kummer in 0.3 to 2 s
-#: (background beyond a second), Fine takes seconds to tens (README, "Tolerance meshing in Blender"). The order
-#: is that of the slots of ``preset_ms``.
-ACCURACY = {"DRAFT": 1e-3, "STANDARD": 1e-4, "FINE": 1e-5}
+#: The accuracy presets (:data:`operators.object_shapes.ACCURACY` holds their max deviations), in the order of
+#: the slots of ``preset_ms``.
 ACCURACY_ITEMS = [
     ("DRAFT", "Draft", "Max deviation 1/1000 of the bounds: live editing"),
     ("STANDARD", "Standard", "Max deviation 1/10000 of the bounds"),

@@ -91,11 +91,22 @@ def body_max_deviation_live_presets_save_reload(path):
     assert pg.accuracy == "CUSTOM" and pg.remesh_count == 3 and sphere.polyprim.remesh_count == 1
     assert np.isclose(pg.stat_tolerance, 3e-3 * size, rtol=1e-6)
     assert pg.preset_ms[0] > 0  # Custom records no preset time
+    # set by hand to a preset's value, the run counts for that preset (choosing it then remeshes nothing)
+    pg.max_deviation_relative = 1e-4
+    bpy.context.view_layer.update()
+    assert pg.accuracy == "CUSTOM" and pg.preset_ms[1] > 0 and pg.preset_triangles[1] == pg.stat_triangles
+    count = pg.remesh_count
+    pg.accuracy = "STANDARD"
+    bpy.context.view_layer.update()
+    assert pg.remesh_count == count and panel.preset_figure(pg, "STANDARD").endswith("tris")
+    pg.max_deviation_relative = 3e-3
+    bpy.context.view_layer.update()
+    assert pg.remesh_count == count + 1
     # absolute, in the object's units (a reflection between the axes: no scale)
     pg.deviation_mode = "ABSOLUTE"
     pg.max_deviation = 0.004
     bpy.context.view_layer.update()
-    assert pg.remesh_count == 4, pg.remesh_count
+    assert pg.remesh_count == count + 2, pg.remesh_count
     count = pg.remesh_count
     t = float(np.float32(0.004))
     assert np.isclose(pg.stat_tolerance, t) and pg.stat_deviation <= t * (1 + 1e-6)
