@@ -27,6 +27,7 @@ __all__ = [
     "collapse",
     "independent",
     "opposite",
+    "next_half",
 ]
 
 
@@ -71,7 +72,7 @@ class OpenMeshError(ValueError):
 def build(faces, n_vertices):
     """Return the :class:`Edges` of a closed manifold mesh.
 
-    One sort of the half-edges by their undirected key, with the half-edge id packed into the low digits where
+    One sort of the half-edges by their undirected key, with the half-edge id packed into the low bits where
     that fits in 63 bits (a plain sort is several times faster than an argsort).
 
     Raises
@@ -89,14 +90,15 @@ def _pair(faces, halves, n_vertices):
     """Pair the half-edges ``halves`` (ids ``3 f + k``) of ``faces`` by their ends: (ends (E, 2), half (E, 2))."""
     fl = faces.ravel()
     tail = fl[halves]
-    head = fl[halves - halves % 3 + (halves % 3 + 1) % 3]
-    nh = np.int64(len(halves))
+    head = fl[next_half(halves)]
+    nh = len(halves)
     nv = np.int64(n_vertices)
     key = np.minimum(tail, head) * nv + np.maximum(tail, head)
-    if float(nv) * float(nv) * float(max(nh, 1)) < 2.0**62:
-        packed = key * nh + np.arange(nh)
+    bits = max(int(nh - 1).bit_length(), 1)
+    if float(nv) * float(nv) * 2.0**bits < 2.0**62:  # the position in the low bits: shifts, not divisions
+        packed = (key << bits) | np.arange(nh, dtype=np.int64)
         packed.sort()
-        sk, order = np.divmod(packed, nh)
+        sk, order = packed >> bits, packed & ((1 << bits) - 1)
     else:
         order = np.argsort(key, kind="stable")
         sk = key[order]
@@ -106,9 +108,14 @@ def _pair(faces, halves, n_vertices):
     return np.stack([tail[half[:, 0]], head[half[:, 0]]], axis=1), halves[half]
 
 
+def next_half(h):
+    """Return the half-edge after ``h`` in its face (one remainder, not two: they are slow on large arrays)."""
+    return h + np.where(h % 3 == 2, -2, 1)
+
+
 def opposite(faces, h):
-    """Return the vertex of face ``h // 3`` opposite half-edge ``h``."""
-    return faces.ravel()[h - h % 3 + (h % 3 + 2) % 3]
+    """Return the vertex of face ``h // 3`` opposite half-edge ``h`` (where the half-edge before it starts)."""
+    return faces.ravel()[h + np.where(h % 3 == 0, 2, -1)]
 
 
 def subdivide(faces, edges, n_vertices):

@@ -301,7 +301,7 @@ def flip_delaunay(
         if not rows.size:
             break
         fl = faces.ravel()
-        a, b = fl[h0], fl[h0 - h0 % 3 + (h0 % 3 + 1) % 3]
+        a, b = fl[h0], fl[E.next_half(h0)]
         c, d = E.opposite(faces, h0), E.opposite(faces, h1)
         va, vb, vc, vd = v[a], v[b], v[c], v[d]
         u, w, p, z = va - vc, vb - vc, va - vd, vb - vd
@@ -418,7 +418,7 @@ def _no_worse(mesh, surfaces, rows, c, d, limit):
 
     ed = mesh.edges
     h0, h1 = ed.half[rows, 0], ed.half[rows, 1]
-    nxt = lambda h: h - h % 3 + (h % 3 + 1) % 3  # noqa: E731
+    nxt = E.next_half
     bc, ca = ed.of_half[nxt(h0)], ed.of_half[nxt(nxt(h0))]
     ad, db = ed.of_half[nxt(h1)], ed.of_half[nxt(nxt(h1))]
     outer = np.unique(np.concatenate([bc, ca, ad, db, rows]))
