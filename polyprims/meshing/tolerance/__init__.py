@@ -18,7 +18,7 @@ from ...limits import check_tolerance
 from ...meshdata import Mesh, _unit_or, area_weighted_normals
 from ..boxes import root_bounds
 from ..stats import Message, merge_messages
-from .refine import refine
+from .refine import necks_too_wide, refine
 
 __all__ = ["mesh_to_tolerance", "default_start_resolution"]
 
@@ -34,10 +34,10 @@ def default_start_resolution(tolerance, size):
     """Choose the start grid (nodes along the longest side) when ``resolution`` is not given.
 
     The coarse remeshing sets the sizes from the curvature, so the start only has to show the topology: 8
-    nodes (the mesher's hidden-crossing scan refines it where thin parts need it). Where the certification
-    finds the necks of the start mesh at nodes too wide to pull in (:func:`.refine.refine`, ``widest``),
-    :func:`mesh_to_tolerance` starts again from twice the resolution, up to 16 (finer
-    starts explode at the nodes: the hidden-crossing scan).
+    nodes (the mesher's hidden-crossing scan refines it where thin parts need it). Where the necks of the
+    start mesh at nodes are too wide to pull in (:func:`.refine.necks_too_wide` on the start itself, or the
+    certification later, :func:`.refine.refine`'s ``widest``), :func:`mesh_to_tolerance` starts again from twice
+    the resolution, up to 16 (finer starts explode at the nodes: the hidden-crossing scan).
     """
     del tolerance, size
     return 8
@@ -101,15 +101,16 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
             return start
         t1 = perf_counter()
         again = retry and 2 * resolution <= _FINEST_RETRY
-        vertices, faces, face_source, info = refine(
-            start, box, t, progress=lambda f, m: report(0.05 + 0.9 * f, m), widest=_WIDEST if again else None
-        )
-        t2 = perf_counter()
-        if not info["too_wide"]:
-            break
-        abandoned += t2 - t_start
+        if not (again and necks_too_wide(start, box, t, _WIDEST)):
+            vertices, faces, face_source, info = refine(
+                start, box, t, progress=lambda f, m: report(0.05 + 0.9 * f, m), widest=_WIDEST if again else None
+            )
+            if not info["too_wide"]:
+                break
+        abandoned += perf_counter() - t_start
         resolution *= 2  # the necks at nodes are too wide to pull in from this start: a finer one
         report(0.05, f"necks at singular points too wide: starting again from resolution {resolution}")
+    t2 = perf_counter()
     sources = start.sources
     normals = _normals(vertices, faces, face_source, sources)
     m = Mesh(vertices, faces, normals, face_source, list(sources))

@@ -149,6 +149,23 @@ def refine(
     return mesh.vertices, mesh.faces, face_source, info
 
 
+def necks_too_wide(start, box, t, widest):
+    """Tell whether ``start`` has a neck at a singular point wider than ``widest`` tolerances (a finer start then).
+
+    The probe of :meth:`_Fixer.contract` on the start mesh itself, every surface face counted as failing: it runs
+    before any remeshing, so a start that is given up costs only its uniform mesh.
+    """
+    box = np.asarray(box, dtype=np.float64)
+    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(start.sources))
+    surfaces = Surfaces(start.sources, planes, float(np.max(box[1] - box[0])))
+    mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
+    bounds = [certify.SourceBounds(s, box, 2 * t) for s in start.sources]
+    fixer = _Fixer(mesh, surfaces, bounds, t, len(mesh.faces), 0, _Clock())
+    fixer.widest = widest * t
+    fixer.contract(np.flatnonzero(~surfaces.is_plane(support)), probe=True)
+    return fixer.too_wide
+
+
 def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
     """Stage 2 (module docstring): remesh towards the coarse metric; its scale follows the predicted deviations.
 
