@@ -305,3 +305,19 @@ def test_partial_split_repairs_the_edge_table(fraction):
 
     assert np.isclose(areas(out, v).sum(), areas(faces, v0).sum(), rtol=1e-13)
     assert np.all(areas(out, v) > 0)
+
+
+def test_start_with_wide_necks_is_given_up_before_remeshing():
+    """The node probe runs on the start mesh: Cayley's nodes show there, a torus has none."""
+    from polyprims.meshing.entry import mesh_uniform
+    from polyprims.meshing.tolerance.refine import necks_too_wide
+
+    cayley = presets.get("CAYLEY")
+    cases = [
+        (Poly(cayley.polynomial, "cubic"), cayley.bounds, True),
+        (Poly(torus(), "quartic"), ((-1.5,) * 3, (1.5,) * 3), False),
+    ]
+    for shape, bounds, wide in cases:
+        start = mesh_uniform(shape, bounds, 8, None, None)
+        box = np.asarray(start.stats["bounds"], dtype=np.float64)
+        assert necks_too_wide(start, box, 1e-3 * float(np.max(box[1] - box[0])), 16.0) is wide
