@@ -310,7 +310,7 @@ def test_partial_split_repairs_the_edge_table(fraction):
 def test_start_with_wide_necks_is_given_up_before_remeshing():
     """The node probe runs on the start mesh: Cayley's nodes show there, a torus has none."""
     from polyprims.meshing.entry import mesh_uniform
-    from polyprims.meshing.tolerance.refine import necks_too_wide
+    from polyprims.meshing.tolerance.refine import check_start
 
     cayley = presets.get("CAYLEY")
     cases = [
@@ -320,4 +320,27 @@ def test_start_with_wide_necks_is_given_up_before_remeshing():
     for shape, bounds, wide in cases:
         start = mesh_uniform(shape, bounds, 8, None, None)
         box = np.asarray(start.stats["bounds"], dtype=np.float64)
-        assert necks_too_wide(start, box, 1e-3 * float(np.max(box[1] - box[0])), 16.0) is wide
+        assert check_start(start, box, 1e-3 * float(np.max(box[1] - box[0])), widest=16.0) == (
+            "necks" if wide else None
+        )
+
+
+def test_handle_the_start_grid_misses():
+    """A handle finer than the start grid: the start is refused as too coarse for the surface's curvature.
+
+    Clebsch's cubic at 8 and 16 nodes has one handle less than a fine uniform mesh; the certified mesh has them all.
+    """
+    from polyprims.meshing.entry import mesh_uniform
+    from polyprims.meshing.tolerance.refine import check_start
+
+    clebsch = presets.get("CLEBSCH")
+    shape, bounds = Poly(clebsch.polynomial, "cubic"), clebsch.bounds
+    start = mesh_uniform(shape, bounds, 8, None, None)
+    box = np.asarray(start.stats["bounds"], dtype=np.float64)
+    size = float(np.max(box[1] - box[0]))
+    assert check_start(start, box, 1e-3 * size, resolved=2.0) == "coarse"
+    assert start.genus() == 2
+    uniform = polyprims.mesh(shape, bounds=bounds, resolution=96)
+    m = polyprims.mesh(shape, bounds=bounds, tolerance=1e-3 * size)
+    assert m.stats["uncertified_triangles"] == 0 and m.stats["min_angle_20"] >= 0.99
+    assert (m.genus(), m.components()) == (uniform.genus(), uniform.components()) == (3, 1)

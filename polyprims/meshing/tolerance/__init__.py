@@ -18,7 +18,7 @@ from ...limits import check_tolerance
 from ...meshdata import Mesh, _unit_or, area_weighted_normals
 from ..boxes import root_bounds
 from ..stats import Message, merge_messages
-from .refine import necks_too_wide, refine
+from .refine import check_start, refine
 
 __all__ = ["mesh_to_tolerance", "default_start_resolution"]
 
@@ -29,15 +29,22 @@ _WIDEST = 16.0
 _FINEST_RETRY = 16
 """The finest start grid such a retry goes to (the mesher's hidden-crossing scan refines it at the nodes)."""
 
+_RESOLVED = 2.0
+"""A start is too coarse where the largest curvature times the mean edge length exceeds this (away from nodes)."""
+
+_FINEST_UNRESOLVED = 64
+"""The finest start grid a start too coarse for the surface goes to."""
+
 
 def default_start_resolution(tolerance, size):
     """Choose the start grid (nodes along the longest side) when ``resolution`` is not given.
 
     The coarse remeshing sets the sizes from the curvature, so the start only has to show the topology: 8
     nodes (the mesher's hidden-crossing scan refines it where thin parts need it). Where the necks of the
-    start mesh at nodes are too wide to pull in (:func:`.refine.necks_too_wide` on the start itself, or the
+    start mesh at nodes are too wide to pull in (:func:`.refine.check_start` on the start itself, or the
     certification later, :func:`.refine.refine`'s ``widest``), :func:`mesh_to_tolerance` starts again from twice
-    the resolution, up to 16 (finer starts explode at the nodes: the hidden-crossing scan).
+    the resolution, up to 16 (finer starts explode at the nodes: the hidden-crossing scan); where the grid is
+    too coarse for the surface's curvature away from nodes (a handle it cannot see), up to 64.
     """
     del tolerance, size
     return 8
@@ -101,15 +108,25 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
             return start
         t1 = perf_counter()
         again = retry and 2 * resolution <= _FINEST_RETRY
-        if not (again and necks_too_wide(start, box, t, _WIDEST)):
+        why = check_start(
+            start,
+            box,
+            t,
+            widest=_WIDEST if again else None,
+            resolved=_RESOLVED if retry and 2 * resolution <= _FINEST_UNRESOLVED else None,
+        )
+        if why is None:
             vertices, faces, face_source, info = refine(
                 start, box, t, progress=lambda f, m: report(0.05 + 0.9 * f, m), widest=_WIDEST if again else None
             )
             if not info["too_wide"]:
                 break
         abandoned += perf_counter() - t_start
-        resolution *= 2  # the necks at nodes are too wide to pull in from this start: a finer one
-        report(0.05, f"necks at singular points too wide: starting again from resolution {resolution}")
+        resolution *= 2  # a finer start: where the necks at nodes are too wide, or the grid too coarse
+        what = (
+            "the start grid is too coarse for the surface" if why == "coarse" else "necks at singular points too wide"
+        )
+        report(0.05, f"{what}: starting again from resolution {resolution}")
     t2 = perf_counter()
     sources = start.sources
     normals = _normals(vertices, faces, face_source, sources)

@@ -149,11 +149,16 @@ def refine(
     return mesh.vertices, mesh.faces, face_source, info
 
 
-def necks_too_wide(start, box, t, widest):
-    """Tell whether ``start`` has a neck at a singular point wider than ``widest`` tolerances (a finer start then).
+def check_start(start, box, t, *, widest=None, resolved=None):
+    """Tell why ``start`` is no start for tolerance meshing: ``"necks"``, ``"coarse"`` or None (it is one).
 
-    The probe of :meth:`_Fixer.contract` on the start mesh itself, every surface face counted as failing: it runs
-    before any remeshing, so a start that is given up costs only its uniform mesh.
+    Both checks run on the start mesh itself, before any remeshing, so a start given up costs its uniform mesh
+    only. ``widest`` (tolerances): a neck at a singular point wider than that, by the probe of
+    :meth:`_Fixer.contract` with every surface face counted as failing. ``resolved``: on a surface with no
+    singular point found (next to one the curvature grows without bound), the largest curvature times the mean
+    edge length at a vertex beyond that: a handle or tube narrower than the grid step can hide there
+    (Clebsch's surface at 8 nodes), which the hidden-crossing scan does not see, and a mesh of the wrong genus
+    cannot be certified.
     """
     box = np.asarray(box, dtype=np.float64)
     support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(start.sources))
@@ -161,9 +166,24 @@ def necks_too_wide(start, box, t, widest):
     mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
     bounds = [certify.SourceBounds(s, box, 2 * t) for s in start.sources]
     fixer = _Fixer(mesh, surfaces, bounds, t, len(mesh.faces), 0, _Clock())
-    fixer.widest = widest * t
+    fixer.widest = None if widest is None else widest * t
     fixer.contract(np.flatnonzero(~surfaces.is_plane(support)), probe=True)
-    return fixer.too_wide
+    if fixer.too_wide:
+        return "necks"
+    if resolved is None:
+        return None
+    v, ed = mesh.vertices, mesh.edges
+    count = np.bincount(ed.ends.ravel(), minlength=len(v))
+    local = np.bincount(ed.ends.ravel(), weights=np.repeat(ed.lengths(v), 2), minlength=len(v)) / np.maximum(count, 1)
+    for s in np.unique(support[~surfaces.is_plane(support)]).tolist():
+        if s in fixer.nodes:  # next to a node the curvature grows without bound: the necks decide there
+            continue
+        idx = np.unique(mesh.faces[support == s].ravel())
+        g, h = surfaces.gradient_hessian(s, v[idx].T)
+        k1 = sizing.principal_curvatures(g, h)[0]
+        if np.max(np.abs(k1) * local[idx], initial=0.0) > resolved:
+            return "coarse"
+    return None
 
 
 def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
