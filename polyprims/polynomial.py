@@ -351,7 +351,7 @@ class Polynomial:
         return monos, np.array(list(rows.values()), dtype=np.float64).reshape(-1, 4).T
 
     def _rows_tables(self, rows: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-        """The monomials and the matrix of :attr:`_point_tables` that the rows ``rows`` use (kept per rows)."""
+        """Return the monomials and the matrix of :attr:`_point_tables` that the rows ``rows`` use (kept per rows)."""
         kept = self.__dict__.setdefault("_rows_cache", {})
         if rows not in kept:
             monos, matrix = self._point_tables

@@ -111,6 +111,7 @@ def refine(
     fixer = _Fixer(mesh, surfaces, bounds, t, max_faces, max_rounds, clock)
     fixer.widest = None if widest is None else widest * t
     fixer.run(report)
+    _flip_caps(mesh, surfaces)
     if fixer.budget:
         messages.append(
             Message(
@@ -225,13 +226,26 @@ def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
             break
     # the metric allows long triangles; where one came out below 20 degrees, Euclidean flips and smoothing
     for _ in range(2):
-        bad = min_angles(mesh) < _MIN_ANGLE
+        bad = min_angles(mesh.vertices, mesh.faces) < _MIN_ANGLE
         if not bad.any():
             break
         remesh.flip_delaunay(mesh, candidates=_edges_of(mesh, np.flatnonzero(bad)), rounds=2)
         sizes = sizer(mesh)
         remesh.smooth(mesh, surfaces, sizes.density, odt=True, frozen=sizes.frozen)
     mesh.compact()
+
+
+def _flip_caps(mesh, surfaces):
+    """Delaunay flips between cap faces of one plane at cap faces with an angle under ``_MIN_ANGLE``.
+
+    The closure of the subdivision and the certification's splits leave thin triangles along the caps'
+    boundaries; flips in a plane are free, and the surface faces keep their certificates (only edges between two
+    cap faces flip, in later rounds too: they are the edges of the cap faces just flipped).
+    """
+    caps = np.flatnonzero(surfaces.is_plane(mesh.support))
+    thin = caps[min_angles(mesh.vertices, mesh.faces[caps]) < _MIN_ANGLE]
+    if thin.size:
+        remesh.flip_delaunay(mesh, candidates=_edges_of(mesh, thin), rounds=4)
 
 
 _MIN_ANGLE = 20.0

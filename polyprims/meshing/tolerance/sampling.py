@@ -62,13 +62,13 @@ def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def min_angles(mesh):
-    """Smallest angle of every triangle, degrees (F,).
+def min_angles(vertices, faces):
+    """Smallest angle of every triangle ``faces`` (F, 3) of ``vertices`` (V, 3), degrees (F,).
 
-    ``mesh`` has ``vertices`` (V, 3) and ``faces`` (F, 3). Every corner's angle is ``arctan2(|e0 x e1|, cos part)``
-    with the same first argument (twice the area), so the smallest is the one with the largest dot product.
+    Every corner's angle is ``arctan2(|e0 x e1|, cos part)`` with the same first argument (twice the area), so
+    the smallest is the one with the largest dot product.
     """
-    p = [mesh.vertices[mesh.faces[:, k]] for k in range(3)]
+    p = [vertices[faces[:, k]] for k in range(3)]
     e = [p[(k + 1) % 3] - p[k] for k in range(3)]  # edge k runs from corner k to corner k + 1
     largest = np.maximum.reduce([-dot(e[k], e[k - 1]) for k in range(3)])
     return np.degrees(np.arctan2(norm(cross(e[0], e[1])), largest))
@@ -81,7 +81,7 @@ def quality(mesh):
     """
     if not len(mesh.faces):
         return {"min_angle_20": 1.0, "min_angle": None, "zero_area_triangles": 0}
-    a = min_angles(mesh)
+    a = min_angles(mesh.vertices, mesh.faces)
     return {
         "min_angle_20": float(np.mean(a >= 20.0)),
         "min_angle": float(a.min()),
