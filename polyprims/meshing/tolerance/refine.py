@@ -689,8 +689,10 @@ class _Fixer:
     def split(self, failed):
         """Split, in each failed face, the edge whose midpoint is farthest from the surface; returns the new faces.
 
-        From the second split on, every edge of a face that still fails is split (it failed after one split
-        already: a second single split rarely suffices, and each round costs passes over the whole mesh).
+        In the second round every edge of a face that still fails is split (it failed after one split already:
+        a second single split rarely suffices on a smooth surface). Later rounds split one edge a face again:
+        next to singular points more splits do not narrow a neck (the contraction does), and elsewhere the few
+        faces left are those the last round's closure made.
         """
         mesh = self.mesh
         fe = mesh.edges.of_half.reshape(-1, 3)[failed]
@@ -701,7 +703,7 @@ class _Fixer:
         # no vertex off the surface: an edge whose midpoint does not project (next to a node) stays whole, and
         # the contraction towards the node narrows what is left
         score = np.where(ok & long_enough, np.abs(sag), -np.inf)
-        if self.splits:  # faces still failing after one split: all their edges, so that a round is saved
+        if self.splits == 1:  # faces still failing after one split: all their edges, so that a round is saved
             pick = inv.ravel()
         else:
             pick = inv[np.arange(len(failed)), np.argmax(score[inv], axis=1)]
