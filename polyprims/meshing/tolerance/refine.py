@@ -91,13 +91,8 @@ def refine(
     """
     clock = _Clock()
     report = progress or (lambda fraction, message: None)
-    box = np.asarray(box, dtype=np.float64)
-    size = float(np.max(box[1] - box[0]))
-    sources = start.sources
-    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(sources))
-    surfaces = Surfaces(sources, planes, size)
-    mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
-    sizer = _Sizer(surfaces, t, size, float(np.max(start.stats["step"])))
+    mesh, surfaces, bounds = _setup(start, box, t)
+    sizer = _Sizer(surfaces, t, surfaces.size, float(np.max(start.stats["step"])))
     clock("setup")
     _coarse(mesh, surfaces, sizer, t)
     frozen = sizer(mesh).frozen
@@ -107,7 +102,6 @@ def refine(
     unprojected = _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report)
     subdivided = len(mesh.faces)
     report(0.7, f"subdivided: {len(mesh.faces)} triangles")
-    bounds = [certify.SourceBounds(s, box, 2 * t) for s in sources]
     fixer = _Fixer(mesh, surfaces, bounds, t, max_faces, max_rounds, clock)
     fixer.widest = None if widest is None else widest * t
     fixer.run(report)
@@ -150,6 +144,15 @@ def refine(
     return mesh.vertices, mesh.faces, face_source, info
 
 
+def _setup(start, box, t):
+    """Return the mutable mesh of ``start`` (caps on their planes), its :class:`Surfaces` and rounding bounds."""
+    box = np.asarray(box, dtype=np.float64)
+    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(start.sources))
+    surfaces = Surfaces(start.sources, planes, float(np.max(box[1] - box[0])))
+    mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
+    return mesh, surfaces, [certify.SourceBounds(s, box, 2 * t) for s in start.sources]
+
+
 def check_start(start, box, t, *, widest=None, resolved=None):
     """Tell why ``start`` is no start for tolerance meshing: ``"necks"``, ``"coarse"`` or None (it is one).
 
@@ -161,11 +164,8 @@ def check_start(start, box, t, *, widest=None, resolved=None):
     (Clebsch's surface at 8 nodes), which the hidden-crossing scan does not see, and a mesh of the wrong genus
     cannot be certified.
     """
-    box = np.asarray(box, dtype=np.float64)
-    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(start.sources))
-    surfaces = Surfaces(start.sources, planes, float(np.max(box[1] - box[0])))
-    mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
-    bounds = [certify.SourceBounds(s, box, 2 * t) for s in start.sources]
+    mesh, surfaces, bounds = _setup(start, box, t)
+    support = mesh.support
     fixer = _Fixer(mesh, surfaces, bounds, t, len(mesh.faces), 0, _Clock())
     fixer.widest = None if widest is None else widest * t
     fixer.contract(np.flatnonzero(~surfaces.is_plane(support)), probe=True)
@@ -466,6 +466,9 @@ box) of the corner Newton's method started from."""
 
 _NODE_SPAN = 0.02
 
+_RESOLVED_FACE = 0.5
+"""A face is where the surface is resolved when its longest edge times the curvature at its corners is below this."""
+
 
 def _newton_step(h, g):
     """Return the Newton steps ``h^+ g`` (N, 3) for Hessians (N, 3, 3) and gradients (N, 3).
@@ -578,6 +581,26 @@ class _Fixer:
             best = min(best, len(failed))
             report(min(0.7 + 0.01 * self.rounds, 0.95), f"certifying: {len(failed)} triangles left")
 
+    def resolved(self, faces):
+        """Tell which ``faces`` lie where the surface is resolved (cap faces do).
+
+        There, at every corner, the largest curvature times the face's longest edge is under ``_RESOLVED_FACE``
+        and the gradient does not vanish.
+        """
+        mesh, surfaces = self.mesh, self.surfaces
+        corners = mesh.faces[faces]
+        tri = mesh.vertices[corners]
+        longest = norm(tri - tri[:, [1, 2, 0]]).max(axis=1)
+        out = np.ones(len(faces), bool)
+        sup = mesh.support[faces]
+        for s in np.unique(sup[~surfaces.is_plane(sup)]).tolist():
+            sel = np.flatnonzero(sup == s)
+            ids, inv = np.unique(corners[sel].ravel(), return_inverse=True)
+            g, h = surfaces.gradient_hessian(s, mesh.vertices[ids].T)
+            k1 = np.where(norm(g.T) > 0, np.abs(sizing.principal_curvatures(g, h)[0]), np.inf)
+            out[sel] = k1[inv.reshape(-1, 3)].max(axis=1) * longest[sel] < _RESOLVED_FACE
+        return out
+
     def find_nodes(self, s, faces):
         """Store the singular points of source ``s`` next to ``faces``, with their certified distances.
 
@@ -689,10 +712,10 @@ class _Fixer:
     def split(self, failed):
         """Split, in each failed face, the edge whose midpoint is farthest from the surface; returns the new faces.
 
-        In the second round every edge of a face that still fails is split (it failed after one split already:
-        a second single split rarely suffices on a smooth surface). Later rounds split one edge a face again:
-        next to singular points more splits do not narrow a neck (the contraction does), and elsewhere the few
-        faces left are those the last round's closure made.
+        From the second round on, every edge of a face that still fails is split where the surface is resolved
+        there (:meth:`resolved`): a single split seldom suffices twice, and the closure of each round makes new
+        faces that fail. Next to singular points more splits do not narrow a neck (the contraction does): one
+        edge a face there.
         """
         mesh = self.mesh
         fe = mesh.edges.of_half.reshape(-1, 3)[failed]
@@ -703,10 +726,9 @@ class _Fixer:
         # no vertex off the surface: an edge whose midpoint does not project (next to a node) stays whole, and
         # the contraction towards the node narrows what is left
         score = np.where(ok & long_enough, np.abs(sag), -np.inf)
-        if self.splits == 1:  # faces still failing after one split: all their edges, so that a round is saved
-            pick = inv.ravel()
-        else:
-            pick = inv[np.arange(len(failed)), np.argmax(score[inv], axis=1)]
+        pick = inv[np.arange(len(failed)), np.argmax(score[inv], axis=1)]
+        if self.splits:  # failing after a split already: all edges where the surface is resolved
+            pick = np.concatenate([pick, inv[self.resolved(failed)].ravel()])
         pick = np.unique(pick[np.isfinite(score[pick])])
         if not pick.size:
             return None
