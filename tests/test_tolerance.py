@@ -166,7 +166,7 @@ def test_tolerance_is_met_fine(name):
         pytest.param(
             1e-5,
             marks=pytest.mark.xfail(
-                strict=True, reason="Kummer's nodes at 1e-5: about 3% of the triangles near the nodes stay uncertified"
+                strict=True, reason="Kummer's nodes at 1e-5: about 6% of the triangles near the nodes stay uncertified"
             ),
         ),
     ],

@@ -469,6 +469,9 @@ _NODE_SPAN = 0.02
 _RESOLVED_FACE = 0.5
 """A face is where the surface is resolved when its longest edge times the curvature at its corners is below this."""
 
+_FAINT = 0.1
+"""... and the gradient at its corners above this fraction of the median (:meth:`_Fixer.resolved`)."""
+
 
 def _newton_step(h, g):
     """Return the Newton steps ``h^+ g`` (N, 3) for Hessians (N, 3, 3) and gradients (N, 3).
@@ -512,6 +515,7 @@ class _Fixer:
         self.min_edge = max(t / 4, 1e-9 * surfaces.size)
         self.nodes = {}
         self.widest, self.too_wide = None, False  # world units
+        self._typical = {}
 
     def check(self, rows):
         """Certify faces ``rows`` (those of planes pass); returns the ones that fail."""
@@ -585,7 +589,8 @@ class _Fixer:
         """Tell which ``faces`` lie where the surface is resolved (cap faces do).
 
         There, at every corner, the largest curvature times the face's longest edge is under ``_RESOLVED_FACE``
-        and the gradient does not vanish.
+        and the gradient is above ``_FAINT`` times its median on the surface (next to a singular point that is
+        not a node, as the heart's, the gradient fades while the curvature stays bounded).
         """
         mesh, surfaces = self.mesh, self.surfaces
         corners = mesh.faces[faces]
@@ -597,9 +602,19 @@ class _Fixer:
             sel = np.flatnonzero(sup == s)
             ids, inv = np.unique(corners[sel].ravel(), return_inverse=True)
             g, h = surfaces.gradient_hessian(s, mesh.vertices[ids].T)
-            k1 = np.where(norm(g.T) > 0, np.abs(sizing.principal_curvatures(g, h)[0]), np.inf)
+            gl = norm(g.T)
+            k1 = np.where(gl > _FAINT * self.typical_gradient(s), np.abs(sizing.principal_curvatures(g, h)[0]), np.inf)
             out[sel] = k1[inv.reshape(-1, 3)].max(axis=1) * longest[sel] < _RESOLVED_FACE
         return out
+
+    def typical_gradient(self, s):
+        """Return the median gradient length of source ``s`` at (at most 4096 of) the mesh's vertices on it."""
+        if s not in self._typical:
+            mesh = self.mesh
+            ids = np.unique(mesh.faces[mesh.support == s].ravel())
+            ids = ids[np.linspace(0, len(ids) - 1, min(len(ids), 4096)).astype(np.int64)]
+            self._typical[s] = float(np.median(norm(self.surfaces.value_gradient(s, mesh.vertices[ids].T)[1].T)))
+        return self._typical[s]
 
     def find_nodes(self, s, faces):
         """Store the singular points of source ``s`` next to ``faces``, with their certified distances.
