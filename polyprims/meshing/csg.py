@@ -58,6 +58,7 @@ Bad parameters and a grid over the mesher's memory budget still raise :class:`Po
 from dataclasses import dataclass, replace
 from itertools import combinations
 from time import perf_counter
+from typing import NamedTuple
 
 import manifold3d
 import numpy as np
@@ -76,6 +77,22 @@ from .options import MeshOptions
 from .stats import Message, Stats, merge_messages
 
 _OK = manifold3d.Error.NoError
+
+
+class ClosedTree(NamedTuple):
+    """What :func:`mesh_tree` returns with ``closed=True``: a clipped result as the closed solid it is cut from.
+
+    ``mesh`` is the solid ``A ∩ S`` (closed where manifold3d's result is); its ``sources`` are the output sources
+    (``mesh_tree``'s usual ones) followed by the clipping solids' surfaces (square-free where their leaves were
+    meshed so; clipping planes as degree-1 primitives), and ``face_source`` indexes them (-1 on box planes).
+    ``dropped`` (F,) bool marks the faces of the clipping solids (their surface faces and their caps), which
+    the open result leaves out; ``n_sources`` is how many of ``mesh.sources`` the open result keeps. Its
+    ``stats`` are the closed solid's (``genus`` included).
+    """
+
+    mesh: Mesh
+    dropped: np.ndarray
+    n_sources: int
 
 
 @dataclass
@@ -435,7 +452,7 @@ def _within(points, box):
     )
 
 
-def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, progress=None, **keywords):
+def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, progress=None, closed=False, **keywords):
     """Mesh a shape tree (CSG, or a Poly with clipped_by) with manifold3d booleans.
 
     Parameters
@@ -455,12 +472,15 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, progre
     progress : callable, optional, keyword-only
         ``progress(fraction, message)``, called after each primitive is meshed or taken from the cache (the
         fraction counts primitives); an exception it raises (a cancel) propagates unchanged.
+    closed : bool, keyword-only
+        Internal (tolerance meshing of ``clipped_by`` results): return a :class:`ClosedTree`, the solid before
+        the faces of clipping solids are dropped, instead of the Mesh.
     **keywords
         The fields of :class:`~polyprims.meshing.options.MeshOptions`.
 
     Returns
     -------
-    Mesh
+    Mesh or ClosedTree
         Closed where no ``clipped_by`` is involved; ``face_source`` indexes ``sources`` (the world-space
         leaves, clipping solids excluded), -1 for faces on the root box or an inverse's box. Vertices are
         shared between faces. ``stats`` is a :class:`~polyprims.meshing.stats.Stats`, as for a leaf: the leaf
@@ -536,7 +556,13 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, progre
     )
     shown = surfaces[: len(walk.sources)]  # square-free leaves by the polynomial meshed: its gradient is clean
     normals = output_normals(vertices, faces, face_source, face_sign, shown, by_faces, owner=owner)
-    if keep.all():
+    sources = walk.sources
+    if closed:  # every face kept: those of the clipping solids lie on their (square-free) surfaces, after sources
+        codes = codes[creases["kept"]]
+        face_source = np.where(codes >= 0, codes, -1).astype(np.int32)
+        sources = walk.sources + surfaces[len(walk.sources) :]
+        corners = (None, None, None)
+    elif keep.all():
         corners = (
             seam,
             crease_corner_normals(vertices, faces, face_source, face_sign, shown, seam, by_faces),
@@ -553,17 +579,18 @@ def mesh_tree(shape, bounds, resolution=128, *, cache=None, options=None, progre
     t2 = perf_counter()
     times = {"leaves": walk.time_leaves, "boolean": t1 - t0 - walk.time_leaves, "output": t2 - t1, "total": t2 - t0}
     stats = _tree_stats(walk, root, resolution, times, len(vertices), len(faces), genus, status.name, creases)
-    return Mesh(
+    mesh = Mesh(
         vertices=vertices,
         faces=faces,
         normals=normals,
         face_source=face_source,
-        sources=walk.sources,
+        sources=sources,
         stats=stats,
         crease_corner_index=corners[0],
         crease_corner_normals=corners[1],
         crease_edge_index=corners[2],
     )
+    return ClosedTree(mesh, ~keep, len(walk.sources)) if closed else mesh
 
 
 def _crease_message(vertices, creases):

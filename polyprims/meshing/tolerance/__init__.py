@@ -66,7 +66,10 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
     -------
     Mesh
         ``stats`` a :class:`~polyprims.meshing.stats.Stats` with the tolerance fields filled (see there).
-        Open results (``clipped_by``) come back unrefined, with a ``tolerance-open`` message.
+        Open results (``clipped_by``) are refined as the closed solid they are cut from (the clipping surfaces
+        as supports, so the rim lies on both surfaces), whose clipping faces are then dropped; the figures are
+        those of the faces kept, ``genus`` is None. Where that solid is not closed, the uniform open mesh
+        comes back unrefined, with a ``tolerance-open`` message.
 
     Examples
     --------
@@ -76,7 +79,6 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
     >>> m.stats["max_deviation"], m.stats["uncertified_triangles"]
     (0.001, 0)
     """
-    from ..entry import mesh_uniform
     from .sampling import quality, sampled_deviation
 
     t0 = perf_counter()
@@ -89,20 +91,21 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
     abandoned = 0.0  # seconds spent on starts given up
     while True:
         t_start = perf_counter()
-        start = mesh_uniform(shape, bounds, resolution, cache, options)
+        start, clipped = _start_mesh(shape, bounds, resolution, cache, options)
         box = np.asarray(start.stats["bounds"] or root_bounds(shape, bounds, resolution)[0], dtype=np.float64)
         t = check_tolerance(tolerance, float(np.max(box[1] - box[0])))
         report(0.05, f"start mesh: {len(start.faces)} triangles")
-        if not len(start.faces) or not start.is_closed():
-            messages = list(start.stats["messages"])
-            if len(start.faces):
-                messages.append(Message("tolerance-open", "open results (clipped_by) are not refined to a tolerance"))
-            start.stats = replace(start.stats, tolerance=t, messages=merge_messages(messages))
-            return start
+        if not len(start.faces) or not start.is_closed() or (clipped is not None and clipped.dropped.all()):
+            return _unrefined(start, clipped, shape, bounds, resolution, cache, options, t)
         t1 = perf_counter()
         again = retry and 2 * resolution <= _FINEST_RETRY
         vertices, faces, face_source, info = refine(
-            start, box, t, progress=lambda f, m: report(0.05 + 0.9 * f, m), widest=_WIDEST if again else None
+            start,
+            box,
+            t,
+            progress=lambda f, m: report(0.05 + 0.9 * f, m),
+            widest=_WIDEST if again else None,
+            dropped=None if clipped is None else clipped.dropped,
         )
         t2 = perf_counter()
         if not info["too_wide"]:
@@ -111,6 +114,12 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         resolution *= 2  # the necks at nodes are too wide to pull in from this start: a finer one
         report(0.05, f"necks at singular points too wide: starting again from resolution {resolution}")
     sources = start.sources
+    genus = start.stats["genus"]
+    if clipped is not None:  # the clipping solids' faces go: an open surface on the output sources
+        kept = ~info["dropped"]
+        vertices, faces = _compact(vertices, faces[kept])
+        face_source = face_source[kept]
+        sources, genus = sources[: clipped.n_sources], None
     normals = _normals(vertices, faces, face_source, sources)
     m = Mesh(vertices, faces, normals, face_source, list(sources))
     sampled = sampled_deviation(m)
@@ -121,6 +130,7 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         time=times,
         vertices=len(vertices),
         triangles=len(faces),
+        genus=genus,
         messages=merge_messages(list(start.stats["messages"]) + info["messages"]),
         tolerance=t,
         max_deviation=None if info["uncertified"] else t,
@@ -134,6 +144,50 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
     )
     report(1.0, f"done: {len(faces)} triangles")
     return m
+
+
+def _start_mesh(shape, bounds, resolution, cache, options):
+    """Return the start mesh and, for a shape with ``clipped_by``, its :class:`~..csg.ClosedTree` (else None).
+
+    A clipped result starts as the closed solid it is cut from (:func:`~..csg.mesh_tree` with ``closed=True``):
+    the start mesh is then ``ClosedTree.mesh``.
+    """
+    from ..csg import mesh_tree
+    from ..entry import mesh_uniform
+
+    if not _has_clipping(shape):
+        return mesh_uniform(shape, bounds, resolution, cache, options), None
+    clipped = mesh_tree(shape, bounds, resolution, cache=cache, options=options, closed=True)
+    return clipped.mesh, clipped
+
+
+def _has_clipping(shape):
+    """Tell whether ``shape`` or any shape in its tree has ``clipped_by``."""
+    return bool(shape.clipped_by) or any(_has_clipping(c) for c in getattr(shape, "children", None) or ())
+
+
+def _unrefined(start, clipped, shape, bounds, resolution, cache, options, t):
+    """Return what cannot be refined: an empty result, or the uniform open mesh with a ``tolerance-open`` message."""
+    from ..csg import mesh_tree
+
+    if clipped is not None:  # the open result as the tree layer makes it
+        closed = bool(len(start.faces)) and start.is_closed()
+        start = mesh_tree(shape, bounds, resolution, cache=cache, options=options)
+        why = "its clipping solids' faces are all that is left" if closed else "the solid it is cut from is not closed"
+    else:
+        why = "the start mesh is not closed"
+    messages = list(start.stats["messages"])
+    if len(start.faces):
+        messages.append(Message("tolerance-open", f"an open result, not refined to a tolerance: {why}"))
+    start.stats = replace(start.stats, tolerance=t, messages=merge_messages(messages))
+    return start
+
+
+def _compact(vertices, faces):
+    """Drop the vertices no face uses: (vertices, faces renumbered)."""
+    used = np.zeros(len(vertices), bool)
+    used[faces.ravel()] = True
+    return vertices[used], (np.cumsum(used) - 1)[faces]
 
 
 def _normals(vertices, faces, face_source, sources):

@@ -62,7 +62,15 @@ class _Clock:
 
 
 def refine(
-    start, box, t, *, progress=None, max_faces=TOLERANCE_MAX_FACES, max_rounds=TOLERANCE_MAX_ROUNDS, widest=None
+    start,
+    box,
+    t,
+    *,
+    progress=None,
+    max_faces=TOLERANCE_MAX_FACES,
+    max_rounds=TOLERANCE_MAX_ROUNDS,
+    widest=None,
+    dropped=None,
 ):
     """Refine ``start`` until every triangle is within ``t`` of its surface (module docstring).
 
@@ -81,19 +89,24 @@ def refine(
     widest : float, optional, keyword-only
         Certification stops when the neck at a node is wider than this many tolerances (``info["too_wide"]``;
         the caller starts again from a finer grid).
+    dropped : ndarray of bool, shape (F,), optional, keyword-only
+        Start faces the caller drops afterwards (a clipping solid's, :func:`mesh_to_tolerance`): they are refined
+        like the others (so the rim, the crease where they meet the kept faces, follows both surfaces), but
+        keep supports of their own (their caps too) and do not count in ``uncertified``.
 
     Returns
     -------
     vertices, faces, face_source, info
         ``info``: ``uncertified``, ``uncertified_box``, ``by_vertex``, ``rounds``, ``too_wide``, ``messages`` (coded
-        :class:`~polyprims.meshing.stats.Message`) and ``time`` (seconds per stage).
+        :class:`~polyprims.meshing.stats.Message`), ``time`` (seconds per stage) and ``dropped`` ((F',) bool: the
+        faces descending from ``dropped`` start faces; all False without it).
     """
     clock = _Clock()
     report = progress or (lambda fraction, message: None)
     box = np.asarray(box, dtype=np.float64)
     size = float(np.max(box[1] - box[0]))
     sources = start.sources
-    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(sources))
+    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(sources), group=dropped)
     surfaces = Surfaces(sources, planes, size)
     mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
     sizer = _Sizer(surfaces, t, size, float(np.max(start.stats["step"])))
@@ -119,7 +132,12 @@ def refine(
             )
         )
     mesh.compact()
-    certified = fixer.certified
+    out = np.zeros(len(mesh.faces), bool)
+    if dropped is not None:  # supports are never shared between dropped and kept faces
+        by_support = np.zeros(len(sources) + len(planes), bool)
+        by_support[support[np.asarray(dropped, bool)]] = True
+        out = by_support[mesh.support]
+    certified = fixer.certified | out
     uncertified = int((~certified).sum())
     where = None
     if uncertified:
@@ -144,6 +162,7 @@ def refine(
         "subdivided_faces": subdivided,
         "messages": messages,
         "time": clock.times,
+        "dropped": out,
     }
     return mesh.vertices, mesh.faces, face_source, info
 

@@ -210,10 +210,12 @@ def _along(move, direction, reach):
     return (side2 <= 0.25 * reach * reach) & (np.abs(along) <= reach)
 
 
-def cap_planes(vertices, faces, support_of_face, n_sources):
+def cap_planes(vertices, faces, support_of_face, n_sources, *, group=None):
     """Give every cap face (support -1) a plane support ``n_sources + i``; return (support, planes (P, 2)).
 
     A cap face's plane is the axis on which its corners spread least, at its first corner's coordinate.
+    ``group`` (F,) int or bool, optional: caps of different groups get different supports on the same plane
+    (the caps of clipping solids, dropped after refinement, beside the kept ones).
     """
     support = np.asarray(support_of_face, dtype=np.int64).copy()
     cap = np.flatnonzero(support < 0)
@@ -222,6 +224,9 @@ def cap_planes(vertices, faces, support_of_face, n_sources):
     tri = vertices[faces[cap]]
     axis = np.argmin(tri.max(axis=1) - tri.min(axis=1), axis=1)
     value = tri[np.arange(len(cap)), 0, axis]
-    planes, inverse = np.unique(np.stack([axis.astype(np.float64), value], 1), axis=0, return_inverse=True)
+    rows = [axis.astype(np.float64), value]
+    if group is not None:
+        rows.append(np.asarray(group, dtype=np.float64)[cap])
+    planes, inverse = np.unique(np.stack(rows, 1), axis=0, return_inverse=True)
     support[cap] = n_sources + inverse.ravel()
-    return support, planes
+    return support, planes[:, :2]
