@@ -40,8 +40,8 @@ code                      meaning
                           ``uncertified_box`` says where, ``max_deviation`` is None
 ``tolerance-budget``      tolerance meshing stopped at :data:`polyprims.limits.TOLERANCE_MAX_FACES` triangles or
                           :data:`polyprims.limits.TOLERANCE_MAX_ROUNDS` rounds
-``tolerance-open``        tolerance meshing: an open result (``clipped_by``) is returned as the uniform mesher made
-                          it, not refined
+``tolerance-open``        tolerance meshing: an open result (``clipped_by``) whose closed solid could not be refined
+                          (not closed) is returned as the uniform mesher made it, not refined
 ========================= ==========================================================================================
 
 Fields

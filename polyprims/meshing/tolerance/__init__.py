@@ -97,6 +97,9 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         report(0.05, f"start mesh: {len(start.faces)} triangles")
         if not len(start.faces) or not start.is_closed() or (clipped is not None and clipped.dropped.all()):
             return _unrefined(start, clipped, shape, bounds, resolution, cache, options, t)
+        start.face_source = _in_planes(start, float(np.max(box[1] - box[0])))
+        if clipped is not None:  # the faces on clipping planes among those are dropped too
+            clipped = clipped._replace(dropped=clipped.dropped | (start.face_source >= clipped.n_sources))
         t1 = perf_counter()
         again = retry and 2 * resolution <= _FINEST_RETRY
         vertices, faces, face_source, info = refine(
@@ -167,20 +170,39 @@ def _has_clipping(shape):
 
 
 def _unrefined(start, clipped, shape, bounds, resolution, cache, options, t):
-    """Return what cannot be refined: an empty result, or the uniform open mesh with a ``tolerance-open`` message."""
+    """Return what is not refined: an empty result, or the uniform open mesh with a ``tolerance-open`` message."""
     from ..csg import mesh_tree
 
-    if clipped is not None:  # the open result as the tree layer makes it
-        closed = bool(len(start.faces)) and start.is_closed()
+    why = "the start mesh is not closed"
+    if clipped is not None:  # the open result as the tree layer makes it (empty where only clipping faces were)
         start = mesh_tree(shape, bounds, resolution, cache=cache, options=options)
-        why = "its clipping solids' faces are all that is left" if closed else "the solid it is cut from is not closed"
-    else:
-        why = "the start mesh is not closed"
+        why = "the solid it is cut from is not closed"
     messages = list(start.stats["messages"])
     if len(start.faces):
         messages.append(Message("tolerance-open", f"an open result, not refined to a tolerance: {why}"))
     start.stats = replace(start.stats, tolerance=t, messages=merge_messages(messages))
     return start
+
+
+def _in_planes(start, size):
+    """Return ``start.face_source``, the faces of curved sources lying in the plane of a plane source moved to it.
+
+    At a coarse start, where two planes and a curved surface meet, the tree layer can leave a face of the
+    curved surface whose corners are all crease vertices on one plane: flat in that plane, it stands for
+    the plane's face (splitting it onto the curved surface would bulge out of the solid).
+    """
+    face_source = np.array(start.face_source)
+    flat = [k for k, source in enumerate(start.sources) if source.polynomial.degree == 1]
+    curved = (face_source >= 0) & ~np.isin(face_source, flat)
+    for k in flat:
+        value, grad = start.sources[k].world_value_gradient(start.vertices)
+        on = np.abs(value) <= _ON_PLANE * size * np.linalg.norm(grad, axis=0)
+        face_source[curved & on[start.faces].all(axis=1)] = k
+    return face_source
+
+
+_ON_PLANE = 1e-12
+"""A vertex lies in a plane within this fraction of the box (crease vertices are snapped to about 3e-14)."""
 
 
 def _compact(vertices, faces):
