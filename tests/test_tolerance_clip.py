@@ -58,7 +58,7 @@ def _mesh(name, rel):
 
 
 @pytest.mark.parametrize("name", list(CASES))
-@pytest.mark.parametrize("rel", [1e-3, 1e-4])
+@pytest.mark.parametrize("rel", [1e-3, 1e-4, pytest.param(1e-5, marks=pytest.mark.slow)])
 def test_clipped_tolerance_is_met(name, rel):
     shape, m, t = _mesh(name, rel)
     _, clip_distance, _ = CASES[name]
