@@ -188,7 +188,8 @@ def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
         _, ok, sag = remesh.project_midpoints(mesh, surfaces, np.arange(len(ed)))
         dev = sizing.deviation_from_sagittas(np.where(ok, sag, 0.0)[ed.of_half].reshape(-1, 3))
         level = sizes.level[mesh.faces].max(axis=1)
-        use = ~surfaces.is_plane(mesh.support) & ~sizes.frozen[mesh.faces].any(axis=1)
+        # faces of plane sources (clipping planes, intersections' planes) deviate by nothing at any size
+        use = ~surfaces.is_plane(mesh.support) & ~sizes.frozen[mesh.faces].any(axis=1) & (dev > 0)
         change = 1.0
         if use.any():
             # a face the remeshing has not brought into the range of square metric lengths a remeshed face has
