@@ -202,3 +202,14 @@ def test_closed_corner_of_two_planes_and_a_sphere():
     assert np.abs(c[:, 0]).max() <= 0.5 and c[:, 1].max() <= 0.5
     uniform = polyprims.mesh(shape, bounds=bounds, resolution=256)
     assert abs(m.volume() - uniform.volume()) <= t * _area(m)
+
+
+def test_small_primitive_beside_a_large_one_is_not_lost():
+    """A sphere of radius 0.2 beside the unit sphere in a 3-wide box: the 8-node start grid missed it entirely."""
+    shape = CSG("union", [Poly(sphere(), "quadric"), Poly(sphere(0.2, (0, 1.2, 0)), "quadric")])
+    t = 3e-3
+    m = polyprims.mesh(shape, bounds=((-1.5,) * 3, (1.5,) * 3), tolerance=t)
+    assert "leaf-empty" not in [msg.code for msg in m.stats["messages"]]
+    assert m.stats["max_deviation"] == t and m.components() == 2
+    assert independent_deviation(m, t) <= t
+    assert abs(m.volume() - 4 / 3 * np.pi * (1 + 0.2**3)) <= t * _area(m)

@@ -14,6 +14,7 @@ from time import perf_counter
 
 import numpy as np
 
+from ...extents import extent
 from ...limits import check_tolerance
 from ...meshdata import Mesh, _unit_or, area_weighted_normals
 from ..boxes import root_bounds
@@ -88,6 +89,7 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         box0, _ = root_bounds(shape, bounds, 16)
         size0 = float(np.max(box0[1] - box0[0]))
         resolution = default_start_resolution(check_tolerance(tolerance, size0) if size0 > 0 else tolerance, size0)
+        resolution = max(resolution, _smallest_primitive_resolution(shape, box0))
     abandoned = 0.0  # seconds spent on starts given up
     while True:
         t_start = perf_counter()
@@ -147,6 +149,50 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
     )
     report(1.0, f"done: {len(faces)} triangles")
     return m
+
+
+_PRIMITIVE_STEPS = 4
+"""At the start grid, the smallest primitive of a tree spans at least this many steps (its middle side)."""
+
+_PRIMITIVE_START_MAX = 64
+"""The finest start grid that rule asks for (tinier primitives still go unseen: a ``leaf-empty`` message)."""
+
+
+def _smallest_primitive_resolution(shape, box):
+    """Return the start resolution at which the smallest primitive of a tree spans ``_PRIMITIVE_STEPS`` steps.
+
+    Primitives much smaller than the box (a scene's objects beside its floor) fall between the nodes of the
+    8-node start grid, and the hidden-crossing scan finds nothing along grid lines that miss them: their leaf
+    is empty. A primitive is missed when two of its sides fit between grid lines, so its middle side counts
+    (of its extent within ``box``). 0 for a bare primitive.
+    """
+    if not getattr(shape, "children", None) and not shape.clipped_by:
+        return 0
+    sides = []
+    _primitive_sides(shape, np.eye(4), np.asarray(box, dtype=np.float64), sides)
+    size = float(np.max(box[1] - box[0]))
+    smallest = min((s for s in sides if s > 0), default=size)
+    return min(_PRIMITIVE_START_MAX, int(np.ceil(_PRIMITIVE_STEPS * size / smallest)) + 1)
+
+
+def _primitive_sides(shape, matrix, box, sides):
+    """Append the middle side of the extent within ``box`` of every primitive under ``shape`` (in frame ``matrix``).
+
+    The frames follow :class:`~..csg._Walk`: children in their parent's frame times its transform, clipping
+    shapes in the frame of the shape they clip.
+    """
+    children = getattr(shape, "children", None)
+    if children:
+        inner = matrix @ np.asarray(shape.transform, dtype=np.float64)
+        for child in children:
+            _primitive_sides(child, inner, box, sides)
+    else:
+        world = shape if np.array_equal(matrix, np.eye(4)) else shape.transformed(matrix)
+        lo, hi = extent(world)
+        side = np.minimum(hi, box[1]) - np.maximum(lo, box[0])
+        sides.append(float(np.sort(side)[1]) if np.all(side > 0) else 0.0)
+    for clipper in shape.clipped_by:
+        _primitive_sides(clipper, matrix, box, sides)
 
 
 def _start_mesh(shape, bounds, resolution, cache, options):
