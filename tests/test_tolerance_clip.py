@@ -213,3 +213,14 @@ def test_small_primitive_beside_a_large_one_is_not_lost():
     assert m.stats["max_deviation"] == t and m.components() == 2
     assert independent_deviation(m, t) <= t
     assert abs(m.volume() - 4 / 3 * np.pi * (1 + 0.2**3)) <= t * _area(m)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="three curved surfaces meet at a point: the coarse start leaves crease vertices there off one of them "
+    "(crease-off) and triangles next to them uncertified; the closed intersection fails the same way",
+)
+def test_clipped_csg_with_a_corner_of_three_curved_surfaces():
+    """(Unit sphere − a sphere about (0, 1, 0)) clipped by a sphere about (0.6, 0, 0): the rim meets the crease."""
+    body = CSG("difference", [Poly(sphere(), "quadric"), Poly(sphere(0.5, (0, 1, 0)), "quadric")])
+    _check_open(_clipped(body, Poly(sphere(0.9, (0.6, 0, 0)), "quadric")), ((-1.5,) * 3, (1.5,) * 3), 1e-3, 2)

@@ -100,8 +100,9 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         if not len(start.faces) or not start.is_closed() or (clipped is not None and clipped.dropped.all()):
             return _unrefined(start, clipped, shape, bounds, resolution, cache, options, t)
         start.face_source = _in_planes(start, float(np.max(box[1] - box[0])))
-        if clipped is not None:  # the faces on clipping planes among those are dropped too
-            clipped = clipped._replace(dropped=clipped.dropped | (start.face_source >= clipped.n_sources))
+        if clipped is not None:  # a surface face is dropped where its source is a clipping one (moved or not)
+            fs = start.face_source
+            clipped = clipped._replace(dropped=np.where(fs >= 0, fs >= clipped.n_sources, clipped.dropped))
         t1 = perf_counter()
         again = retry and 2 * resolution <= _FINEST_RETRY
         vertices, faces, face_source, info = refine(
