@@ -31,10 +31,10 @@ def _torus_by_sphere():
     return _clipped(Poly(torus(), "quartic"), Poly(sphere(1.0, (1, 0, 0)), "quadric")), ((-1.5,) * 3, (1.5,) * 3)
 
 
-# name -> (shape and bounds, signed distance to the clipping surface (< 0 inside), smallest curvature radius)
+# name -> (shape and bounds, signed distance to the clipping surface (< 0 inside))
 CASES = {
-    "ball-plane": (_ball_by_plane, lambda p: p[:, 1] - 0.3, 1.0),
-    "torus-sphere": (_torus_by_sphere, lambda p: np.linalg.norm(p - [1.0, 0.0, 0.0], axis=1) - 1.0, 0.3),
+    "ball-plane": (_ball_by_plane, lambda p: p[:, 1] - 0.3),
+    "torus-sphere": (_torus_by_sphere, lambda p: np.linalg.norm(p - [1.0, 0.0, 0.0], axis=1) - 1.0),
 }
 
 
@@ -51,7 +51,7 @@ def _boundary_edges(m):
 
 
 def _mesh(name, rel):
-    build, _, _ = CASES[name]
+    build, _ = CASES[name]
     shape, bounds = build()
     t = rel * float(np.max(np.subtract(bounds[1], bounds[0])))
     return shape, polyprims.mesh(shape, bounds=bounds, tolerance=t), t
@@ -61,7 +61,7 @@ def _mesh(name, rel):
 @pytest.mark.parametrize("rel", [1e-3, 1e-4, pytest.param(1e-5, marks=pytest.mark.slow)])
 def test_clipped_tolerance_is_met(name, rel):
     shape, m, t = _mesh(name, rel)
-    _, clip_distance, _ = CASES[name]
+    _, clip_distance = CASES[name]
     st = m.stats
     codes = [msg.code for msg in st["messages"]]
     assert "tolerance-open" not in codes, codes
@@ -69,7 +69,8 @@ def test_clipped_tolerance_is_met(name, rel):
     assert st["max_deviation"] == t
     assert st["max_deviation_sampled"] <= t
     assert st["genus"] is None and st["triangles"] == len(m.faces)
-    # every face on the clipped primitive (the only source), every sample within t of it
+    # every face on the clipped primitive (the only source), every sample within t of it: none of the clipping
+    # solid's faces is left
     assert len(m.sources) == 1 and np.all(m.face_source == 0)
     assert independent_deviation(m, t) <= t
     # open, the boundary exactly the rim: every boundary vertex on both surfaces, the boundary edges within t
@@ -79,13 +80,13 @@ def test_clipped_tolerance_is_met(name, rel):
     assert len(rim) > 20
     ends = m.vertices[np.unique(rim)]
     value, grad = m.sources[0].world_value_gradient(ends)
-    size = 3.0
+    size = t / rel
     assert np.max(np.abs(value) / np.linalg.norm(grad, axis=0)) <= 1e-12 * size
     assert np.max(np.abs(clip_distance(ends))) <= 1e-12 * size
     w = np.linspace(0.0, 1.0, 9)[:, None, None]
     along = (1 - w) * m.vertices[rim[:, 0]] + w * m.vertices[rim[:, 1]]
     assert np.max(np.abs(clip_distance(along.reshape(-1, 3)))) <= t
-    # no face of the clipping solid left, none of the primitive outside it: centroids inside within t
+    # none of the primitive's faces outside the clipping solid: centroids inside it, within t
     assert np.all(clip_distance(m.vertices[m.faces].mean(axis=1)) <= t)
     assert st["zero_area_triangles"] == 0 and not m.degenerate_faces().any()
     assert np.isfinite(m.normals).all() and np.allclose(np.linalg.norm(m.normals, axis=1), 1.0)
@@ -135,8 +136,8 @@ def test_nested_clipped_by():
     c = m.vertices[m.faces].mean(axis=1)
     assert c[:, 2].max() <= 0.2 + t
     assert (np.linalg.norm(c - [0.8, 0, 0], axis=1) - 1.0).max() <= t
-    # the cap of the sphere inside both: x > 0.32 (the clipping sphere's plane) and z < 0.2
-    assert c[:, 0].min() >= 0.32 - t
+    # the cap of the unit sphere inside the clipping sphere: x > 0.4 (where the two spheres meet)
+    assert c[:, 0].min() >= 0.4 - t
 
 
 def test_clipped_csg_and_caps_on_the_box():
