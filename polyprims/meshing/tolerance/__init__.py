@@ -19,7 +19,7 @@ from ...limits import check_tolerance
 from ...meshdata import Mesh, _unit_or, area_weighted_normals
 from ..boxes import root_bounds
 from ..stats import Message, merge_messages
-from .refine import refine
+from .refine import necks_too_wide, refine
 
 __all__ = ["mesh_to_tolerance", "default_start_resolution"]
 
@@ -35,10 +35,10 @@ def default_start_resolution(tolerance, size):
     """Choose the start grid (nodes along the longest side) when ``resolution`` is not given.
 
     The coarse remeshing sets the sizes from the curvature, so the start only has to show the topology: 8
-    nodes (the mesher's hidden-crossing scan refines it where thin parts need it). Where the certification
-    finds the necks of the start mesh at nodes too wide to pull in (:func:`.refine.refine`, ``widest``),
-    :func:`mesh_to_tolerance` starts again from twice the resolution, up to 16 (finer
-    starts explode at the nodes: the hidden-crossing scan).
+    nodes (the mesher's hidden-crossing scan refines it where thin parts need it). Where the necks of the
+    start mesh at nodes are too wide to pull in (:func:`.refine.necks_too_wide` on the start itself, or the
+    certification later, :func:`.refine.refine`'s ``widest``), :func:`mesh_to_tolerance` starts again from twice
+    the resolution, up to 16 (finer starts explode at the nodes: the hidden-crossing scan).
     """
     del tolerance, size
     return 8
@@ -105,20 +105,21 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
             clipped = clipped._replace(dropped=np.where(fs >= 0, fs >= clipped.n_sources, clipped.dropped))
         t1 = perf_counter()
         again = retry and 2 * resolution <= _FINEST_RETRY
-        vertices, faces, face_source, info = refine(
-            start,
-            box,
-            t,
-            progress=lambda f, m: report(0.05 + 0.9 * f, m),
-            widest=_WIDEST if again else None,
-            dropped=None if clipped is None else clipped.dropped,
-        )
-        t2 = perf_counter()
-        if not info["too_wide"]:
-            break
-        abandoned += t2 - t_start
+        if not (again and necks_too_wide(start, box, t, _WIDEST)):
+            vertices, faces, face_source, info = refine(
+                start,
+                box,
+                t,
+                progress=lambda f, m: report(0.05 + 0.9 * f, m),
+                widest=_WIDEST if again else None,
+                dropped=None if clipped is None else clipped.dropped,
+            )
+            if not info["too_wide"]:
+                break
+        abandoned += perf_counter() - t_start
         resolution *= 2  # the necks at nodes are too wide to pull in from this start: a finer one
         report(0.05, f"necks at singular points too wide: starting again from resolution {resolution}")
+    t2 = perf_counter()
     sources = start.sources
     genus = start.stats["genus"]
     if clipped is not None:  # the clipping solids' faces go: an open surface on the output sources
@@ -262,21 +263,29 @@ def _compact(vertices, faces):
 def _normals(vertices, faces, face_source, sources):
     """Compute unit vertex normals from the exact gradient of one surface each vertex lies on.
 
-    Oriented like the vertex's faces; area-weighted face normals on caps and where the gradient vanishes.
+    Oriented like one of the vertex's faces on that surface; area-weighted face normals on caps and where the
+    gradient vanishes.
     """
-    fallback = _unit_or(area_weighted_normals(vertices, faces), np.array([0.0, 0.0, 1.0]))
-    normals = fallback.copy()
+    tri = vertices[faces]
+    face_normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normals = np.zeros_like(vertices)
     owner = np.full(len(vertices), -1)
     surf = np.flatnonzero(face_source >= 0)
-    owner[faces[surf].ravel()] = np.repeat(face_source[surf], 3)
-    for s in np.unique(owner[owner >= 0]).tolist():
-        idx = np.flatnonzero(owner == s)
+    owner[faces[surf].ravel()] = np.repeat(surf, 3)
+    known = np.zeros(len(vertices), bool)
+    source = np.where(owner >= 0, face_source[owner], -1)
+    for s in np.unique(source[source >= 0]).tolist():
+        idx = np.flatnonzero(source == s)
         g = sources[s].world_value_gradient(vertices[idx], value=False)[1].T
         gl = np.linalg.norm(g, axis=1)
         scale = np.median(gl) if len(gl) else 0.0
         good = gl > 1e-6 * scale
         g = g[good] / gl[good, None]
-        flip = np.einsum("ij,ij->i", g, fallback[idx[good]]) < 0
+        flip = np.einsum("ij,ij->i", g, face_normals[owner[idx[good]]]) < 0
         g[flip] *= -1
         normals[idx[good]] = g
+        known[idx[good]] = True
+    if not known.all():
+        rest = _unit_or(area_weighted_normals(vertices, faces)[~known], np.array([0.0, 0.0, 1.0]))
+        normals[~known] = rest
     return normals
