@@ -104,13 +104,9 @@ def refine(
     """
     clock = _Clock()
     report = progress or (lambda fraction, message: None)
-    box = np.asarray(box, dtype=np.float64)
-    size = float(np.max(box[1] - box[0]))
-    sources = start.sources
-    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(sources), group=dropped)
-    surfaces = Surfaces(sources, planes, size)
-    mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
-    sizer = _Sizer(surfaces, t, size, float(np.max(start.stats["step"])))
+    mesh, surfaces, bounds = _setup(start, box, t, group=dropped)
+    start_support = mesh.support.copy()  # the dropped faces' supports (refinement rewrites mesh.support)
+    sizer = _Sizer(surfaces, t, surfaces.size, float(np.max(start.stats["step"])))
     clock("setup")
     _coarse(mesh, surfaces, sizer, t)
     frozen = sizer(mesh).frozen
@@ -120,10 +116,10 @@ def refine(
     unprojected = _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report)
     subdivided = len(mesh.faces)
     report(0.7, f"subdivided: {len(mesh.faces)} triangles")
-    bounds = [certify.SourceBounds(s, box, 2 * t) for s in sources]
     fixer = _Fixer(mesh, surfaces, bounds, t, max_faces, max_rounds, clock)
     fixer.widest = None if widest is None else widest * t
     fixer.run(report)
+    _flip_caps(mesh, surfaces)
     if fixer.budget:
         messages.append(
             Message(
@@ -135,8 +131,8 @@ def refine(
     mesh.compact()
     out = np.zeros(len(mesh.faces), bool)
     if dropped is not None:  # supports are never shared between dropped and kept faces
-        by_support = np.zeros(len(sources) + len(planes), bool)
-        by_support[support[np.asarray(dropped, bool)]] = True
+        by_support = np.zeros(surfaces.n_sources + len(surfaces.planes), bool)
+        by_support[start_support[np.asarray(dropped, bool)]] = True
         out = by_support[mesh.support]
     certified = fixer.certified | out
     uncertified = int((~certified).sum())
@@ -168,21 +164,50 @@ def refine(
     return mesh.vertices, mesh.faces, face_source, info
 
 
-def necks_too_wide(start, box, t, widest):
-    """Tell whether ``start`` has a neck at a singular point wider than ``widest`` tolerances (a finer start then).
+def _setup(start, box, t, *, group=None):
+    """Return the mutable mesh of ``start`` (caps on their planes), its :class:`Surfaces` and rounding bounds.
 
-    The probe of :meth:`_Fixer.contract` on the start mesh itself, every surface face counted as failing: it runs
-    before any remeshing, so a start that is given up costs only its uniform mesh.
+    ``group`` (F,), optional: caps of different groups get different plane supports (:func:`.surface.cap_planes`).
     """
     box = np.asarray(box, dtype=np.float64)
-    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(start.sources))
+    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(start.sources), group=group)
     surfaces = Surfaces(start.sources, planes, float(np.max(box[1] - box[0])))
     mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
-    bounds = [certify.SourceBounds(s, box, 2 * t) for s in start.sources]
+    return mesh, surfaces, [certify.SourceBounds(s, box, 2 * t) for s in start.sources]
+
+
+def check_start(start, box, t, *, widest=None, resolved=None):
+    """Tell why ``start`` is no start for tolerance meshing: ``"necks"``, ``"coarse"`` or None (it is one).
+
+    Both checks run on the start mesh itself, before any remeshing, so a start given up costs its uniform mesh
+    only. ``widest`` (tolerances): a neck at a singular point wider than that, by the probe of
+    :meth:`_Fixer.contract` with every surface face counted as failing. ``resolved``: on a surface with no
+    singular point found (next to one the curvature grows without bound), the largest curvature times the mean
+    edge length at a vertex beyond that: a handle or tube narrower than the grid step can hide there
+    (Clebsch's surface at 8 nodes), which the hidden-crossing scan does not see, and a mesh of the wrong genus
+    cannot be certified.
+    """
+    mesh, surfaces, bounds = _setup(start, box, t)
+    support = mesh.support
     fixer = _Fixer(mesh, surfaces, bounds, t, len(mesh.faces), 0, _Clock())
-    fixer.widest = widest * t
+    fixer.widest = None if widest is None else widest * t
     fixer.contract(np.flatnonzero(~surfaces.is_plane(support)), probe=True)
-    return fixer.too_wide
+    if fixer.too_wide:
+        return "necks"
+    if resolved is None:
+        return None
+    v, ed = mesh.vertices, mesh.edges
+    count = np.bincount(ed.ends.ravel(), minlength=len(v))
+    local = np.bincount(ed.ends.ravel(), weights=np.repeat(ed.lengths(v), 2), minlength=len(v)) / np.maximum(count, 1)
+    for s in np.unique(support[~surfaces.is_plane(support)]).tolist():
+        if s in fixer.nodes:  # next to a node the curvature grows without bound: the necks decide there
+            continue
+        idx = np.unique(mesh.faces[support == s].ravel())
+        g, h = surfaces.gradient_hessian(s, v[idx].T)
+        k1 = sizing.principal_curvatures(g, h)[0]
+        if np.max(np.abs(k1) * local[idx], initial=0.0) > resolved:
+            return "coarse"
+    return None
 
 
 def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
@@ -225,13 +250,26 @@ def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
             break
     # the metric allows long triangles; where one came out below 20 degrees, Euclidean flips and smoothing
     for _ in range(2):
-        bad = min_angles(mesh) < _MIN_ANGLE
+        bad = min_angles(mesh.vertices, mesh.faces) < _MIN_ANGLE
         if not bad.any():
             break
         remesh.flip_delaunay(mesh, candidates=_edges_of(mesh, np.flatnonzero(bad)), rounds=2)
         sizes = sizer(mesh)
         remesh.smooth(mesh, surfaces, sizes.density, odt=True, frozen=sizes.frozen)
     mesh.compact()
+
+
+def _flip_caps(mesh, surfaces):
+    """Delaunay flips between cap faces of one plane at cap faces with an angle under ``_MIN_ANGLE``.
+
+    The closure of the subdivision and the certification's splits leave thin triangles along the caps'
+    boundaries; flips in a plane are free, and the surface faces keep their certificates (only edges between two
+    cap faces flip, in later rounds too: they are the edges of the cap faces just flipped).
+    """
+    caps = np.flatnonzero(surfaces.is_plane(mesh.support))
+    thin = caps[min_angles(mesh.vertices, mesh.faces[caps]) < _MIN_ANGLE]
+    if thin.size:
+        remesh.flip_delaunay(mesh, candidates=_edges_of(mesh, thin), rounds=4)
 
 
 _MIN_ANGLE = 20.0
@@ -452,6 +490,9 @@ box) of the corner Newton's method started from."""
 
 _NODE_SPAN = 0.02
 
+_RESOLVED_FACE = 0.5
+"""A face is where the surface is resolved when its longest edge times the curvature at its corners is below this."""
+
 
 def _newton_step(h, g):
     """Return the Newton steps ``h^+ g`` (N, 3) for Hessians (N, 3, 3) and gradients (N, 3).
@@ -564,6 +605,26 @@ class _Fixer:
             best = min(best, len(failed))
             report(min(0.7 + 0.01 * self.rounds, 0.95), f"certifying: {len(failed)} triangles left")
 
+    def resolved(self, faces):
+        """Tell which ``faces`` lie where the surface is resolved (cap faces do).
+
+        There, at every corner, the largest curvature times the face's longest edge is under ``_RESOLVED_FACE``
+        and the gradient does not vanish.
+        """
+        mesh, surfaces = self.mesh, self.surfaces
+        corners = mesh.faces[faces]
+        tri = mesh.vertices[corners]
+        longest = norm(tri - tri[:, [1, 2, 0]]).max(axis=1)
+        out = np.ones(len(faces), bool)
+        sup = mesh.support[faces]
+        for s in np.unique(sup[~surfaces.is_plane(sup)]).tolist():
+            sel = np.flatnonzero(sup == s)
+            ids, inv = np.unique(corners[sel].ravel(), return_inverse=True)
+            g, h = surfaces.gradient_hessian(s, mesh.vertices[ids].T)
+            k1 = np.where(norm(g.T) > 0, np.abs(sizing.principal_curvatures(g, h)[0]), np.inf)
+            out[sel] = k1[inv.reshape(-1, 3)].max(axis=1) * longest[sel] < _RESOLVED_FACE
+        return out
+
     def find_nodes(self, s, faces):
         """Store the singular points of source ``s`` next to ``faces``, with their certified distances.
 
@@ -675,8 +736,10 @@ class _Fixer:
     def split(self, failed):
         """Split, in each failed face, the edge whose midpoint is farthest from the surface; returns the new faces.
 
-        From the second split on, every edge of a face that still fails is split (it failed after one split
-        already: a second single split rarely suffices, and each round costs passes over the whole mesh).
+        From the second round on, every edge of a face that still fails is split where the surface is resolved
+        there (:meth:`resolved`): a single split seldom suffices twice, and the closure of each round makes new
+        faces that fail. Next to singular points more splits do not narrow a neck (the contraction does): one
+        edge a face there.
         """
         mesh = self.mesh
         fe = mesh.edges.of_half.reshape(-1, 3)[failed]
@@ -687,10 +750,9 @@ class _Fixer:
         # no vertex off the surface: an edge whose midpoint does not project (next to a node) stays whole, and
         # the contraction towards the node narrows what is left
         score = np.where(ok & long_enough, np.abs(sag), -np.inf)
-        if self.splits:  # faces still failing after one split: all their edges, so that a round is saved
-            pick = inv.ravel()
-        else:
-            pick = inv[np.arange(len(failed)), np.argmax(score[inv], axis=1)]
+        pick = inv[np.arange(len(failed)), np.argmax(score[inv], axis=1)]
+        if self.splits:  # failing after a split already: all edges where the surface is resolved
+            pick = np.concatenate([pick, inv[self.resolved(failed)].ravel()])
         pick = np.unique(pick[np.isfinite(score[pick])])
         if not pick.size:
             return None
