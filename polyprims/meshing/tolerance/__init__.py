@@ -14,6 +14,7 @@ from time import perf_counter
 
 import numpy as np
 
+from ...extents import extent
 from ...limits import check_tolerance
 from ...meshdata import Mesh, _unit_or, area_weighted_normals
 from ..boxes import root_bounds
@@ -73,7 +74,10 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
     -------
     Mesh
         ``stats`` a :class:`~polyprims.meshing.stats.Stats` with the tolerance fields filled (see there).
-        Open results (``clipped_by``) come back unrefined, with a ``tolerance-open`` message.
+        Open results (``clipped_by``) are refined as the closed solid they are cut from (the clipping surfaces
+        as supports, so the rim lies on both surfaces), whose clipping faces are then dropped; the figures are
+        those of the faces kept, ``genus`` is None. Where that solid is not closed, the uniform open mesh
+        comes back unrefined, with a ``tolerance-open`` message.
 
     Examples
     --------
@@ -83,7 +87,6 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
     >>> m.stats["max_deviation"], m.stats["uncertified_triangles"]
     (0.001, 0)
     """
-    from ..entry import mesh_uniform
     from .sampling import quality, sampled_deviation
 
     t0 = perf_counter()
@@ -93,19 +96,20 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         box0, _ = root_bounds(shape, bounds, 16)
         size0 = float(np.max(box0[1] - box0[0]))
         resolution = default_start_resolution(check_tolerance(tolerance, size0) if size0 > 0 else tolerance, size0)
+        resolution = max(resolution, _smallest_primitive_resolution(shape, box0))
     abandoned = 0.0  # seconds spent on starts given up
     while True:
         t_start = perf_counter()
-        start = mesh_uniform(shape, bounds, resolution, cache, options)
+        start, clipped = _start_mesh(shape, bounds, resolution, cache, options)
         box = np.asarray(start.stats["bounds"] or root_bounds(shape, bounds, resolution)[0], dtype=np.float64)
         t = check_tolerance(tolerance, float(np.max(box[1] - box[0])))
         report(0.05, f"start mesh: {len(start.faces)} triangles")
-        if not len(start.faces) or not start.is_closed():
-            messages = list(start.stats["messages"])
-            if len(start.faces):
-                messages.append(Message("tolerance-open", "open results (clipped_by) are not refined to a tolerance"))
-            start.stats = replace(start.stats, tolerance=t, messages=merge_messages(messages))
-            return start
+        if not len(start.faces) or not start.is_closed() or (clipped is not None and clipped.dropped.all()):
+            return _unrefined(start, clipped, shape, bounds, resolution, cache, options, t)
+        start.face_source = _in_planes(start, float(np.max(box[1] - box[0])))
+        if clipped is not None:  # a surface face is dropped where its source is a clipping one (moved or not)
+            fs = start.face_source
+            clipped = clipped._replace(dropped=np.where(fs >= 0, fs >= clipped.n_sources, clipped.dropped))
         t1 = perf_counter()
         again = retry and 2 * resolution <= _FINEST_RETRY
         why = check_start(
@@ -117,7 +121,12 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         )
         if why is None:
             vertices, faces, face_source, info = refine(
-                start, box, t, progress=lambda f, m: report(0.05 + 0.9 * f, m), widest=_WIDEST if again else None
+                start,
+                box,
+                t,
+                progress=lambda f, m: report(0.05 + 0.9 * f, m),
+                widest=_WIDEST if again else None,
+                dropped=None if clipped is None else clipped.dropped,
             )
             if not info["too_wide"]:
                 break
@@ -129,6 +138,12 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         report(0.05, f"{what}: starting again from resolution {resolution}")
     t2 = perf_counter()
     sources = start.sources
+    genus = start.stats["genus"]
+    if clipped is not None:  # the clipping solids' faces go: an open surface on the output sources
+        kept = ~info["dropped"]
+        vertices, faces = _compact(vertices, faces[kept])
+        face_source = face_source[kept]
+        sources, genus = sources[: clipped.n_sources], None
     normals = _normals(vertices, faces, face_source, sources)
     m = Mesh(vertices, faces, normals, face_source, list(sources))
     sampled = sampled_deviation(m)
@@ -139,6 +154,7 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         time=times,
         vertices=len(vertices),
         triangles=len(faces),
+        genus=genus,
         messages=merge_messages(list(start.stats["messages"]) + info["messages"]),
         tolerance=t,
         max_deviation=None if info["uncertified"] else t,
@@ -152,6 +168,113 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
     )
     report(1.0, f"done: {len(faces)} triangles")
     return m
+
+
+_PRIMITIVE_STEPS = 4
+"""At the start grid, the smallest primitive of a tree spans at least this many steps (its middle side)."""
+
+_PRIMITIVE_START_MAX = 64
+"""The finest start grid that rule asks for (tinier primitives still go unseen: a ``leaf-empty`` message)."""
+
+
+def _smallest_primitive_resolution(shape, box):
+    """Return the start resolution at which the smallest primitive of a tree spans ``_PRIMITIVE_STEPS`` steps.
+
+    Primitives much smaller than the box (a scene's objects beside its floor) fall between the nodes of the
+    8-node start grid, and the hidden-crossing scan finds nothing along grid lines that miss them: their leaf
+    is empty. A primitive is missed when two of its sides fit between grid lines, so its middle side counts
+    (of its extent within ``box``). 0 for a bare primitive.
+    """
+    if not getattr(shape, "children", None) and not shape.clipped_by:
+        return 0
+    sides = []
+    _primitive_sides(shape, np.eye(4), np.asarray(box, dtype=np.float64), sides)
+    size = float(np.max(box[1] - box[0]))
+    smallest = min((s for s in sides if s > 0), default=size)
+    return min(_PRIMITIVE_START_MAX, int(np.ceil(_PRIMITIVE_STEPS * size / smallest)) + 1)
+
+
+def _primitive_sides(shape, matrix, box, sides):
+    """Append the middle side of the extent within ``box`` of every primitive under ``shape`` (in frame ``matrix``).
+
+    The frames follow :class:`~..csg._Walk`: children in their parent's frame times its transform, clipping
+    shapes in the frame of the shape they clip.
+    """
+    children = getattr(shape, "children", None)
+    if children:
+        inner = matrix @ np.asarray(shape.transform, dtype=np.float64)
+        for child in children:
+            _primitive_sides(child, inner, box, sides)
+    else:
+        world = shape if np.array_equal(matrix, np.eye(4)) else shape.transformed(matrix)
+        lo, hi = extent(world)
+        side = np.minimum(hi, box[1]) - np.maximum(lo, box[0])
+        sides.append(float(np.sort(side)[1]) if np.all(side > 0) else 0.0)
+    for clipper in shape.clipped_by:
+        _primitive_sides(clipper, matrix, box, sides)
+
+
+def _start_mesh(shape, bounds, resolution, cache, options):
+    """Return the start mesh and, for a shape with ``clipped_by``, its :class:`~..csg.ClosedTree` (else None).
+
+    A clipped result starts as the closed solid it is cut from (:func:`~..csg.mesh_tree` with ``closed=True``):
+    the start mesh is then ``ClosedTree.mesh``.
+    """
+    from ..csg import mesh_tree
+    from ..entry import mesh_uniform
+
+    if not _has_clipping(shape):
+        return mesh_uniform(shape, bounds, resolution, cache, options), None
+    clipped = mesh_tree(shape, bounds, resolution, cache=cache, options=options, closed=True)
+    return clipped.mesh, clipped
+
+
+def _has_clipping(shape):
+    """Tell whether ``shape`` or any shape in its tree has ``clipped_by``."""
+    return bool(shape.clipped_by) or any(_has_clipping(c) for c in getattr(shape, "children", None) or ())
+
+
+def _unrefined(start, clipped, shape, bounds, resolution, cache, options, t):
+    """Return what is not refined: an empty result, or the uniform open mesh with a ``tolerance-open`` message."""
+    from ..csg import mesh_tree
+
+    why = "the start mesh is not closed"
+    if clipped is not None:  # the open result as the tree layer makes it (empty where only clipping faces were)
+        start = mesh_tree(shape, bounds, resolution, cache=cache, options=options)
+        why = "the solid it is cut from is not closed"
+    messages = list(start.stats["messages"])
+    if len(start.faces):
+        messages.append(Message("tolerance-open", f"an open result, not refined to a tolerance: {why}"))
+    start.stats = replace(start.stats, tolerance=t, messages=merge_messages(messages))
+    return start
+
+
+def _in_planes(start, size):
+    """Return ``start.face_source``, the faces of curved sources lying in the plane of a plane source moved to it.
+
+    At a coarse start, where two planes and a curved surface meet, the tree layer can leave a face of the
+    curved surface whose corners are all crease vertices on one plane: flat in that plane, it stands for
+    the plane's face (splitting it onto the curved surface would bulge out of the solid).
+    """
+    face_source = np.array(start.face_source)
+    flat = [k for k, source in enumerate(start.sources) if source.polynomial.degree == 1]
+    curved = (face_source >= 0) & ~np.isin(face_source, flat)
+    for k in flat:
+        value, grad = start.sources[k].world_value_gradient(start.vertices)
+        on = np.abs(value) <= _ON_PLANE * size * np.linalg.norm(grad, axis=0)
+        face_source[curved & on[start.faces].all(axis=1)] = k
+    return face_source
+
+
+_ON_PLANE = 1e-12
+"""A vertex lies in a plane within this fraction of the box (crease vertices are snapped to about 3e-14)."""
+
+
+def _compact(vertices, faces):
+    """Drop the vertices no face uses: (vertices, faces renumbered)."""
+    used = np.zeros(len(vertices), bool)
+    used[faces.ravel()] = True
+    return vertices[used], (np.cumsum(used) - 1)[faces]
 
 
 def _normals(vertices, faces, face_source, sources):

@@ -63,7 +63,15 @@ class _Clock:
 
 
 def refine(
-    start, box, t, *, progress=None, max_faces=TOLERANCE_MAX_FACES, max_rounds=TOLERANCE_MAX_ROUNDS, widest=None
+    start,
+    box,
+    t,
+    *,
+    progress=None,
+    max_faces=TOLERANCE_MAX_FACES,
+    max_rounds=TOLERANCE_MAX_ROUNDS,
+    widest=None,
+    dropped=None,
 ):
     """Refine ``start`` until every triangle is within ``t`` of its surface (module docstring).
 
@@ -82,16 +90,22 @@ def refine(
     widest : float, optional, keyword-only
         Certification stops when the neck at a node is wider than this many tolerances (``info["too_wide"]``;
         the caller starts again from a finer grid).
+    dropped : ndarray of bool, shape (F,), optional, keyword-only
+        Start faces the caller drops afterwards (a clipping solid's, :func:`mesh_to_tolerance`): they are refined
+        like the others (so the rim, the crease where they meet the kept faces, follows both surfaces), but
+        keep supports of their own (their caps too) and do not count in ``uncertified``.
 
     Returns
     -------
     vertices, faces, face_source, info
         ``info``: ``uncertified``, ``uncertified_box``, ``by_vertex``, ``rounds``, ``too_wide``, ``messages`` (coded
-        :class:`~polyprims.meshing.stats.Message`) and ``time`` (seconds per stage).
+        :class:`~polyprims.meshing.stats.Message`), ``time`` (seconds per stage) and ``dropped`` ((F',) bool: the
+        faces descending from ``dropped`` start faces; all False without it).
     """
     clock = _Clock()
     report = progress or (lambda fraction, message: None)
-    mesh, surfaces, bounds = _setup(start, box, t)
+    mesh, surfaces, bounds = _setup(start, box, t, group=dropped)
+    start_support = mesh.support.copy()  # the dropped faces' supports (refinement rewrites mesh.support)
     sizer = _Sizer(surfaces, t, surfaces.size, float(np.max(start.stats["step"])))
     clock("setup")
     _coarse(mesh, surfaces, sizer, t)
@@ -115,7 +129,12 @@ def refine(
             )
         )
     mesh.compact()
-    certified = fixer.certified
+    out = np.zeros(len(mesh.faces), bool)
+    if dropped is not None:  # supports are never shared between dropped and kept faces
+        by_support = np.zeros(surfaces.n_sources + len(surfaces.planes), bool)
+        by_support[start_support[np.asarray(dropped, bool)]] = True
+        out = by_support[mesh.support]
+    certified = fixer.certified | out
     uncertified = int((~certified).sum())
     where = None
     if uncertified:
@@ -140,14 +159,18 @@ def refine(
         "subdivided_faces": subdivided,
         "messages": messages,
         "time": clock.times,
+        "dropped": out,
     }
     return mesh.vertices, mesh.faces, face_source, info
 
 
-def _setup(start, box, t):
-    """Return the mutable mesh of ``start`` (caps on their planes), its :class:`Surfaces` and rounding bounds."""
+def _setup(start, box, t, *, group=None):
+    """Return the mutable mesh of ``start`` (caps on their planes), its :class:`Surfaces` and rounding bounds.
+
+    ``group`` (F,), optional: caps of different groups get different plane supports (:func:`.surface.cap_planes`).
+    """
     box = np.asarray(box, dtype=np.float64)
-    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(start.sources))
+    support, planes = cap_planes(start.vertices, start.faces, start.face_source, len(start.sources), group=group)
     surfaces = Surfaces(start.sources, planes, float(np.max(box[1] - box[0])))
     mesh = remesh.Mesh(np.array(start.vertices, dtype=np.float64), np.array(start.faces, dtype=np.int64), support)
     return mesh, surfaces, [certify.SourceBounds(s, box, 2 * t) for s in start.sources]
@@ -208,7 +231,8 @@ def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
         _, ok, sag = remesh.project_midpoints(mesh, surfaces, np.arange(len(ed)))
         dev = sizing.deviation_from_sagittas(np.where(ok, sag, 0.0)[ed.of_half].reshape(-1, 3))
         level = sizes.level[mesh.faces].max(axis=1)
-        use = ~surfaces.is_plane(mesh.support) & ~sizes.frozen[mesh.faces].any(axis=1)
+        # faces of plane sources (clipping planes, intersections' planes) deviate by nothing at any size
+        use = ~surfaces.is_plane(mesh.support) & ~sizes.frozen[mesh.faces].any(axis=1) & (dev > 0)
         change = 1.0
         if use.any():
             # a face the remeshing has not brought into the range of square metric lengths a remeshed face has
