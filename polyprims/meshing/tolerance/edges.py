@@ -266,6 +266,21 @@ def split(faces, edges, rows, new_vertex, lengths2, n_vertices):
     return out, parent, changed, closure
 
 
+def appended_order(n_faces, parent, changed):
+    """Return an order (F',) of :func:`split`'s rows as if every child had been appended.
+
+    The faces left whole come first, then the children of faces with one, two and three split edges, each
+    split face's together, by face. ``parent`` and ``changed`` are :func:`split`'s; ``n_faces`` the number of
+    faces before it. Remeshing decides ties by row order, so on a small mesh where that order matters this
+    keeps its results independent of where :func:`split` puts the children.
+    """
+    whole = np.ones(n_faces, bool)
+    whole[changed[changed < n_faces]] = False
+    owner = parent[changed]
+    kids = changed[np.lexsort((owner, np.bincount(owner, minlength=n_faces)[owner]))]
+    return np.concatenate([np.flatnonzero(whole), kids])
+
+
 def _repair(edges, faces, n_old, replaced, n_vertices):
     """Update ``edges`` in place after faces ``replaced`` (< ``n_old``) changed and faces from ``n_old`` on came.
 

@@ -153,7 +153,11 @@ def split_long(mesh, surfaces, metric, *, frozen=None, factor=4.0 / 3.0):
     rows, points = rows[ok], points[ok]
     ends = ed.ends[rows].copy()
     if rows.size:
-        split_at(mesh, rows, points)
+        n_faces = len(mesh.faces)
+        parent, changed, _ = split_at(mesh, rows, points)
+        order = E.appended_order(n_faces, parent, changed)
+        mesh.faces, mesh.support = mesh.faces[order], mesh.support[order]
+        mesh.rebuild()
     return ends
 
 
