@@ -163,7 +163,7 @@ HEADER = (
 
 
 STAGES = (
-    (("abandoned",), "start given up (necks too wide)"),
+    (("abandoned",), "start given up (necks too wide, grid too coarse)"),
     (("start",), "start mesh"),
     (("setup", "coarse"), "coarse remeshing"),
     (("levels", "subdivide"), "subdivision"),
