@@ -18,6 +18,7 @@ from ...extents import extent
 from ...limits import check_tolerance
 from ...meshdata import Mesh, _unit_or, area_weighted_normals
 from ..boxes import root_bounds
+from .. import csg
 from ..stats import Message, merge_messages
 from .refine import check_start, refine
 
@@ -141,7 +142,7 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
     genus = start.stats["genus"]
     if clipped is not None:  # the clipping solids' faces go: an open surface on the output sources
         kept = ~info["dropped"]
-        vertices, faces = _compact(vertices, faces[kept])
+        vertices, _, faces = csg._compact(vertices, vertices, faces[kept])
         face_source = face_source[kept]
         sources, genus = sources[: clipped.n_sources], None
     normals = _normals(vertices, faces, face_source, sources)
@@ -220,12 +221,11 @@ def _start_mesh(shape, bounds, resolution, cache, options):
     A clipped result starts as the closed solid it is cut from (:func:`~..csg.mesh_tree` with ``closed=True``):
     the start mesh is then ``ClosedTree.mesh``.
     """
-    from ..csg import mesh_tree
     from ..entry import mesh_uniform
 
     if not _has_clipping(shape):
         return mesh_uniform(shape, bounds, resolution, cache, options), None
-    clipped = mesh_tree(shape, bounds, resolution, cache=cache, options=options, closed=True)
+    clipped = csg.mesh_tree(shape, bounds, resolution, cache=cache, options=options, closed=True)
     return clipped.mesh, clipped
 
 
@@ -236,11 +236,9 @@ def _has_clipping(shape):
 
 def _unrefined(start, clipped, shape, bounds, resolution, cache, options, t):
     """Return what is not refined: an empty result, or the uniform open mesh with a ``tolerance-open`` message."""
-    from ..csg import mesh_tree
-
     why = "the start mesh is not closed"
     if clipped is not None:  # the open result as the tree layer makes it (empty where only clipping faces were)
-        start = mesh_tree(shape, bounds, resolution, cache=cache, options=options)
+        start = csg.mesh_tree(shape, bounds, resolution, cache=cache, options=options)
         why = "the solid it is cut from is not closed"
     messages = list(start.stats["messages"])
     if len(start.faces):
@@ -268,13 +266,6 @@ def _in_planes(start, size):
 
 _ON_PLANE = 1e-12
 """A vertex lies in a plane within this fraction of the box (crease vertices are snapped to about 3e-14)."""
-
-
-def _compact(vertices, faces):
-    """Drop the vertices no face uses: (vertices, faces renumbered)."""
-    used = np.zeros(len(vertices), bool)
-    used[faces.ravel()] = True
-    return vertices[used], (np.cumsum(used) - 1)[faces]
 
 
 def _normals(vertices, faces, face_source, sources):

@@ -257,11 +257,9 @@ def split(faces, edges, rows, new_vertex, lengths2, n_vertices):
     out[first_rows] = np.concatenate([k[:, 0] for k in kids])
     parent = np.concatenate([np.arange(nf), *extra_parent])
     changed = np.concatenate([first_rows, np.arange(nf, len(out))])
-    # children of faces with one or two split edges (four children: three split edges) are closures
-    closure = np.concatenate(
-        [np.full(len(o), k.shape[1] < 4) for o, k in zip(owners, kids, strict=True)]
-        + [np.full(len(p), k.shape[1] < 4) for p, k in zip(extra_parent, kids, strict=True)]
-    )
+    split_edges = np.zeros(nf, np.int64)
+    split_edges[hit] = n
+    closure = split_edges[parent[changed]] < 3  # children of faces with one or two split edges
     _repair(edges, out, nf, first_rows, n_vertices)
     return out, parent, changed, closure
 

@@ -1,4 +1,7 @@
-"""Row-wise vector helpers for (N, 3) arrays, column by column (NumPy's cross and norm are slow on short rows)."""
+"""Vector helpers: row-wise for (N, 3) arrays, and the column-wise dot product of (3, N) arrays.
+
+The row-wise ones work column by column: NumPy's cross and norm are slow on short rows.
+"""
 
 import numpy as np
 
@@ -26,3 +29,8 @@ def unit(a):
     """Rows scaled to unit length (zero rows stay zero)."""
     n = norm(a)
     return a / np.where(n > 0, n, 1.0)[..., None]
+
+
+def column_dot(a, b):
+    """Column-wise dot product of (3, N) arrays (N,)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]

@@ -196,9 +196,8 @@ def check_start(start, box, t, *, widest=None, resolved=None):
         return "necks"
     if resolved is None:
         return None
-    v, ed = mesh.vertices, mesh.edges
-    count = np.bincount(ed.ends.ravel(), minlength=len(v))
-    local = np.bincount(ed.ends.ravel(), weights=np.repeat(ed.lengths(v), 2), minlength=len(v)) / np.maximum(count, 1)
+    v = mesh.vertices
+    local = _mean_edge_lengths(mesh, mesh.edges.lengths(v))
     for s in np.unique(support[~surfaces.is_plane(support)]).tolist():
         if s in fixer.nodes:  # next to a node the curvature grows without bound: the necks decide there
             continue
@@ -208,6 +207,13 @@ def check_start(start, box, t, *, widest=None, resolved=None):
         if np.max(np.abs(k1) * local[idx], initial=0.0) > resolved:
             return "coarse"
     return None
+
+
+def _mean_edge_lengths(mesh, lengths):
+    """Return the mean length (V,) of the edges at every vertex, from the edges' ``lengths`` (E,)."""
+    ends, nv = mesh.edges.ends.ravel(), len(mesh.vertices)
+    total = np.bincount(ends, weights=np.repeat(lengths, 2), minlength=nv)
+    return total / np.maximum(np.bincount(ends, minlength=nv), 1)
 
 
 def _coarse(mesh, surfaces, sizer, t, *, rounds=12, smoothing=2):
@@ -315,8 +321,7 @@ class _Sizer:
         nv = len(v)
         ed = mesh.edges.ends
         length = mesh.edges.lengths(v)
-        count = np.bincount(ed.ravel(), minlength=nv)
-        local = np.bincount(ed.ravel(), weights=np.repeat(length, 2), minlength=nv) / np.maximum(count, 1)
+        local = _mean_edge_lengths(mesh, length)
         level = np.full(nv, float(_MAX_LEVELS))
         frozen = np.zeros(nv, bool)
         parts = []

@@ -11,7 +11,7 @@ planes and are skipped.
 
 import numpy as np
 
-from .geometry import cross, dot, norm
+from .geometry import column_dot, cross, dot, norm
 
 
 def sample_points(mesh):
@@ -45,21 +45,16 @@ def sampled_deviation(mesh, *, chunk=1 << 16):
             p = mine[:, start : start + chunk]
             f, g = value_gradient(s, p)
             with np.errstate(divide="ignore", invalid="ignore"):
-                q = p - (f / _dot(g, g)) * g
+                q = p - (f / column_dot(g, g)) * g
                 f2, g2 = value_gradient(s, q)
-                gg2 = _dot(g2, g2)
+                gg2 = column_dot(g2, g2)
                 # the foot of p on the tangent plane at q, moved along the gradient onto the linearised surface
-                foot = p - (_dot(p - q, g2) / gg2) * g2
-                closest = foot - ((f2 + _dot(g2, foot - q)) / gg2) * g2
-                d = _dot(closest - p, closest - p)
+                foot = p - (column_dot(p - q, g2) / gg2) * g2
+                closest = foot - ((f2 + column_dot(g2, foot - q)) / gg2) * g2
+                d = column_dot(closest - p, closest - p)
             d = d[np.isfinite(d)]
             worst = max(worst, float(np.sqrt(d.max())) if d.size else 0.0)
     return worst
-
-
-def _dot(a, b):
-    """Column-wise dot product of (3, N) arrays."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def min_angles(vertices, faces):

@@ -19,14 +19,10 @@ Projection, vectorised over points (all in the (3, N) layout NumPy broadcasts fa
 import numpy as np
 
 from ... import roots as _roots
+from .geometry import column_dot
 
 _TOL = 1e-13
 """Newton has converged where ``|f| / |grad f|`` is below this fraction of the box size."""
-
-
-def _dot(a, b):
-    """Column-wise dot product of (3, N) arrays."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 class Surfaces:
@@ -144,7 +140,7 @@ class Surfaces:
             f, g = self.value_gradient(s, q[:, active])
             if axis is not None:
                 g[axis] = 0.0
-            gg = _dot(g, g)
+            gg = column_dot(g, g)
             done = f * f <= tol2 * gg
             ok[active[done]] = True
             keep = ~done & (gg > 0)
@@ -154,7 +150,7 @@ class Surfaces:
                 active, f, g, gg = active[keep], f[keep], g[:, keep], gg[keep]
             q[:, active] -= (f / gg) * g
         d = q - p
-        ok &= (_dot(d, d) <= reach * reach) & np.isfinite(q).all(axis=0)
+        ok &= (column_dot(d, d) <= reach * reach) & np.isfinite(q).all(axis=0)
         q[:, ~ok] = p[:, ~ok]
         return q, ok
 
@@ -162,7 +158,7 @@ class Surfaces:
         """Nearest root of ``f`` along ``p + u d`` with ``|u| <= reach`` (certified univariate solver)."""
         src = self.sources[s]
         a = self._affine[s]
-        d = direction / np.maximum(np.sqrt(_dot(direction, direction)), 1e-300)
+        d = direction / np.maximum(np.sqrt(column_dot(direction, direction)), 1e-300)
         origins = (a[:, :3] @ p + a[:, 3:]).T
         dirs = (a[:, :3] @ d).T
         coeffs = src.polynomial.restrict(origins, dirs)
@@ -187,7 +183,7 @@ class Surfaces:
         for _ in range(iterations + 1):
             f1, g1 = self.value_gradient(s1, q[:, active])
             f2, g2 = self.value_gradient(s2, q[:, active])
-            a, b, c = _dot(g1, g1), _dot(g1, g2), _dot(g2, g2)
+            a, b, c = column_dot(g1, g1), column_dot(g1, g2), column_dot(g2, g2)
             done = (f1 * f1 <= tol2 * a) & (f2 * f2 <= tol2 * c)
             ok[active[done]] = True
             det = a * c - b * b
@@ -198,15 +194,15 @@ class Surfaces:
             f1, f2, g1, g2, a, b, c, det = (x[..., keep] for x in (f1, f2, g1, g2, a, b, c, det))
             q[:, active] -= ((c * f1 - b * f2) / det) * g1 + ((a * f2 - b * f1) / det) * g2
         d = q - p
-        ok &= (_dot(d, d) <= reach * reach) & np.isfinite(q).all(axis=0)
+        ok &= (column_dot(d, d) <= reach * reach) & np.isfinite(q).all(axis=0)
         q[:, ~ok] = p[:, ~ok]
         return q, ok
 
 
 def _along(move, direction, reach):
     """Tell which moves (3, N) are at most ``reach`` long and sideways of ``direction`` by at most ``reach / 2``."""
-    along = _dot(move, direction)
-    side2 = _dot(move, move) - along * along
+    along = column_dot(move, direction)
+    side2 = column_dot(move, move) - along * along
     return (side2 <= 0.25 * reach * reach) & (np.abs(along) <= reach)
 
 
