@@ -392,6 +392,27 @@ class Polynomial:
                     out[-1, s : s + chunk] = np.abs(matrix[0]) @ np.abs(t)
         return out
 
+    def gradient_bound(self, coords: np.ndarray) -> np.ndarray:
+        """Bounds on the partial derivatives' sizes wherever each coordinate is at most that of ``coords`` in size.
+
+        Parameters
+        ----------
+        coords : ndarray, shape (3, N)
+            x, y and z of the points.
+
+        Returns
+        -------
+        ndarray, shape (3, N)
+            ``sum |c_t| |monomial_t|`` over the terms of each partial derivative at ``|coords|``: every monomial
+            grows with the size of each coordinate, so this bounds ``|df/dx_i|`` at every point ``q`` with
+            ``|q_k| <= |coords_k|`` (up to the rounding of these sums, a few ulps).
+        """
+        monos, matrix = self._rows_tables((1, 2, 3))
+        coords = np.abs(coords)
+        table = np.empty((len(monos), coords.shape[1]))
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.abs(matrix) @ _monomial_values(coords, monos, table)
+
     def evaluate(self, points: ArrayLike, *, chunk: int | None = None) -> np.ndarray:
         """Values at points.
 

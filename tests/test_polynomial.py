@@ -251,3 +251,21 @@ def test_arithmetic_and_equation_text():
     assert (-(x - y)).equation() == "−x + y = 0"
     assert Polynomial.from_terms({(0, 0, 2): 0.5}).equation() == "0.5z² = 0"
     assert p == Polynomial.from_terms({(4, 0, 0): 1, (2, 2, 0): 2, (0, 0, 0): -3}, order=6)
+
+
+def test_gradient_bound_holds_wherever_coordinates_are_smaller():
+    """``gradient_bound`` at a point bounds every partial derivative at every point no larger in any coordinate."""
+    coeffs = np.zeros((5, 5, 5))
+    coeffs[4, 0, 0] = coeffs[0, 4, 0] = coeffs[0, 0, 4] = 1.0
+    coeffs[2, 2, 0], coeffs[1, 1, 1], coeffs[0, 0, 0] = -3.0, 2.5, -0.7
+    f = Polynomial(coeffs, 4)
+    corner = RNG.uniform(-2, 2, size=(50, 3))
+    bound = f.gradient_bound(corner.T)  # (3, N)
+    inside = corner[:, None, :] * RNG.uniform(-1, 1, size=(50, 20, 3))
+    grad = np.abs(f.gradient(inside.reshape(-1, 3))).reshape(50, 20, 3)
+    assert np.all(grad <= bound.T[:, None, :] * (1 + 1e-12))
+    # tight at the point itself where all terms of a partial have one sign (x^4 alone: 4 |x|^3)
+    quartic = np.zeros((5, 5, 5))
+    quartic[4, 0, 0] = 1.0
+    g = Polynomial(quartic, 4).gradient_bound(np.array([[-1.5], [0.3], [2.0]]))
+    assert np.allclose(g[:, 0], [4 * 1.5**3, 0, 0])

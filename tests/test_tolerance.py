@@ -158,19 +158,7 @@ def test_tolerance_is_met_fine(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "rel",
-    [
-        1e-3,
-        1e-4,
-        pytest.param(
-            1e-5,
-            marks=pytest.mark.xfail(
-                strict=True, reason="Kummer's nodes at 1e-5: about 6% of the triangles near the nodes stay uncertified"
-            ),
-        ),
-    ],
-)
+@pytest.mark.parametrize("rel", [1e-3, 1e-4, 1e-5])
 def test_tolerance_kummer(rel):
     """Kummer's 16 nodes (the start grid may be refined by the uniform mesher's hidden-crossing scan there)."""
     _check("kummer", rel)
@@ -344,3 +332,44 @@ def test_handle_the_start_grid_misses():
     m = polyprims.mesh(shape, bounds=bounds, tolerance=1e-3 * size)
     assert m.stats["uncertified_triangles"] == 0 and m.stats["min_angle_20"] >= 0.99
     assert (m.genus(), m.components()) == (uniform.genus(), uniform.components()) == (3, 1)
+
+
+def test_node_near_the_origin_is_certified_at_a_quarter_of_t():
+    """Kummer's inner nodes at 1e-5 of the box: ``f`` grows less within ``t / 4`` than the box's rounding bound.
+
+    The per-point bound (the point's own gradient bound and coordinate error) shows the signs; the box's does not.
+    """
+    from polyprims.meshing.tolerance import certify
+    from polyprims.meshing.tolerance.surface import Surfaces
+
+    kummer = presets.get("KUMMER")
+    shape = Poly(kummer.polynomial, "quartic")
+    box = np.asarray(kummer.bounds, dtype=np.float64)
+    t = 1e-5 * float(np.max(box[1] - box[0]))
+    bounds = certify.SourceBounds(shape, box, 2 * t)
+    node = np.array([[-0.15 * np.sqrt(2.0), 0.0, -0.15]])
+    assert np.linalg.norm(shape.polynomial.gradient(node)) < 1e-12  # a singular point of the surface
+    surfaces = Surfaces([shape], np.zeros((0, 2)), float(np.max(box[1] - box[0])))
+    assert certify.vertex_errors(surfaces, 0, bounds, node, np.array([0.25 * t]))[0] == 0.25 * t
+    pts = (node + 0.25 * t * certify._AROUND).T
+    value = shape.polynomial.at_coordinates(pts, [0])[0]
+    assert value.min() > -bounds.constant  # with the box's bound alone no point shows f < 0
+    local = bounds.local_constant(pts, pts)
+    assert np.all(local <= bounds.constant) and np.all(local > 0)
+
+
+def test_enclosing_centres():
+    """The smallest ball around a triangle: its circumcentre if acute, else the middle of its longest edge."""
+    from polyprims.meshing.tolerance.certify import enclosing_centres
+
+    rng = np.random.default_rng(5)
+    tri = rng.normal(size=(500, 3, 3))
+    centre = enclosing_centres(tri)
+    radius = np.linalg.norm(tri - centre[:, None, :], axis=2)
+    side = np.sort(np.linalg.norm(tri - tri[:, [1, 2, 0]], axis=2), axis=1)
+    acute = side[:, 2] ** 2 < side[:, 0] ** 2 + side[:, 1] ** 2
+    assert np.allclose(radius[acute], radius[acute, :1])  # equidistant: the circumcentre
+    assert np.allclose(radius[~acute].max(axis=1), side[~acute, 2] / 2)  # half the longest edge
+    # no ball of the triangle is smaller than half its longest edge, nor than its circumradius if acute
+    assert np.all(radius.max(axis=1) >= side[:, 2] / 2 * (1 - 1e-12))
+    assert np.isfinite(enclosing_centres(np.zeros((1, 3, 3)))).all()

@@ -32,7 +32,12 @@ triangle within ``t - e_v`` of ``v`` (the longest edge from ``v``). ``e_v`` is c
 ``e_v`` of ``v`` at which ``f`` has opposite strict signs. The same holds for any point ``p`` so certified in
 place of a vertex (a node found by Newton's method on the gradient): a triangle whose corners all lie within
 ``t - e_p`` of ``p`` is within ``t`` (:func:`certify_by_point`), which certifies the neck a manifold mesh must
-keep at a node once it is narrow enough.
+keep at a node once it is narrow enough, and any small triangle about a surface point next to the centre of
+its smallest enclosing ball (:func:`enclosing_centres`).
+
+*Local rounding bound.* :func:`vertex_errors` bounds the rounding of each point with its own gradient bound and
+coordinate error (:meth:`SourceBounds.local_constant`) instead of the box's: near the origin of a quartic the
+box's bound exceeds what ``f`` grows within ``t / 4`` of a node (Kummer's inner nodes at 1e-5 of the box).
 """
 
 from functools import cache
@@ -123,6 +128,22 @@ class SourceBounds:
         self.factor = 2.0 * (self.degree + self.terms + 4) * EPS
         # the evaluation error bound anywhere in the box: sum |c_t| R^|e_t| in place of the magnitude row
         self.global_error = self.factor * float(np.sum(np.abs(vals) * radius**deg)) + self.constant
+        self._polynomial, self._affine = poly, affine
+
+    def local_constant(self, world, coords):
+        """Per-point rounding constants (N,): ``constant`` with the gradient bound and coordinate error of each point.
+
+        ``world`` (3, N) are computed world points and ``coords`` (3, N) their computed object coordinates. The
+        coordinate error ``delta`` (as for ``constant``, from the point's own sizes) and the gradient bound over
+        the cube of half-side ``delta`` about it (:meth:`~polyprims.polynomial.Polynomial.gradient_bound`)
+        replace the box's: near the origin of a polynomial of high degree they are orders of magnitude smaller
+        (Kummer's inner nodes, where ``f`` grows only quadratically, need it to show its signs).
+        """
+        a = self._affine
+        rows = np.abs(a[:, :3]).sum(axis=1).max()
+        delta = 16 * EPS * (np.abs(coords).max(axis=0) + rows * np.abs(world).max(axis=0) + np.abs(a[:, 3]).max())
+        grad = self._polynomial.gradient_bound(np.abs(coords) + delta).sum(axis=0)
+        return np.minimum(2.0 * grad * delta * (1 + 1e-9), self.constant)
 
 
 def _local(ids, n):
@@ -344,11 +365,11 @@ def vertex_errors(surfaces, s, bounds, points, radius):
     gl = np.linalg.norm(g, axis=1, keepdims=True)
     gn = np.where(gl > 0, g / np.where(gl > 0, gl, 1.0), 0.0)
     cand = np.concatenate([_AROUND[None].repeat(len(points), 0), gn[:, None], -gn[:, None]], axis=1)  # (N, 28, 3)
-    pts = points[:, None, :] + radius[:, None, None] * cand
-    coords = surfaces.object_coordinates(s, pts.reshape(-1, 3).T)
+    pts = (points[:, None, :] + radius[:, None, None] * cand).reshape(-1, 3).T
+    coords = surfaces.object_coordinates(s, pts)
     vm = surfaces.sources[s].polynomial.at_coordinates(coords, [0], magnitude=True)
     v = vm[0].reshape(len(points), -1)
-    e = (bounds.factor * vm[1] + bounds.constant).reshape(len(points), -1)
+    e = (bounds.factor * vm[1] + bounds.local_constant(pts, coords)).reshape(len(points), -1)
     pos = np.any(v - e > 0, axis=1)
     neg = np.any(v + e < 0, axis=1)
     return np.where(pos & neg, radius, np.inf)
@@ -374,3 +395,25 @@ def certify_by_point(tri, points, perr, t):
     """
     far = norm(tri - points[:, None, :]).max(axis=1)
     return far * (1 + 4 * EPS) + perr <= t
+
+
+def enclosing_centres(tri):
+    """Centres (F, 3) of the smallest balls that hold triangles (F, 3, 3).
+
+    The circumcentre of an acute triangle, the midpoint of the longest edge of the others (the centroid of a
+    degenerate one).
+    """
+    a, b = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    n = np.cross(a, b)
+    nn = np.einsum("ij,ij->i", n, n)
+    aa, bb = np.einsum("ij,ij->i", a, a), np.einsum("ij,ij->i", b, b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cc = tri[:, 0] + (np.cross(n, a) * bb[:, None] + np.cross(b, n) * aa[:, None]) / (2.0 * nn)[:, None]
+    side = norm(tri - tri[:, [1, 2, 0]])  # edge k -> k+1
+    longest = np.argmax(side, axis=1)
+    rows = np.arange(len(tri))
+    mid = 0.5 * (tri[rows, longest] + tri[rows, (longest + 1) % 3])
+    s2 = np.sort(side, axis=1) ** 2
+    obtuse = s2[:, 2] >= s2[:, 0] + s2[:, 1]
+    out = np.where((obtuse | ~(nn > 0))[:, None], mid, cc)
+    return np.where(np.isfinite(out).all(axis=1)[:, None], out, tri.mean(axis=1))

@@ -21,7 +21,10 @@
    midpoint does not project stays whole. At a node (Kummer's, Barth's) a manifold mesh keeps a neck that
    splitting does not narrow: the nodes are found by Newton's method on the gradient, the mesh around them
    is pulled in (:meth:`_Fixer.contract`) until the neck lies within ``t`` of the node (the point
-   certificate), and a neck too wide for that sends meshing back to a finer start grid.
+   certificate), and a neck too wide for that sends meshing back to a finer start grid. Within a few ``t`` of
+   a node no offset certificate holds (the inner offset reaches the cone's other side): there faces have their
+   longest edge split, and a face across the neck, whose longest edge does not project, has that edge split at
+   the node itself where it passes next to it, flipped, or its corners pulled in, in that order.
 """
 
 from time import perf_counter
@@ -29,6 +32,7 @@ from time import perf_counter
 import numpy as np
 
 from ...limits import TOLERANCE_MAX_FACES, TOLERANCE_MAX_ROUNDS
+from ...meshdata import vertex_sources
 from ..stats import Message
 from . import certify, remesh, sizing
 from . import edges as E
@@ -473,6 +477,8 @@ def _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report):
 
 
 _CONTRACTIONS = 8
+
+_DIVERGE = 8.0
 """At most this many contractions towards nodes (each halves a neck)."""
 
 _WIDE = 8.0
@@ -480,6 +486,13 @@ _WIDE = 8.0
 
 _FALLOFF = 3.0
 """A contraction moves the vertices up to this many reaches from the node (less with the distance)."""
+
+_LOCAL_PULLS = (0.85, 0.93, 0.97)
+
+_AT_NODE = 0.3
+
+_APART = 0.05
+"""... and where no corner of its two faces lies within this many tolerances of the node."""
 
 _NECK = 1.0
 """A failed face is part of a node's neck when its corners are within this many of its longest edges of it."""
@@ -579,6 +592,19 @@ class _Fixer:
                 pok = certify.certify_by_point(tri, nodes[near], err[near], self.t)
                 ok[rest[pok]] = True
                 self.by_vertex += int(pok.sum())
+            rest = np.flatnonzero(~ok)
+            if rest.size:  # the point certificate about a surface point next to the face's enclosing ball's centre
+                tri = mesh.vertices[mesh.faces[f[rest]]]
+                centre = certify.enclosing_centres(tri)
+                small = norm(tri - centre[:, None, :]).max(axis=1) < self.t
+                rest, tri = rest[small], tri[small]
+                q, found = surfaces._newton(s, centre[small].T, np.full(len(rest), 0.5 * self.t))
+                rest, tri, q = rest[found], tri[found], q.T[found]
+            if rest.size:
+                err = certify.vertex_errors(surfaces, s, self.bounds[s], q, np.full(len(rest), 0.05 * self.t))
+                bok = certify.certify_by_point(tri, q, err, self.t)
+                ok[rest[bok]] = True
+                self.by_vertex += int(bok.sum())
             passed[sel] = ok
         self.certified[rows[passed]] = True
         self.clock("certify")
@@ -587,9 +613,14 @@ class _Fixer:
     def run(self, report):
         """Certify every face, then split and certify again while faces fail (within the budget).
 
-        When splitting stalls (next to a node the neck of a manifold mesh shrinks only by a constant per level),
-        the mesh around the nodes next to the faces left is pulled in (:meth:`contract`), up to
-        ``_CONTRACTIONS`` times.
+        Next to a node where the neck is narrow (:meth:`narrow_necks`) only the point certificate holds: there a
+        face has its longest edge split, and where that edge does not project (the face lies across the neck,
+        and a split of another edge only makes more such faces) that edge is split at the node, flipped, or its
+        corners pulled in towards the node, in the same round. When splitting stalls (next to a node the neck of
+        a manifold mesh shrinks only by a constant per level), the mesh around the nodes next to the faces left
+        is pulled in (:meth:`contract`), up to ``_CONTRACTIONS`` times. Each round looks at every face not yet
+        certified (some could not be split before). Splitting stops
+        for good where the failing faces grow to ``_DIVERGE`` times the fewest since the last contraction.
         """
         failed = self.check(np.arange(len(self.mesh.faces)))
         self.first_failures = len(failed)
@@ -597,9 +628,29 @@ class _Fixer:
             self.contract(failed, probe=True)  # a neck too wide already: no use refining this start
             if self.too_wide:
                 return
-        best, stalls, contractions = len(failed), 0, 0
+        best = len(failed)  # the fewest failing since the last contraction
+        stalls, contractions, diverged = 0, 0, False
         while self.rounds < self.max_rounds and not self.certified.all():
-            new = self.split(failed) if stalls < 3 and failed.size else None
+            neck = self.narrow_necks(failed)
+            stuck = neck.copy()
+            stuck[neck] = ~self._longest_splits(failed[neck])
+            new = self._split_at_nodes(failed[stuck]) if stuck.any() else None
+            if new is not None:  # split faces are new ones (children keep their parent's row): no more this round
+                stuck &= ~np.isin(failed, new)
+            flipped = self._flip_across(failed[stuck]) if stuck.any() else None
+            if flipped is not None:
+                new = flipped if new is None else np.union1d(new, flipped)
+                stuck &= ~np.isin(failed, flipped)
+            for pull in _LOCAL_PULLS if stuck.any() else ():  # gentler pulls where a move would turn a face over
+                pulled = self.contract(failed[stuck], pull=pull)  # moves only: the face ids stay
+                if pulled is not None:
+                    new = pulled if new is None else np.union1d(new, pulled)
+                    break
+            rest = ~stuck
+            splits = stalls < 3 and not diverged and rest.any()
+            more = self.split(failed[rest], longest=neck[rest]) if splits else None
+            if more is not None:
+                new = more if new is None else np.union1d(new, more)
             if new is None:
                 if self.budget or contractions >= _CONTRACTIONS:
                     break
@@ -608,11 +659,106 @@ class _Fixer:
                 if new is None:
                     break
                 new = np.union1d(new, np.flatnonzero(~self.certified))
-                stalls, best = 0, len(new)
-            failed = self.check(new)
-            stalls = stalls + 1 if len(failed) > 0.9 * best else 0
-            best = min(best, len(failed))
+                stalls, best = 0, None
+            self.rounds += 1
+            self.clock("fix")
+            self.check(new)
+            failed = np.flatnonzero(~self.certified)  # with the faces that failed before and could not be split
+            count = len(failed)
+            stalls = 0 if best is None else stalls + 1 if count > 0.9 * best else 0
+            best = count if best is None else min(best, count)
+            # splitting that multiplies the failing faces (next to singular points that are not nodes) stops
+            diverged |= count > _DIVERGE * best
             report(min(0.7 + 0.01 * self.rounds, 0.95), f"certifying: {len(failed)} triangles left")
+
+    def _necks(self, s, faces):
+        """Return, for ``faces`` of source ``s``, their nearest known node, their farthest corner from it, and neck.
+
+        ``neck``: whether they lie about it (within ``_NECK`` times their longest edge, or ``4 t``), not at some
+        distance where splitting refines them.
+        """
+        nodes = self.nodes[s][0]
+        tri = self.mesh.vertices[self.mesh.faces[faces]]
+        near = _nearest(tri[:, 0], nodes)
+        far = norm(tri - nodes[near][:, None, :]).max(axis=1)
+        neck = far <= np.maximum(_NECK * norm(tri - tri[:, [1, 2, 0]]).max(axis=1), 4 * self.t)
+        return near, far, neck
+
+    def _split_at_nodes(self, faces):
+        """Split the longest edges of ``faces`` (across a neck) that pass next to a known node at the node itself.
+
+        The node, certified on the surface, becomes a vertex, and the edges from it run along the cone's straight
+        lines, where midpoints project again. An edge qualifies where the node lies within ``_AT_NODE`` of its
+        length (and ``t``) of it, away from its ends; one edge a node. Returns the faces changed or None.
+        """
+        mesh, t = self.mesh, self.t
+        v = mesh.vertices
+        tri = v[mesh.faces[faces]]
+        rows = np.unique(mesh.edges.of_half.reshape(-1, 3)[faces, np.argmax(norm(tri - tri[:, [1, 2, 0]]), axis=1)])
+        sup = mesh.support[mesh.edges.half[rows, 0] // 3]
+        picked, points = [], []
+        for s in set(np.unique(sup).tolist()) & set(self.nodes):
+            r = rows[sup == s]
+            nodes = self.nodes[s][0]
+            a, b = v[mesh.edges.ends[r, 0]], v[mesh.edges.ends[r, 1]]
+            mid = 0.5 * (a + b)
+            k = _nearest(mid, nodes)
+            d = b - a
+            u = dot(nodes[k] - a, d) / np.maximum(dot(d, d), 1e-300)
+            off = norm(a + u[:, None] * d - nodes[k])
+            good = (u > 0.1) & (u < 0.9) & (off <= np.minimum(_AT_NODE * norm(d), t))
+            # not where a corner of the two faces lies at the node already (it would make a zero-length edge)
+            h = mesh.edges.half[r]
+            quad = [mesh.edges.ends[r, 0], mesh.edges.ends[r, 1], E.opposite(mesh.faces, h[:, 0])]
+            quad = np.stack(quad + [E.opposite(mesh.faces, h[:, 1])], 1)
+            good &= norm(v[quad] - nodes[k][:, None, :]).min(axis=1) > _APART * t
+            r, k, off = r[good], k[good], off[good]
+            order = np.lexsort((off, k))
+            _, first = np.unique(k[order], return_index=True)
+            picked.append(r[order[first]])
+            points.append(nodes[k[order[first]]])
+        if not picked or not sum(len(p) for p in picked):
+            return None
+        rows, points = np.concatenate(picked), np.concatenate(points)
+        _, changed, _ = remesh.split_at(mesh, rows, points)
+        self.certified = np.concatenate([self.certified, np.zeros(len(mesh.faces) - len(self.certified), bool)])
+        self.certified[changed] = False
+        return changed
+
+    def _flip_across(self, faces):
+        """Flip the longest edges of ``faces`` (across a neck) where the Delaunay test asks; return the faces changed.
+
+        However much the two faces turn (none turns over); None where nothing flipped.
+        """
+        mesh = self.mesh
+        tri = mesh.vertices[mesh.faces[faces]]
+        rows = mesh.edges.of_half.reshape(-1, 3)[faces, np.argmax(norm(tri - tri[:, [1, 2, 0]]), axis=1)]
+        flipped = np.zeros(len(mesh.faces), bool)
+        remesh.flip_delaunay(mesh, candidates=np.unique(rows), rounds=1, max_turn=-0.9, flipped=flipped)
+        changed = np.flatnonzero(flipped)
+        self.certified[changed] = False
+        return changed if changed.size else None
+
+    def _longest_splits(self, faces):
+        """Tell which ``faces`` have a longest edge that can be split (long enough, its midpoint projects)."""
+        mesh = self.mesh
+        tri = mesh.vertices[mesh.faces[faces]]
+        side = norm(tri - tri[:, [1, 2, 0]])
+        rows = mesh.edges.of_half.reshape(-1, 3)[faces, np.argmax(side, axis=1)]
+        ok = remesh.project_midpoints(mesh, self.surfaces, rows)[1]
+        return ok & (side.max(axis=1) > self.min_edge)
+
+    def narrow_necks(self, failed):
+        """Tell which ``failed`` faces lie across a neck at a known node no wider than ``_WIDE`` tolerances."""
+        out = np.zeros(len(failed), bool)
+        sup = self.mesh.support[failed]
+        for s in set(np.unique(sup).tolist()) & set(self.nodes):
+            sel = np.flatnonzero(sup == s)
+            near, far, neck = self._necks(s, failed[sel])
+            reach = np.zeros(len(self.nodes[s][0]))
+            np.maximum.at(reach, near[neck], far[neck])
+            out[sel] = neck & (reach[near] <= _WIDE * self.t)
+        return out
 
     def resolved(self, faces):
         """Tell which ``faces`` lie where the surface is resolved (cap faces do).
@@ -646,11 +792,11 @@ class _Fixer:
         return self._typical[s]
 
     def find_nodes(self, s, faces):
-        """Store the singular points of source ``s`` next to ``faces``, with their certified distances.
+        """Add the singular points of source ``s`` next to ``faces``, with their certified distances, to those known.
 
         Newton's method on ``grad f = 0`` from the faces' corners; a point counts where the gradient vanishes
         (to 1e-9 of its typical size on the mesh) and :func:`.certify.vertex_errors` puts it within ``t / 4``
-        of the surface. Returns the nodes (K, 3).
+        of the surface. Returns all the nodes known on ``s`` (K, 3).
         """
         mesh, surfaces = self.mesh, self.surfaces
         start = np.unique(mesh.faces[faces].ravel())
@@ -669,7 +815,7 @@ class _Fixer:
             g = surfaces.gradient_hessian(s, p)[0]
             moved = norm((p - mesh.vertices[start].T).T)
             good = np.isfinite(p).all(axis=0) & (norm(g.T) <= 1e-9 * scale) & (moved <= limit)
-        nodes = p[:, good].T
+        nodes, err = p[:, good].T, np.zeros(0)
         if len(nodes):
             cell = np.round(nodes / (0.01 * self.t)).astype(np.int64)
             _, first = np.unique(cell, axis=0, return_index=True)
@@ -677,11 +823,15 @@ class _Fixer:
             # f grows only quadratically away from a node: its sign shows beyond rounding at a quarter of t
             err = certify.vertex_errors(surfaces, s, self.bounds[s], nodes, np.full(len(nodes), 0.25 * self.t))
             nodes, err = nodes[np.isfinite(err)], err[np.isfinite(err)]
+        if s in self.nodes:  # the nodes found before stay (faces failing now may lie at others)
+            known, known_err = self.nodes[s]
+            fresh = norm(nodes - known[_nearest(nodes, known)]) > 0.01 * self.t
+            nodes, err = np.concatenate([known, nodes[fresh]]), np.concatenate([known_err, err[fresh]])
         if len(nodes):
             self.nodes[s] = (nodes, err)
         return nodes
 
-    def contract(self, failed, *, probe=False):
+    def contract(self, failed, *, probe=False, pull=0.5):
         """Pull the mesh around the nodes next to ``failed`` faces in; returns the faces touched or None.
 
         A node's reach ``r`` is the farthest corner of the failed faces nearest it that lie about it (within
@@ -689,12 +839,12 @@ class _Fixer:
         quarter of it beyond ``_WIDE`` tolerances), those up to ``_FALLOFF r`` less (none beyond), along the
         line to the node (a cone's generator), then onto the surface by Newton's method. Moves that would turn
         a face over are undone. The neck a manifold mesh keeps at a node so narrows until the point
-        certificate holds for it. With ``widest`` set, a reach beyond it stops the certification instead
-        (``too_wide``); ``probe`` only looks for that.
+        certificate holds for it. A neck no wider than ``_WIDE`` tolerances moves only the corners of its failed
+        faces, and by ``pull`` of their distance to the node. With ``widest`` set, a reach beyond it stops the
+        certification instead (``too_wide``); ``probe`` only looks for that.
         """
         mesh, surfaces = self.mesh, self.surfaces
-        v = mesh.vertices
-        cls, lo, _ = mesh.classes()
+        v, faces = mesh.vertices, mesh.faces
         sup = mesh.support[failed]
         movers, targets = [], []
         for s in np.unique(sup[~surfaces.is_plane(sup)]).tolist():
@@ -702,26 +852,34 @@ class _Fixer:
             nodes = self.find_nodes(s, f)
             if not len(nodes):
                 continue
-            tri = v[mesh.faces[f]]
-            near = _nearest(tri[:, 0], nodes)
-            far = norm(tri - nodes[near][:, None, :]).max(axis=1)
-            # a neck: faces about the node, not faces at some distance that splitting refines
-            neck = far <= np.maximum(_NECK * norm(tri - tri[:, [1, 2, 0]]).max(axis=1), 4 * self.t)
+            near, far, neck = self._necks(s, f)
             reach = np.zeros(len(nodes))
             np.maximum.at(reach, near[neck], far[neck])
             if self.widest is not None and reach.max(initial=0.0) > self.widest:
                 self.too_wide = True
                 return None
-            if probe:
+            if probe or not neck.any():
                 continue
-            own = np.flatnonzero((cls == 0) & (lo == s))
+            # the vertices within _FALLOFF reaches of a node pulled in: those in the box of those balls first
+            act = reach > 0
+            span = _FALLOFF * reach[act, None]
+            lo_box, hi_box = (nodes[act] - span).min(axis=0), (nodes[act] + span).max(axis=0)
+            inside = np.all((v >= lo_box) & (v <= hi_box), axis=1)
+            own = np.flatnonzero(inside)
+            near_faces = np.flatnonzero(inside[faces].any(axis=1))
+            lo, hi, third = vertex_sources(len(v), faces[near_faces], mesh.support[near_faces])
+            own = own[(lo[own] == s) & (hi[own] == s) & ~third[own]]
             k = _nearest(v[own], nodes)
             r = norm(v[own] - nodes[k])
-            keep = r < _FALLOFF * reach[k]
+            # a narrow neck: only its own corners move (moving all around it breaks certified faces by the
+            # thousand, and splits about it only multiply the faces across the neck)
+            corner = np.zeros(len(v), bool)
+            corner[faces[f[neck]].ravel()] = True
+            keep = (r < _FALLOFF * reach[k]) & ((reach[k] > _WIDE * self.t) | corner[own])
             own, k, r = own[keep], k[keep], r[keep]
             if not own.size:
                 continue
-            inner = np.where(reach[k] > _WIDE * self.t, 0.25, 0.5)
+            inner = np.where(reach[k] > _WIDE * self.t, 0.25, pull)
             factor = inner + (1.0 - inner) * np.clip((r / np.maximum(reach[k], 1e-300) - 1.0) / (_FALLOFF - 1.0), 0, 1)
             start = nodes[k] + factor[:, None] * (v[own] - nodes[k])
             q, ok = surfaces._newton(s, start.T, norm(start - v[own]) + 0.25 * r)
@@ -730,31 +888,33 @@ class _Fixer:
         if not movers or not sum(len(m) for m in movers):
             return None
         moved, target = np.concatenate(movers), np.concatenate(targets)
-        faces = mesh.faces
-        before = mesh.face_normals()
+        is_moved = np.zeros(len(v), bool)
+        is_moved[moved] = True
+        around = np.flatnonzero(is_moved[faces].any(axis=1))  # the faces a move can turn
+        before = mesh.face_normals(around)
         old = v[moved].copy()
         v[moved] = target
         for _ in range(4):  # undo moves that turned a face over or made a sliver
-            n2 = mesh.face_normals()
+            n2 = mesh.face_normals(around)
             bad = dot(n2, before) <= 0.2 * norm(n2) * norm(before)
             back = np.zeros(len(v), bool)
-            back[faces[bad].ravel()] = True
+            back[faces[around[bad]].ravel()] = True
             back = back[moved] & np.any(v[moved] != old, axis=1)
             if not back.any():
                 break
             v[moved[back]] = old[back]
         touched = np.zeros(len(v), bool)
         touched[moved[np.any(v[moved] != old, axis=1)]] = True
-        hit = touched[faces].any(axis=1)
-        if not hit.any():
+        hit = around[touched[faces[around]].any(axis=1)]
+        if not hit.size:
             return None
         self.certified[hit] = False
-        self.rounds += 1
-        self.clock("fix")
-        return np.flatnonzero(hit)
+        return hit
 
-    def split(self, failed):
+    def split(self, failed, *, longest=None):
         """Split, in each failed face, the edge whose midpoint is farthest from the surface; returns the new faces.
+
+        Faces where ``longest`` (bool, like ``failed``) have their longest edge split instead.
 
         From the second round on, every edge of a face that still fails is split where the surface is resolved
         there (:meth:`resolved`): a single split seldom suffices twice, and the closure of each round makes new
@@ -764,13 +924,15 @@ class _Fixer:
         mesh = self.mesh
         fe = mesh.edges.of_half.reshape(-1, 3)[failed]
         rows, inv = np.unique(fe.ravel(), return_inverse=True)
-        long_enough = mesh.edges.lengths(mesh.vertices, rows) > self.min_edge
+        length = mesh.edges.lengths(mesh.vertices, rows)
         inv = inv.reshape(-1, 3)
         points, ok, sag = remesh.project_midpoints(mesh, self.surfaces, rows)
         # no vertex off the surface: an edge whose midpoint does not project (next to a node) stays whole, and
         # the contraction towards the node narrows what is left
-        score = np.where(ok & long_enough, np.abs(sag), -np.inf)
-        pick = inv[np.arange(len(failed)), np.argmax(score[inv], axis=1)]
+        score = np.where(ok & (length > self.min_edge), np.abs(sag), -np.inf)
+        longest = np.zeros(len(failed), bool) if longest is None else longest
+        by = np.where(longest[:, None], np.where(np.isfinite(score), length, -np.inf)[inv], score[inv])
+        pick = inv[np.arange(len(failed)), np.argmax(by, axis=1)]
         if self.splits:  # failing after a split already: all edges where the surface is resolved
             pick = np.concatenate([pick, inv[self.resolved(failed)].ravel()])
         pick = np.unique(pick[np.isfinite(score[pick])])
@@ -799,7 +961,5 @@ class _Fixer:
         )
         changed = np.flatnonzero(flipped)
         self.certified[changed] = False
-        self.rounds += 1
         self.splits += 1
-        self.clock("fix")
         return changed
