@@ -508,6 +508,13 @@ box) of the corner Newton's method started from."""
 
 _NODE_SPAN = 0.02
 
+_NARROWER = (0.5, 0.25)
+"""Faces an offset of ``t`` does not certify are tried with these fractions of it (those no longer than
+``_NARROW_EDGE`` tolerances: next to a node the inner offset reaches the cone's other side within ``t / sin a`` of
+it, ``a`` the cone's half-angle, while the point certificate holds only within ``t``)."""
+
+_NARROW_EDGE = 4.0
+
 _RESOLVED_FACE = 0.5
 """A face is where the surface is resolved when its longest edge times the curvature at its corners is below this."""
 
@@ -571,6 +578,19 @@ class _Fixer:
             ok = certify.certify_faces(
                 mesh.vertices, mesh.faces[f], face_edges[f], mesh.edges.ends, surfaces, s, self.bounds[s], self.t
             )
+            rest = np.flatnonzero(~ok)
+            for frac in _NARROWER:  # next to a node an offset of t reaches across the cone: a narrower one may not
+                tri = mesh.vertices[mesh.faces[f[rest]]]
+                rest = rest[norm(tri - tri[:, [1, 2, 0]]).max(axis=1) < _NARROW_EDGE * self.t]
+                if not rest.size:
+                    break
+                fr = f[rest]
+                narrow = certify.certify_faces(
+                    mesh.vertices, mesh.faces[fr], face_edges[fr], mesh.edges.ends, surfaces, s, self.bounds[s],
+                    frac * self.t,
+                )  # fmt: skip
+                ok[rest[narrow]] = True
+                rest = rest[~narrow]
             rest = np.flatnonzero(~ok)
             if rest.size:
                 tri = mesh.vertices[mesh.faces[f[rest]]]
