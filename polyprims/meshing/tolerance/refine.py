@@ -477,9 +477,10 @@ def _subdivide(mesh, surfaces, t, frozen, max_faces, messages, clock, report):
 
 
 _CONTRACTIONS = 8
+"""At most this many contractions towards nodes (each halves a neck)."""
 
 _DIVERGE = 8.0
-"""At most this many contractions towards nodes (each halves a neck)."""
+"""Splitting stops for good where the failing faces grow to this many times the fewest since a contraction."""
 
 _WIDE = 8.0
 """Necks wider than this many tolerances are pulled in to a quarter, narrower ones to half."""
@@ -488,8 +489,12 @@ _FALLOFF = 3.0
 """A contraction moves the vertices up to this many reaches from the node (less with the distance)."""
 
 _LOCAL_PULLS = (0.85, 0.93, 0.97)
+"""The corners of faces across a narrow neck move to these fractions of their distance to the node (the next
+where a move would turn a face over)."""
 
 _AT_NODE = 0.3
+"""An edge across a narrow neck is split at the node where the node lies within this fraction of its length
+(and ``t``) of it ..."""
 
 _APART = 0.05
 """... and where no corner of its two faces lies within this many tolerances of the node."""
@@ -639,8 +644,8 @@ class _Fixer:
         corners pulled in towards the node, in the same round. When splitting stalls (next to a node the neck of
         a manifold mesh shrinks only by a constant per level), the mesh around the nodes next to the faces left
         is pulled in (:meth:`contract`), up to ``_CONTRACTIONS`` times. Each round looks at every face not yet
-        certified (some could not be split before). Splitting stops
-        for good where the failing faces grow to ``_DIVERGE`` times the fewest since the last contraction.
+        certified (some could not be split before). Splitting stops for good where the failing faces grow to
+        ``_DIVERGE`` times the fewest since the last contraction.
         """
         failed = self.check(np.arange(len(self.mesh.faces)))
         self.first_failures = len(failed)
@@ -655,18 +660,20 @@ class _Fixer:
             stuck = neck.copy()
             stuck[neck] = ~self._longest_splits(failed[neck])
             new = self._split_at_nodes(failed[stuck]) if stuck.any() else None
-            if new is not None:  # split faces are new ones (children keep their parent's row): no more this round
-                stuck &= ~np.isin(failed, new)
+            done = np.zeros(len(failed), bool)  # faces changed already (children keep their parent's row)
+            if new is not None:
+                done, stuck = np.isin(failed, new), stuck & ~np.isin(failed, new)
             flipped = self._flip_across(failed[stuck]) if stuck.any() else None
             if flipped is not None:
                 new = flipped if new is None else np.union1d(new, flipped)
-                stuck &= ~np.isin(failed, flipped)
+                done |= np.isin(failed, flipped)
+                stuck &= ~done
             for pull in _LOCAL_PULLS if stuck.any() else ():  # gentler pulls where a move would turn a face over
                 pulled = self.contract(failed[stuck], pull=pull)  # moves only: the face ids stay
                 if pulled is not None:
                     new = pulled if new is None else np.union1d(new, pulled)
                     break
-            rest = ~stuck
+            rest = ~stuck & ~done
             splits = stalls < 3 and not diverged and rest.any()
             more = self.split(failed[rest], longest=neck[rest]) if splits else None
             if more is not None:
