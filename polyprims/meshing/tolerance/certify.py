@@ -45,7 +45,7 @@ from itertools import product
 
 import numpy as np
 
-from .geometry import norm
+from .geometry import circumcentres, norm
 
 EPS = np.finfo(float).eps
 _CHUNK = 1 << 14  # faces a block of the precise pass
@@ -400,20 +400,15 @@ def certify_by_point(tri, points, perr, t):
 def enclosing_centres(tri):
     """Centres (F, 3) of the smallest balls that hold triangles (F, 3, 3).
 
-    The circumcentre of an acute triangle, the midpoint of the longest edge of the others (the centroid of a
-    degenerate one).
+    The circumcentre of an acute triangle, the midpoint of the longest edge of the others (right, obtuse or
+    degenerate).
     """
-    a, b = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    n = np.cross(a, b)
-    nn = np.einsum("ij,ij->i", n, n)
-    aa, bb = np.einsum("ij,ij->i", a, a), np.einsum("ij,ij->i", b, b)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cc = tri[:, 0] + (np.cross(n, a) * bb[:, None] + np.cross(b, n) * aa[:, None]) / (2.0 * nn)[:, None]
+    cc = circumcentres(tri)
     side = norm(tri - tri[:, [1, 2, 0]])  # edge k -> k+1
     longest = np.argmax(side, axis=1)
     rows = np.arange(len(tri))
     mid = 0.5 * (tri[rows, longest] + tri[rows, (longest + 1) % 3])
     s2 = np.sort(side, axis=1) ** 2
     obtuse = s2[:, 2] >= s2[:, 0] + s2[:, 1]
-    out = np.where((obtuse | ~(nn > 0))[:, None], mid, cc)
+    out = np.where(obtuse[:, None], mid, cc)
     return np.where(np.isfinite(out).all(axis=1)[:, None], out, tri.mean(axis=1))

@@ -34,3 +34,14 @@ def unit(a):
 def column_dot(a, b):
     """Column-wise dot product of (3, N) arrays (N,)."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def circumcentres(tri):
+    """Circumcentres (F, 3) of triangles (F, 3, 3); the centroid for degenerate ones."""
+    a, b = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    n = cross(a, b)
+    nn = dot(n, n)
+    ok = nn > 0
+    num = cross(n, a) * dot(b, b)[:, None] + cross(b, n) * dot(a, a)[:, None]
+    cc = tri[:, 0] + num / (2.0 * np.where(ok, nn, 1.0))[:, None]
+    return np.where(ok[:, None], cc, tri.mean(axis=1))

@@ -662,7 +662,8 @@ class _Fixer:
             new = self._split_at_nodes(failed[stuck]) if stuck.any() else None
             done = np.zeros(len(failed), bool)  # faces changed already (children keep their parent's row)
             if new is not None:
-                done, stuck = np.isin(failed, new), stuck & ~np.isin(failed, new)
+                done = np.isin(failed, new)
+                stuck &= ~done
             flipped = self._flip_across(failed[stuck]) if stuck.any() else None
             if flipped is not None:
                 new = flipped if new is None else np.union1d(new, flipped)
@@ -699,17 +700,20 @@ class _Fixer:
             report(min(0.7 + 0.01 * self.rounds, 0.95), f"certifying: {len(failed)} triangles left")
 
     def _necks(self, s, faces):
-        """Return, for ``faces`` of source ``s``, their nearest known node, their farthest corner from it, and neck.
+        """Return, for ``faces`` of source ``s``: their nearest known node, whether they lie on its neck, its reach.
 
-        ``neck``: whether they lie about it (within ``_NECK`` times their longest edge, or ``4 t``), not at some
-        distance where splitting refines them.
+        ``neck``: the face lies about the node (its farthest corner within ``_NECK`` times its longest edge, or
+        ``4 t``), not at some distance where splitting refines it. ``reach`` (K,): per node, the farthest corner
+        of its neck's faces (0 without any).
         """
         nodes = self.nodes[s][0]
         tri = self.mesh.vertices[self.mesh.faces[faces]]
         near = _nearest(tri[:, 0], nodes)
         far = norm(tri - nodes[near][:, None, :]).max(axis=1)
         neck = far <= np.maximum(_NECK * norm(tri - tri[:, [1, 2, 0]]).max(axis=1), 4 * self.t)
-        return near, far, neck
+        reach = np.zeros(len(nodes))
+        np.maximum.at(reach, near[neck], far[neck])
+        return near, neck, reach
 
     def _split_at_nodes(self, faces):
         """Split the longest edges of ``faces`` (across a neck) that pass next to a known node at the node itself.
@@ -720,8 +724,7 @@ class _Fixer:
         """
         mesh, t = self.mesh, self.t
         v = mesh.vertices
-        tri = v[mesh.faces[faces]]
-        rows = np.unique(mesh.edges.of_half.reshape(-1, 3)[faces, np.argmax(norm(tri - tri[:, [1, 2, 0]]), axis=1)])
+        rows = np.unique(self._longest_edges(faces)[0])
         sup = mesh.support[mesh.edges.half[rows, 0] // 3]
         picked, points = [], []
         for s in set(np.unique(sup).tolist()) & set(self.nodes):
@@ -758,22 +761,26 @@ class _Fixer:
         However much the two faces turn (none turns over); None where nothing flipped.
         """
         mesh = self.mesh
-        tri = mesh.vertices[mesh.faces[faces]]
-        rows = mesh.edges.of_half.reshape(-1, 3)[faces, np.argmax(norm(tri - tri[:, [1, 2, 0]]), axis=1)]
         flipped = np.zeros(len(mesh.faces), bool)
-        remesh.flip_delaunay(mesh, candidates=np.unique(rows), rounds=1, max_turn=-0.9, flipped=flipped)
+        rows = np.unique(self._longest_edges(faces)[0])
+        remesh.flip_delaunay(mesh, candidates=rows, rounds=1, max_turn=-0.9, flipped=flipped)
         changed = np.flatnonzero(flipped)
         self.certified[changed] = False
         return changed if changed.size else None
 
-    def _longest_splits(self, faces):
-        """Tell which ``faces`` have a longest edge that can be split (long enough, its midpoint projects)."""
+    def _longest_edges(self, faces):
+        """Return the longest edge of each of ``faces`` (edge ids) and its length."""
         mesh = self.mesh
         tri = mesh.vertices[mesh.faces[faces]]
         side = norm(tri - tri[:, [1, 2, 0]])
-        rows = mesh.edges.of_half.reshape(-1, 3)[faces, np.argmax(side, axis=1)]
-        ok = remesh.project_midpoints(mesh, self.surfaces, rows)[1]
-        return ok & (side.max(axis=1) > self.min_edge)
+        longest = np.argmax(side, axis=1)
+        rows = np.arange(len(faces))
+        return mesh.edges.of_half.reshape(-1, 3)[faces, longest], side[rows, longest]
+
+    def _longest_splits(self, faces):
+        """Tell which ``faces`` have a longest edge that can be split (long enough, its midpoint projects)."""
+        rows, length = self._longest_edges(faces)
+        return remesh.project_midpoints(self.mesh, self.surfaces, rows)[1] & (length > self.min_edge)
 
     def narrow_necks(self, failed):
         """Tell which ``failed`` faces lie across a neck at a known node no wider than ``_WIDE`` tolerances."""
@@ -781,9 +788,7 @@ class _Fixer:
         sup = self.mesh.support[failed]
         for s in set(np.unique(sup).tolist()) & set(self.nodes):
             sel = np.flatnonzero(sup == s)
-            near, far, neck = self._necks(s, failed[sel])
-            reach = np.zeros(len(self.nodes[s][0]))
-            np.maximum.at(reach, near[neck], far[neck])
+            near, neck, reach = self._necks(s, failed[sel])
             out[sel] = neck & (reach[near] <= _WIDE * self.t)
         return out
 
@@ -879,9 +884,7 @@ class _Fixer:
             nodes = self.find_nodes(s, f)
             if not len(nodes):
                 continue
-            near, far, neck = self._necks(s, f)
-            reach = np.zeros(len(nodes))
-            np.maximum.at(reach, near[neck], far[neck])
+            _, neck, reach = self._necks(s, f)
             if self.widest is not None and reach.max(initial=0.0) > self.widest:
                 self.too_wide = True
                 return None

@@ -32,7 +32,7 @@ import numpy as np
 
 from ...meshdata import vertex_sources
 from . import edges as E
-from .geometry import cross, dot, norm, unit
+from .geometry import circumcentres, cross, dot, norm, unit
 
 __all__ = ["Mesh", "split_long", "collapse_short", "flip_delaunay", "smooth", "project_midpoints"]
 
@@ -402,17 +402,6 @@ def _crease_moves(mesh, surfaces, cls, weight):
     return idx[ok], out[ok]
 
 
-def _circumcentres(tri):
-    """Circumcentres (F, 3) of triangles (F, 3, 3); the centroid for degenerate ones."""
-    a, b = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    n = cross(a, b)
-    nn = dot(n, n)
-    ok = nn > 0
-    num = cross(n, a) * dot(b, b)[:, None] + cross(b, n) * dot(a, a)[:, None]
-    cc = tri[:, 0] + num / (2.0 * np.where(ok, nn, 1.0))[:, None]
-    return np.where(ok[:, None], cc, tri.mean(axis=1))
-
-
 def _no_worse(mesh, surfaces, rows, c, d, limit):
     """(N,) bool: flipping edges ``rows`` to ``c - d`` keeps the two faces' predicted deviation within ``limit``.
 
@@ -473,7 +462,7 @@ def smooth(mesh, surfaces, density, *, weight=0.5, odt=False, frozen=None, face_
     w = area * density[faces].mean(axis=1)
     w = np.repeat(w if face_weight is None else w * face_weight, 3)
     fv = faces.ravel()
-    cen = _circumcentres(tri) if odt else tri.mean(axis=1)
+    cen = circumcentres(tri) if odt else tri.mean(axis=1)
     wsum = np.bincount(fv, weights=w, minlength=nv)
     free = (cls == 0) & (wsum > 0)
     if frozen is not None:
