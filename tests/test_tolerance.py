@@ -373,3 +373,42 @@ def test_enclosing_centres():
     # no ball of the triangle is smaller than half its longest edge, nor than its circumradius if acute
     assert np.all(radius.max(axis=1) >= side[:, 2] / 2 * (1 - 1e-12))
     assert np.isfinite(enclosing_centres(np.zeros((1, 3, 3)))).all()
+
+
+def _exact_patch_minimum(net):
+    """Minimum of quadratic Bezier triangles (6, F) over the simplex: corners, edge and interior stationary points."""
+    b200, b110, b101, b020, b011, b002 = net
+    mat = np.array([[b200, b110, b101], [b110, b020, b011], [b101, b011, b002]]).transpose(2, 0, 1)  # (F, 3, 3)
+    lows = [mat[:, k, k] for k in range(3)]
+    for i, j in ((0, 1), (0, 2), (1, 2)):  # q(s) on edge i-j, l_i = 1 - s, l_j = s
+        a, c, d = mat[:, i, i], mat[:, j, j], mat[:, i, j]
+        curv = a + c - 2 * d
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.clip((a - d) / curv, 0.0, 1.0)
+        s = np.where(curv > 0, s, 0.0)
+        lows.append(a * (1 - s) ** 2 + 2 * d * s * (1 - s) + c * s**2)
+    # interior: B l = mu 1 with sum l = 1
+    kkt = np.zeros((len(mat), 4, 4))
+    kkt[:, :3, :3], kkt[:, :3, 3], kkt[:, 3, :3] = mat, -1.0, 1.0
+    rhs = np.broadcast_to(np.array([0.0, 0.0, 0.0, 1.0]), (len(mat), 4))
+    lam = np.linalg.solve(kkt, rhs[..., None])[..., 0][:, :3]
+    inside = (lam >= 0).all(axis=1)
+    lows.append(np.where(inside, np.einsum("fi,fij,fj->f", lam, mat, lam), np.inf))
+    return np.min(lows, axis=0)
+
+
+def test_copositive_decides_a_quadratic_patch_exactly():
+    """The quadric certificate's test (Hadeler's criterion) against the minimum found by enumeration."""
+    from polyprims.meshing.tolerance.certify import copositive
+
+    rng = np.random.default_rng(11)
+    net = rng.normal(size=(6, 20000)) + rng.uniform(0, 2, size=20000)
+    bound = rng.uniform(0, 0.5, size=20000)
+    low = _exact_patch_minimum(net)
+    ok = copositive(net, bound)
+    clear = np.abs(low - bound) > 1e-9
+    assert np.array_equal(ok[clear], (low > bound)[clear])
+    assert 0.2 < ok.mean() < 0.8  # both answers occur, often
+    # a convex patch whose minimum lies inside: every coefficient of its net is below the minimum
+    inner = np.array([1.0, -0.2, -0.2, 1.0, -0.2, 1.0])[:, None]
+    assert inner.min() < 0 < _exact_patch_minimum(inner)[0] and copositive(inner, np.zeros(1))[0]

@@ -13,7 +13,8 @@ are computed once and gathered per face: 4 evaluations a triangle for a quadric 
 instead of 30. Where the coefficients are inconclusive, the polynomial (not the mesh) is subdivided into four
 by exact de Casteljau matrices once or twice: the control net converges to the values quadratically (one
 level takes a quadric triangle from ``h < 4 t`` to ``h < 5.3 t`` of the exact ``h < 6 t``, ``h`` its curvature
-times its side squared).
+times its side squared). A quadric needs neither: on a triangle its ``f`` is a quadratic patch, whose sign is
+decided exactly in closed form (:func:`copositive`), so a face fails only where ``f`` truly lacks the sign.
 
 *Rounding.* ``M`` and the subdivision matrices are computed exactly over the rationals (python-flint) and
 rounded once. A first pass bounds every value's error by one constant for the box (``sum |c_t| R^|e_t|`` for
@@ -263,7 +264,8 @@ def certify_faces(vertices, faces, face_edges, edge_ends, surfaces, s, bounds, t
     """Offset certificate (module docstring) of the faces of source ``s``: (F,) bool.
 
     The first pass shares domain points between faces and uses one rounding constant for the box; the faces it
-    leaves are redone face by face with per-point rounding bounds and up to ``levels`` subdivisions.
+    leaves are redone face by face with per-point rounding bounds and up to ``levels`` subdivisions, unless
+    they fail with no rounding bound at all.
     """
     n = bounds.degree
     _, m, _ = tables(n)
@@ -278,14 +280,18 @@ def certify_faces(vertices, faces, face_edges, edge_ends, surfaces, s, bounds, t
     nf = len(faces)
     ok = (gl[lay.corners] > 0).all(axis=1)
     row_norm = np.abs(m).sum(axis=1).max()
+    hopeless = np.zeros(nf, bool)  # failing even where nothing is off: no rounding bound can certify them
     for c0 in range(0, nf, _BLOCK):  # blocks of faces that stay in cache
         c1 = min(c0 + _BLOCK, nf)
         v = np.empty((nd, 2, c1 - c0))
         v[:, 0], v[:, 1] = lay.values(sides[0], c0, c1), lay.values(sides[1], c0, c1)
         b = (m @ v.reshape(nd, -1)).reshape(nd, 2, -1)
         e = 2.0 * row_norm * (bounds.global_error + (nd + 2) * EPS * np.abs(v).max(axis=0))  # (2, C)
-        ok[c0:c1] &= _subdivided(b, e, levels)
-    redo = np.flatnonzero(~ok & (gl[lay.corners] > 0).all(axis=1))
+        good = _subdivided(b, e, levels)
+        ok[c0:c1] &= good
+        bad = np.flatnonzero(~good)
+        hopeless[c0 + bad] = ~_subdivided(b[:, :, bad], np.zeros((2, len(bad))), levels)
+    redo = np.flatnonzero(~ok & ~hopeless & (gl[lay.corners] > 0).all(axis=1))
     if redo.size:
         corners = vertices[faces[redo]]
         off = offset.T[lay.corners[redo]]
@@ -312,6 +318,8 @@ def _subdivided(b, e, levels):
     of the surface is close on one side only).
     """
     nd = b.shape[0]
+    if nd == 6:  # quadrics: an exact test, no subdivision
+        return copositive(b[:, 0], e[0]) & copositive(-b[:, 1], e[1])
     ok = np.ones(b.shape[2], bool)
     stack = tables(_degree_of(nd))[2].reshape(4 * nd, nd)  # the four children's coefficients in one product
     for side, sign in ((0, 1.0), (1, -1.0)):
@@ -329,6 +337,49 @@ def _subdivided(b, e, levels):
             which, cols = np.nonzero(still)
             pb, pe, owner = kids[which, :, cols].T, pe[cols], owner[cols]
         ok[owner] = False
+    return ok
+
+
+def copositive(net, bound):
+    """Tell where quadratic Bezier triangles exceed ``bound`` everywhere: (F,) bool, exactly up to rounding.
+
+    Parameters
+    ----------
+    net : ndarray (6, F)
+        Bernstein coefficients of degree 2 in the order of ``tables(2)``: ``b200, b110, b101, b020, b011, b002``.
+    bound : ndarray (F,)
+        What each coefficient may be off by.
+
+    Notes
+    -----
+    The patch is ``l^T B l`` on the simplex of barycentrics ``l``, ``B`` the symmetric matrix of the net
+    (``B_ii`` the corner coefficients, ``B_ij`` the edge ones). Since the Bernstein basis sums to one, the patch
+    exceeds ``bound`` everywhere when ``B - bound`` (every entry lowered) is strictly copositive, which for a 3x3
+    matrix has a closed form (Hadeler 1983; Chang and Sederberg 1994): positive diagonal, ``c_ij = B_ij +
+    sqrt(B_ii B_jj) > 0`` for every pair, and ``sqrt(B_00 B_11 B_22) + B_01 sqrt(B_22) + B_02 sqrt(B_11) +
+    B_12 sqrt(B_00) + sqrt(2 c_01 c_02 c_12) > 0``. Each of these sums is asked to exceed its own rounding
+    error, 16 eps times the sum of its terms' magnitudes (each term is a few roundings off). Unlike the sign of
+    the net, the test is not pessimistic: a convex patch whose minimum lies inside the triangle passes without
+    subdivision.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> corners_one_edge_low = np.array([[1.0], [-0.9], [1.0], [1.0], [1.0], [1.0]])  # min 0.05 at the edge middle
+    >>> copositive(corners_one_edge_low, np.zeros(1)), copositive(corners_one_edge_low, np.array([0.1]))
+    (array([ True]), array([False]))
+    """
+    a = net - bound
+    d0, o01, o02, d1, o12, d2 = a
+    tol = 16 * EPS
+    ok = (d0 > 0) & (d1 > 0) & (d2 > 0)
+    r0, r1, r2 = (np.sqrt(np.maximum(d, 0.0)) for d in (d0, d1, d2))
+    pairs = [(o01, r0 * r1), (o02, r0 * r2), (o12, r1 * r2)]
+    c01, c02, c12 = (o + r for o, r in pairs)
+    for (o, r), c in zip(pairs, (c01, c02, c12), strict=True):
+        ok &= c > tol * (np.abs(o) + r)
+    terms = [r0 * r1 * r2, o01 * r2, o02 * r1, o12 * r0, np.sqrt(2.0 * np.maximum(c01 * c02 * c12, 0.0))]
+    ok &= sum(terms) > tol * sum(np.abs(x) for x in terms)
     return ok
 
 
