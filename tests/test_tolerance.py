@@ -221,6 +221,24 @@ def test_singular_surface_terminates_and_reports():
         assert st["uncertified_box"] is not None
 
 
+#: POV-Ray's Bicorn (shapesq.inc): cusps along two lines, where hidden crossings never go away.
+BICORN = [1, 0, 0, 0, 1, 0, 4, 2, 0, -2, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 3, 0, 4, 0, -4, 1, 0, -2, 0, 1]
+
+
+def test_start_beyond_its_grid_budget_refines_locally():
+    """Bicorn's start grid doubles to 64³ nodes, then refines locally; it went to 449³ (1.5 M triangles) before.
+
+    Then certification, which cannot succeed at the cusps, stops within budget and says where.
+    """
+    shape = Poly.from_pov("quartic", BICORN)
+    m = polyprims.mesh(shape, bounds=((-1.0,) * 3, (1.0,) * 3), tolerance=2e-3)
+    st = m.stats
+    assert st["start_triangles"] < 60_000 and st["resolution"] <= 64
+    assert m.is_closed() and st["zero_area_triangles"] == 0
+    assert st["uncertified_triangles"] and st["max_deviation"] is None and st["uncertified_box"] is not None
+    assert "tolerance-unmet" in [msg.code for msg in st["messages"]]
+
+
 def test_cli_tolerance(tmp_path):
     from polyprims.cli import main
 

@@ -15,9 +15,10 @@ from time import perf_counter
 import numpy as np
 
 from ...extents import extent
-from ...limits import check_tolerance
+from ...limits import DEFAULT_MAX_NODES, check_tolerance
 from ...meshdata import Mesh, _unit_or, area_weighted_normals
 from ..boxes import root_bounds
+from ..options import MeshOptions
 from .. import csg
 from ..stats import Message, merge_messages
 from .refine import check_start, refine
@@ -215,14 +216,25 @@ def _primitive_sides(shape, matrix, box, sides):
         _primitive_sides(clipper, matrix, box, sides)
 
 
+_START_NODES = 1 << 18
+"""Automatic refinement of the start grid doubles the whole grid up to this many nodes (64³), then refines locally.
+
+Where hidden crossings never go away (Bicorn's and Sinsurf's cusps along lines), doubling the whole grid up to the
+mesher's own budget makes a start of a million triangles, many times finer than the tolerance needs away from
+the cusps, which the coarse remeshing cannot thin out (a round removes a few percent of the vertices).
+"""
+
+
 def _start_mesh(shape, bounds, resolution, cache, options):
     """Return the start mesh and, for a shape with ``clipped_by``, its :class:`~..csg.ClosedTree` (else None).
 
     A clipped result starts as the closed solid it is cut from (:func:`~..csg.mesh_tree` with ``closed=True``):
-    the start mesh is then ``ClosedTree.mesh``.
+    the start mesh is then ``ClosedTree.mesh``. Refinement of the start grid stays within ``_START_NODES``.
     """
     from ..entry import mesh_uniform
 
+    budget = options.max_nodes if options is not None else DEFAULT_MAX_NODES
+    options = MeshOptions.from_keywords(options, max_nodes=min(budget, _START_NODES))
     if not _has_clipping(shape):
         return mesh_uniform(shape, bounds, resolution, cache, options), None
     clipped = csg.mesh_tree(shape, bounds, resolution, cache=cache, options=options, closed=True)
