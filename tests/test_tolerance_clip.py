@@ -216,12 +216,24 @@ def test_small_primitive_beside_a_large_one_is_not_lost():
     assert abs(m.volume() - 4 / 3 * np.pi * (1 + 0.2**3)) <= t * _area(m)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="three curved surfaces meet at a point: the coarse start leaves crease vertices there off one of them "
-    "(crease-off) and triangles next to them uncertified; the closed intersection fails the same way",
-)
 def test_clipped_csg_with_a_corner_of_three_curved_surfaces():
-    """(Unit sphere − a sphere about (0, 1, 0)) clipped by a sphere about (0.6, 0, 0): the rim meets the crease."""
+    """(Unit sphere − a sphere about (0, 1, 0)) clipped by a sphere about (0.6, 0, 0): the rim meets the crease.
+
+    At the 12-node start the booleans miss the short crease between the first two spheres (its crease vertices
+    join the wrong surfaces): the start is refused and meshing starts again finer.
+    """
     body = CSG("difference", [Poly(sphere(), "quadric"), Poly(sphere(0.5, (0, 1, 0)), "quadric")])
     _check_open(_clipped(body, Poly(sphere(0.9, (0.6, 0, 0)), "quadric")), ((-1.5,) * 3, (1.5,) * 3), 1e-3, 2)
+
+
+@pytest.mark.parametrize("rel", [1e-3, 1e-4])
+def test_closed_csg_with_corners_of_three_curved_surfaces(rel):
+    """The same three spheres intersected (a solid): certified, crease vertices on all their surfaces."""
+    body = CSG("difference", [Poly(sphere(), "quadric"), Poly(sphere(0.5, (0, 1, 0)), "quadric")])
+    shape = CSG("intersection", [body, Poly(sphere(0.9, (0.6, 0, 0)), "quadric")])
+    t = rel * 3.0
+    m = polyprims.mesh(shape, bounds=((-1.5,) * 3, (1.5,) * 3), tolerance=t)
+    assert m.stats["max_deviation"] == t and m.stats["crease_vertices_off"] == 0
+    assert "crease-off" not in [msg.code for msg in m.stats["messages"]]
+    assert m.is_closed() and (m.genus(), m.components()) == (0, 1)
+    assert independent_deviation(m, t) <= t

@@ -47,7 +47,8 @@ def default_start_resolution(tolerance, size):
     start mesh at nodes are too wide to pull in (:func:`.refine.check_start` on the start itself, or the
     certification later, :func:`.refine.refine`'s ``widest``), :func:`mesh_to_tolerance` starts again from twice
     the resolution, up to 16 (finer starts explode at the nodes: the hidden-crossing scan); where the grid is
-    too coarse for the surface's curvature away from nodes (a handle it cannot see), up to 64.
+    too coarse for the surface's curvature away from nodes (a handle it cannot see), up to 64; where a tree's
+    start has crease vertices off their surfaces (a short crease the coarse booleans missed), up to 64.
     """
     del tolerance, size
     return 8
@@ -121,6 +122,8 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
             widest=_WIDEST if again else None,
             resolved=_RESOLVED if retry and 2 * resolution <= _FINEST_UNRESOLVED else None,
         )
+        if why is None and retry and 2 * resolution <= _FINEST_CREASES and _creases_off(start):
+            why = "creases"
         if why is None:
             vertices, faces, face_source, info = refine(
                 start,
@@ -134,9 +137,10 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
                 break
         abandoned += perf_counter() - t_start
         resolution *= 2  # a finer start: where the necks at nodes are too wide, or the grid too coarse
-        what = (
-            "the start grid is too coarse for the surface" if why == "coarse" else "necks at singular points too wide"
-        )
+        what = {
+            "coarse": "the start grid is too coarse for the surface",
+            "creases": "crease vertices of the start left off their surfaces",
+        }.get(why, "necks at singular points too wide")
         report(0.05, f"{what}: starting again from resolution {resolution}")
     t2 = perf_counter()
     sources = start.sources
@@ -170,6 +174,22 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
     )
     report(1.0, f"done: {len(faces)} triangles")
     return m
+
+
+_FINEST_CREASES = 64
+"""The finest start grid a start with crease vertices off their surfaces goes to (a tree's start only)."""
+
+
+def _creases_off(start):
+    """Tell whether the tree layer left crease vertices of ``start`` off a surface they join, tangencies aside.
+
+    At a coarse grid the booleans of the leaf meshes can miss a short crease next to a point where three
+    surfaces meet (a crease vertex then joins the wrong surfaces and cannot be put on them): refinement keeps
+    such a start's faces there uncertified, and a finer start has the crease. Where two surfaces are tangent
+    no start resolves the crease.
+    """
+    st = start.stats
+    return st["crease_vertices_off"] > st["crease_vertices_tangent"] or st["crease_bad_triangles"] > 0
 
 
 _PRIMITIVE_STEPS = 4
