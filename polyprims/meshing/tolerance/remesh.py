@@ -206,10 +206,6 @@ def collapse_short(mesh, metric, *, frozen=None, factor=0.8, grow=4.0 / 3.0, min
     cand, a, b, a_goes = cand[keep], a[keep], b[keep], a_goes[keep]
     x = np.where(a_goes, a, b)  # removed
     y = np.where(a_goes, b, a)  # stays
-    # one candidate a removed vertex, its shortest edge (the rest could only lose to it below)
-    order = np.lexsort((length[cand], x))
-    first = order[np.r_[True, x[order][1:] != x[order][:-1]]]
-    cand, x, y = cand[first], x[first], y[first]
     nv = len(v)
     # link condition: x and y share exactly the two vertices opposite the edge
     nbr_order, nbr_starts = _csr(np.concatenate([ed.ends[:, 0], ed.ends[:, 1]]), nv)
