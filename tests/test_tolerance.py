@@ -239,6 +239,48 @@ def test_start_beyond_its_grid_budget_refines_locally():
     assert "tolerance-unmet" in [msg.code for msg in st["messages"]]
 
 
+def test_surface_between_the_start_nodes_is_found():
+    """A surface smaller than the start grid's step: meshing starts again finer (it came back empty, unsaid).
+
+    POV-Ray's piriform.pov: a 1.25-unit quartic in a bounded_by sphere of radius 2.5, its box padded to 16 units
+    at 8 nodes.
+    """
+    scene = polyprims.loads(
+        "quartic { <4, 0, 0, -4, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, "
+        "0, 0, 1, 0, 0> bounded_by { sphere { 0, 2 } } scale 1.25 rotate <0, -30, 0> translate <-0.5, 0, 2> }"
+    )
+    shape = scene.objects[0]
+    assert not len(polyprims.mesh(shape, resolution=8).faces)
+    m = polyprims.mesh(shape, tolerance=5e-3)
+    assert m.is_closed() and len(m.faces) and m.stats["resolution"] > 8
+    assert m.stats["max_deviation"] == 5e-3 and independent_deviation(m, 5e-3) <= 5e-3
+    # where no start finds a surface (a speck between the nodes of every grid up to 64) the result is empty, and
+    # says so
+    speck = Poly.from_pov("quadric", [1, 1, 1, 0, 0, 0, -0.62, -0.62, -0.62, 3 * 0.31**2 - 0.004**2])
+    empty = polyprims.mesh(speck, bounds=((-1.0,) * 3, (1.0,) * 3), tolerance=1e-3)
+    assert not len(empty.faces) and "result-empty" in [msg.code for msg in empty.stats["messages"]]
+
+
+def test_a_refinement_defect_returns_the_start_mesh_said(monkeypatch):
+    """Where refinement meets a non-manifold edge, the start mesh comes back, said so (not a traceback).
+
+    Seen next to Bicorn's singular circle in grafbic.pov: a ``tolerance-unmet`` message, every surface triangle
+    counted uncertified.
+    """
+    from polyprims.meshing import tolerance
+    from polyprims.meshing.tolerance.edges import OpenMeshError
+
+    def broken(*args, **kwargs):
+        raise OpenMeshError("the mesh is not closed and manifold (an edge without exactly two faces)")
+
+    monkeypatch.setattr(tolerance, "refine", broken)
+    m = polyprims.mesh(Poly(torus(), "quartic"), bounds=((-1.5,) * 3, (1.5,) * 3), tolerance=3e-3)
+    st = m.stats
+    assert m.is_closed() and st["max_deviation"] is None and st["uncertified_triangles"] == len(m.faces) > 0
+    unmet = [str(msg) for msg in st["messages"] if msg.code == "tolerance-unmet"]
+    assert len(unmet) == 1 and "not closed and manifold" in unmet[0] and "resolution 8" in unmet[0]
+
+
 def test_cli_tolerance(tmp_path):
     from polyprims.cli import main
 

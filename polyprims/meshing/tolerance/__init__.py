@@ -21,6 +21,7 @@ from ..boxes import root_bounds
 from ..options import MeshOptions
 from .. import csg
 from ..stats import Message, merge_messages
+from .edges import OpenMeshError
 from .refine import check_start, refine
 
 __all__ = ["mesh_to_tolerance", "default_start_resolution"]
@@ -101,12 +102,19 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         resolution = default_start_resolution(check_tolerance(tolerance, size0) if size0 > 0 else tolerance, size0)
         resolution = max(resolution, _smallest_primitive_resolution(shape, box0))
     abandoned = 0.0  # seconds spent on starts given up
+    budget = options.max_nodes if options is not None else DEFAULT_MAX_NODES
+    options = MeshOptions.from_keywords(options, max_nodes=min(budget, _START_NODES))  # the start's
     while True:
         t_start = perf_counter()
         start, clipped = _start_mesh(shape, bounds, resolution, cache, options)
         box = np.asarray(start.stats["bounds"] or root_bounds(shape, bounds, resolution)[0], dtype=np.float64)
         t = check_tolerance(tolerance, float(np.max(box[1] - box[0])))
         report(0.05, f"start mesh: {len(start.faces)} triangles")
+        if not len(start.faces) and retry and 2 * resolution <= _FINEST_UNRESOLVED:
+            abandoned += perf_counter() - t_start  # a surface smaller than the step can fall between the nodes
+            resolution *= 2
+            report(0.05, f"no surface at the start grid: starting again from resolution {resolution}")
+            continue
         if not len(start.faces) or not start.is_closed() or (clipped is not None and clipped.dropped.all()):
             return _unrefined(start, clipped, shape, bounds, resolution, cache, options, t)
         start.face_source = _in_planes(start, float(np.max(box[1] - box[0])))
@@ -115,26 +123,29 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
             clipped = clipped._replace(dropped=np.where(fs >= 0, fs >= clipped.n_sources, clipped.dropped))
         t1 = perf_counter()
         again = retry and 2 * resolution <= _FINEST_RETRY
-        why = check_start(
-            start,
-            box,
-            t,
-            widest=_WIDEST if again else None,
-            resolved=_RESOLVED if retry and 2 * resolution <= _FINEST_UNRESOLVED else None,
-        )
-        if why is None and retry and 2 * resolution <= _FINEST_CREASES and _creases_off(start):
-            why = "creases"
-        if why is None:
-            vertices, faces, face_source, info = refine(
+        try:
+            why = check_start(
                 start,
                 box,
                 t,
-                progress=lambda f, m: report(0.05 + 0.9 * f, m),
                 widest=_WIDEST if again else None,
-                dropped=None if clipped is None else clipped.dropped,
+                resolved=_RESOLVED if retry and 2 * resolution <= _FINEST_UNRESOLVED else None,
             )
-            if not info["too_wide"]:
-                break
+            if why is None and retry and 2 * resolution <= _FINEST_CREASES and _creases_off(start):
+                why = "creases"
+            if why is None:
+                vertices, faces, face_source, info = refine(
+                    start,
+                    box,
+                    t,
+                    progress=lambda f, m: report(0.05 + 0.9 * f, m),
+                    widest=_WIDEST if again else None,
+                    dropped=None if clipped is None else clipped.dropped,
+                )
+                if not info["too_wide"]:
+                    break
+        except OpenMeshError as exc:  # a defect, not the user's input: the start mesh, said so, not a traceback
+            return _unrefined(start, clipped, shape, bounds, resolution, cache, options, t, failed=str(exc))
         abandoned += perf_counter() - t_start
         resolution *= 2  # a finer start: where the necks at nodes are too wide, or the grid too coarse
         what = {
@@ -239,6 +250,8 @@ def _primitive_sides(shape, matrix, box, sides):
 _START_NODES = 1 << 18
 """Automatic refinement of the start grid doubles the whole grid up to this many nodes (64³), then refines locally.
 
+:func:`mesh_to_tolerance` gives the start (and an unrefined result) ``max_nodes`` no larger.
+
 Where hidden crossings never go away (Bicorn's and Sinsurf's cusps along lines), doubling the whole grid up to the
 mesher's own budget makes a start of a million triangles, many times finer than the tolerance needs away from
 the cusps, which the coarse remeshing cannot thin out (a round removes a few percent of the vertices).
@@ -249,12 +262,10 @@ def _start_mesh(shape, bounds, resolution, cache, options):
     """Return the start mesh and, for a shape with ``clipped_by``, its :class:`~..csg.ClosedTree` (else None).
 
     A clipped result starts as the closed solid it is cut from (:func:`~..csg.mesh_tree` with ``closed=True``):
-    the start mesh is then ``ClosedTree.mesh``. Refinement of the start grid stays within ``_START_NODES``.
+    the start mesh is then ``ClosedTree.mesh``.
     """
     from ..entry import mesh_uniform
 
-    budget = options.max_nodes if options is not None else DEFAULT_MAX_NODES
-    options = MeshOptions.from_keywords(options, max_nodes=min(budget, _START_NODES))
     if not _has_clipping(shape):
         return mesh_uniform(shape, bounds, resolution, cache, options), None
     clipped = csg.mesh_tree(shape, bounds, resolution, cache=cache, options=options, closed=True)
@@ -266,16 +277,37 @@ def _has_clipping(shape):
     return bool(shape.clipped_by) or any(_has_clipping(c) for c in getattr(shape, "children", None) or ())
 
 
-def _unrefined(start, clipped, shape, bounds, resolution, cache, options, t):
-    """Return what is not refined: an empty result, or the uniform open mesh with a ``tolerance-open`` message."""
+def _unrefined(start, clipped, shape, bounds, resolution, cache, options, t, *, failed=None):
+    """Return what is not refined: an empty result, or the uniform open mesh with a ``tolerance-open`` message.
+
+    ``failed``: refinement of a closed start failed (the half-edge table found a non-manifold edge): the start
+    mesh comes back with a ``tolerance-unmet`` message saying so.
+    """
     why = "the start mesh is not closed"
     if clipped is not None:  # the open result as the tree layer makes it (empty where only clipping faces were)
         start = csg.mesh_tree(shape, bounds, resolution, cache=cache, options=options)
         why = "the solid it is cut from is not closed"
     messages = list(start.stats["messages"])
-    if len(start.faces):
+    if failed is not None:
+        messages.append(
+            Message(
+                "tolerance-unmet",
+                f"not refined to tolerance {t:g} ({failed}): the mesh at the start resolution {resolution} "
+                "is returned, its triangles as far off as a grid's",
+            )
+        )
+    elif len(start.faces):
         messages.append(Message("tolerance-open", f"an open result, not refined to a tolerance: {why}"))
-    start.stats = replace(start.stats, tolerance=t, messages=merge_messages(messages))
+    elif not messages:
+        messages.append(
+            Message(
+                "result-empty",
+                f"no surface found in the bounds at resolution {resolution} (a part smaller than the grid step "
+                "can fall between its nodes: give bounds closer to it, or a resolution)",
+            )
+        )
+    unmet = int(np.count_nonzero(np.asarray(start.face_source) >= 0)) if failed is not None else 0
+    start.stats = replace(start.stats, tolerance=t, uncertified_triangles=unmet, messages=merge_messages(messages))
     return start
 
 
