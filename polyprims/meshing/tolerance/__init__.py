@@ -103,10 +103,13 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         resolution = max(resolution, _smallest_primitive_resolution(shape, box0))
     abandoned = 0.0  # seconds spent on starts given up
     budget = options.max_nodes if options is not None else DEFAULT_MAX_NODES
-    options = MeshOptions.from_keywords(options, max_nodes=min(budget, _START_NODES))  # the start's
+    capped = MeshOptions.from_keywords(options, max_nodes=min(budget, _START_NODES))
     while True:
         t_start = perf_counter()
         start, clipped = _start_mesh(shape, bounds, resolution, cache, options)
+        if len(start.faces) > _START_FACES and capped.max_nodes < budget:  # see _START_NODES
+            options = capped
+            start, clipped = _start_mesh(shape, bounds, resolution, cache, options)
         box = np.asarray(start.stats["bounds"] or root_bounds(shape, bounds, resolution)[0], dtype=np.float64)
         t = check_tolerance(tolerance, float(np.max(box[1] - box[0])))
         report(0.05, f"start mesh: {len(start.faces)} triangles")
@@ -247,14 +250,17 @@ def _primitive_sides(shape, matrix, box, sides):
         _primitive_sides(clipper, matrix, box, sides)
 
 
-_START_NODES = 1 << 18
-"""Automatic refinement of the start grid doubles the whole grid up to this many nodes (64³), then refines locally.
+_START_FACES = 200_000
+"""A start mesh with more triangles is made again with automatic refinement within ``_START_NODES``."""
 
-:func:`mesh_to_tolerance` gives the start (and an unrefined result) ``max_nodes`` no larger.
+_START_NODES = 1 << 18
+"""Such a start's grid is doubled as a whole up to this many nodes (64³), then refined locally.
 
 Where hidden crossings never go away (Bicorn's and Sinsurf's cusps along lines), doubling the whole grid up to the
 mesher's own budget makes a start of a million triangles, many times finer than the tolerance needs away from
-the cusps, which the coarse remeshing cannot thin out (a round removes a few percent of the vertices).
+the cusps, which the coarse remeshing cannot thin out (a round removes a few percent of the vertices). Where
+refinement does resolve the surface (hyptorus.pov: 253 nodes, 109 k triangles) the whole grid is kept: a start
+refined locally there leaves hidden crossings, and triangles next to them uncertified.
 """
 
 

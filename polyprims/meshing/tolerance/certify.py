@@ -315,7 +315,8 @@ def _subdivided(b, e, levels):
     bounds, or, after up to ``levels`` subdivisions into four, every piece of each side does. The subdivision
     matrices' rows are convex combinations, so a child's coefficients are off by at most the parent's bound plus
     the rounding of the product, ``2 (N + 2) eps max |b|``. Each side is subdivided on its own (a convex part
-    of the surface is close on one side only).
+    of the surface is close on one side only). A quadric's nets (six coefficients) are decided by
+    :func:`copositive` instead, exactly.
     """
     nd = b.shape[0]
     if nd == 6:  # quadrics: an exact test, no subdivision
