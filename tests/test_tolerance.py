@@ -281,6 +281,19 @@ def test_a_refinement_defect_returns_the_start_mesh_said(monkeypatch):
     assert len(unmet) == 1 and "not closed and manifold" in unmet[0] and "resolution 8" in unmet[0]
 
 
+def test_sampled_deviation_next_to_a_thin_tubes_axis():
+    """A tube of radius 0.01 meshed to t = 0.02: triangles cross its axis, where the gradient vanishes.
+
+    The sampled figure there once took a Newton step out of the tube and reported 9 t (the Axes of POV-Ray's
+    steiner.pov: 5.9 against t = 0.024); it now agrees with the independent bound, about the radius.
+    """
+    tube = Poly.from_pov("quadric", [0, 1, 1, 0, 0, 0, 0, 0, 0, -1e-4])
+    m = polyprims.mesh(tube, bounds=((-1.0,) * 3, (1.0,) * 3), tolerance=0.02, resolution=9)
+    assert m.stats["max_deviation"] == 0.02
+    assert 0.005 < m.stats["max_deviation_sampled"] <= 0.01 + 1e-12  # about the radius: triangles cross the axis
+    assert independent_deviation(m, 0.02) <= 0.01 + 1e-12
+
+
 def test_cli_tolerance(tmp_path):
     from polyprims.cli import main
 

@@ -5,8 +5,10 @@ between the centroid and one corner, which cycles from face to face). A Newton s
 along the exact gradient moves a sample ``p`` to ``q`` near the surface; the closest point is then taken on
 the surface's linearisation at ``q`` (the foot of ``p`` on the tangent plane at ``q``, moved along the gradient
 onto the linearised surface), and the figure is the distance from ``p`` to it (second-order accurate; one
-Newton step alone overestimates by about ``d |grad^2 f| / |grad f|`` relatively). Cap faces lie in their
-planes and are skipped.
+Newton step alone overestimates by about ``d |grad^2 f| / |grad f|`` relatively). Where the gradient changes
+much between ``p`` and ``q`` (next to a thin tube's axis, where it vanishes) that figure is capped by the
+distance to the nearest root of ``f`` along the gradient line at ``p`` (:func:`polyprims.roots.real_roots`).
+Cap faces lie in their planes and are skipped.
 """
 
 import numpy as np
@@ -52,9 +54,44 @@ def sampled_deviation(mesh, *, chunk=1 << 16):
                 foot = p - (column_dot(p - q, g2) / gg2) * g2
                 closest = foot - ((f2 + column_dot(g2, foot - q)) / gg2) * g2
                 d = column_dot(closest - p, closest - p)
+                # where the gradient turns or shrinks between p and q (p next to a thin tube's axis, where it
+                # vanishes) the linearisation means nothing: the nearest root along the gradient line at p
+                # bounds the distance from above
+                dg = g2 - g
+                odd = np.flatnonzero(column_dot(dg, dg) > _TURN**2 * column_dot(g, g))
+            if odd.size:
+                d[odd] = np.minimum(d[odd], _along_gradient(mesh.sources[s], p[:, odd], g[:, odd], d[odd]))
             d = d[np.isfinite(d)]
             worst = max(worst, float(np.sqrt(d.max())) if d.size else 0.0)
     return worst
+
+
+_TURN = 0.1
+"""The gradient may change by this fraction between a sample and its Newton step before the root is looked for."""
+
+
+def _along_gradient(source, p, g, reach2):
+    """Squared distances (N,) from ``p`` (3, N) to the nearest root of f along the gradient ``g`` at each point.
+
+    Roots are looked for within ``sqrt(reach2)`` (N,) either way; inf where there is none (or no gradient).
+    """
+    from ...roots import real_roots
+
+    out = np.full(p.shape[1], np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = g / np.sqrt(column_dot(g, g))
+        reach = np.sqrt(reach2)
+    use = np.flatnonzero(np.isfinite(u).all(axis=0) & np.isfinite(reach) & (reach > 0))
+    if not use.size:
+        return out
+    affine = source.world_to_object
+    origins = p[:, use].T @ affine[:, :3].T + affine[:, 3]
+    coeffs = source.polynomial.restrict(origins, u[:, use].T @ affine[:, :3].T)
+    roots, offsets = real_roots(coeffs, -reach[use], reach[use])
+    near = np.full(len(use), np.inf)
+    np.minimum.at(near, np.repeat(np.arange(len(use)), np.diff(offsets)), np.abs(roots))
+    out[use] = near**2
+    return out
 
 
 def min_angles(vertices, faces):
