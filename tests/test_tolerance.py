@@ -226,9 +226,10 @@ BICORN = [1, 0, 0, 0, 1, 0, 4, 2, 0, -2, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 
 
 
 def test_start_beyond_its_grid_budget_refines_locally():
-    """Bicorn's start grid doubles to 64³ nodes, then refines locally; it went to 449³ (1.5 M triangles) before.
+    """Bicorn's cusps: a start over 200 k triangles is made again, its grid doubled only to 64³ nodes, then local.
 
-    Then certification, which cannot succeed at the cusps, stops within budget and says where.
+    With the mesher's own budget the start went to 225³ nodes and 635 k triangles, and meshing ran for minutes.
+    Certification, which cannot succeed at the cusps, then stops within budget and says where.
     """
     shape = Poly.from_pov("quartic", BICORN)
     m = polyprims.mesh(shape, bounds=((-1.0,) * 3, (1.0,) * 3), tolerance=2e-3)
