@@ -8,8 +8,12 @@ in :data:`operators.session.SESSION`.
 Tolerance meshing reports its progress through the core's callback (``Job.progress`` then gives the
 core's fraction, ``Job.message`` its message); a cancelled job's callback raises :class:`Cancelled`, which
 stops the core at its next report, so the worker ends soon and the object keeps its previous mesh.
+Workers still running when Python exits (quitting Blender during a job, or right after cancelling one) are
+cancelled and waited for first: a worker stopped inside compiled code at interpreter shutdown aborts the
+process (seen with Python 3.13: "terminate called without an active exception").
 """
 
+import atexit
 import threading
 import time
 
@@ -22,6 +26,9 @@ from .session import SESSION
 #: Estimated grid cells above which meshing runs in the background (about a second of core time; tolerance
 #: meshing states its estimated time in cells too, :func:`operators.object_shapes.estimated_cells`).
 HEAVY_CELLS = 160**3
+
+_RUNNING = set()
+"""Every job whose worker has not ended, cancelled ones too (they are no longer in ``SESSION.jobs``)."""
 
 
 class Cancelled(Exception):
@@ -46,6 +53,7 @@ class Job:
         self.message = ""
         self.done = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
+        _RUNNING.add(self)
         self.thread.start()
 
     def _run(self):
@@ -56,6 +64,7 @@ class Job:
             self.error = exc
         self.core_ms = 1000 * (time.perf_counter() - t1)
         self.done.set()
+        _RUNNING.discard(self)
 
     def _report(self, fraction, message):
         """Take the core's progress report (worker thread), or stop the core when the job was cancelled."""
@@ -205,16 +214,31 @@ def poll_jobs():
 
 
 def wait_jobs(timeout=60.0):
-    """Block until all background jobs finished and were applied (for scripts and tests)."""
+    """Block until all background jobs (cancelled ones too) finished and were applied (for scripts and tests)."""
     end = time.perf_counter() + timeout
-    for job in list(SESSION.jobs.values()):
+    for job in list(SESSION.jobs.values()) + list(_RUNNING):
         job.done.wait(max(end - time.perf_counter(), 0))
     poll_jobs()
 
 
-def unregister_handlers():
-    """Cancel every background job and stop the timer."""
+def stop_workers(timeout=10.0):
+    """Cancel every job and wait (up to ``timeout`` seconds in all) for the workers to end."""
     for name in list(SESSION.jobs):
         cancel_job(name)
+    end = time.perf_counter() + timeout
+    for job in list(_RUNNING):
+        job.cancelled = True
+        job.thread.join(max(end - time.perf_counter(), 0))
+
+
+def register_handlers():
+    """Wait for the workers when Python exits (module docstring)."""
+    atexit.register(stop_workers)
+
+
+def unregister_handlers():
+    """Cancel every background job, wait for the workers, and stop the timer."""
+    atexit.unregister(stop_workers)
+    stop_workers()
     if bpy.app.timers.is_registered(poll_jobs):
         bpy.app.timers.unregister(poll_jobs)
