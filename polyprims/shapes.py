@@ -20,6 +20,7 @@ import copy as _copy
 import numpy as np
 
 from . import transforms
+from .boundedness import solid_box
 from .errors import PolyprimsError
 from .polynomial import Polynomial, term_count
 
@@ -157,7 +158,8 @@ class Shape:
     def finite_bounds(self):
         """World box ``(lo, hi)`` known to hold the shape, or None when the shape is infinite.
 
-        Comes from ``local_bounds`` (spheres, tori, boxes), bounded quadrics (ellipsoids), finite CSG,
+        Comes from ``local_bounds`` (spheres, tori, boxes), bounded quadrics (ellipsoids), polynomials whose
+        leading part grows in every direction (:func:`polyprims.boundedness.solid_box`), finite CSG,
         ``clipped_by`` and ``bounded_by``. An inverted shape is infinite unless clipped or bounded.
         """
         own = None if self.inverse else self._own_bounds()
@@ -303,7 +305,9 @@ class Poly(Shape):
         return self.polynomial.evaluate(self.to_object(points)) < 0
 
     def _own_bounds(self):
-        local = self.local_bounds if self.local_bounds is not None else self._ellipsoid_bounds()
+        local = self.local_bounds
+        if local is None:
+            local = self._ellipsoid_bounds() if self.polynomial.degree == 2 else solid_box(self.polynomial)
         return None if local is None else transforms.transform_bounds(local, self.transform)
 
     def _ellipsoid_bounds(self):
