@@ -97,12 +97,41 @@ def independent_deviation(mesh, t):
             corner = tri[lost // len(weights)]
             gap = np.linalg.norm(corner - pts[lost, None, :], axis=2) + _corner_distance(source, corner, t / 20)
             dist[lost] = np.minimum(dist[lost], gap.min(axis=1))
+        lost = np.flatnonzero(dist > t)
+        if lost.size:  # next to a node the nearest surface point lies along neither line
+            dist[lost] = np.minimum(dist[lost], _ball_distance(source, pts[lost], t))
         worst = max(worst, float(dist.max()))
     return worst
 
 
 _AROUND = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)])
 _AROUND = _AROUND / np.linalg.norm(_AROUND, axis=1, keepdims=True)
+
+
+_BALL = np.stack(np.meshgrid(*[np.linspace(-1.0, 1.0, 9)] * 3, indexing="ij"), axis=-1)  # (9, 9, 9, 3)
+
+
+def _ball_distance(source, points, radius, *, chunk=256):
+    """Bound the distance of points (N, 3) to the surface by a grid of 9³ nodes over the cube ``±radius``.
+
+    A grid edge inside the ball of ``radius`` whose ends have opposite strict signs holds a surface point no
+    farther than its farther end; the bound is the least such distance (``inf`` where no edge qualifies).
+    """
+    out = np.full(len(points), np.inf)
+    r = np.linalg.norm(_BALL, axis=-1) * radius  # (9, 9, 9)
+    for c0 in range(0, len(points), chunk):
+        p = points[c0 : c0 + chunk]
+        value = source.evaluate((p[:, None, None, None, :] + radius * _BALL).reshape(-1, 3)).reshape(-1, 9, 9, 9)
+        for axis in (1, 2, 3):
+            a = [slice(None)] * 4
+            b = [slice(None)] * 4
+            a[axis], b[axis] = slice(None, -1), slice(1, None)
+            ra, rb = r[tuple(a[1:])], r[tuple(b[1:])]
+            far = np.maximum(ra, rb)
+            change = (value[tuple(a)] * value[tuple(b)] < 0) & (far <= radius)
+            near = np.where(change, far, np.inf).reshape(len(p), -1).min(axis=1)
+            out[c0 : c0 + chunk] = np.minimum(out[c0 : c0 + chunk], near)
+    return out
 
 
 def _corner_distance(source, corners, radius):
@@ -243,16 +272,15 @@ def test_start_beyond_its_grid_budget_refines_locally():
 def test_surface_between_the_start_nodes_is_found():
     """A surface smaller than the start grid's step: meshing starts again finer (it came back empty, unsaid).
 
-    POV-Ray's piriform.pov: a 1.25-unit quartic in a bounded_by sphere of radius 2.5, its box padded to 16 units
-    at 8 nodes.
+    POV-Ray's piriform.pov: a 1.25-unit quartic (in a bounded_by sphere of radius 2.5), meshed in a 16-unit box.
     """
     scene = polyprims.loads(
         "quartic { <4, 0, 0, -4, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, "
         "0, 0, 1, 0, 0> bounded_by { sphere { 0, 2 } } scale 1.25 rotate <0, -30, 0> translate <-0.5, 0, 2> }"
     )
-    shape = scene.objects[0]
-    assert not len(polyprims.mesh(shape, resolution=8).faces)
-    m = polyprims.mesh(shape, tolerance=5e-3)
+    shape, bounds = scene.objects[0], ((-8.0, -8.0, -6.0), (8.0, 8.0, 10.0))
+    assert not len(polyprims.mesh(shape, bounds=bounds, resolution=8).faces)
+    m = polyprims.mesh(shape, bounds=bounds, tolerance=5e-3)
     assert m.is_closed() and len(m.faces) and m.stats["resolution"] > 8
     assert m.stats["max_deviation"] == 5e-3 and independent_deviation(m, 5e-3) <= 5e-3
     # where no start finds a surface (a speck between the nodes of every grid up to 64) the result is empty, and
@@ -406,6 +434,33 @@ def test_handle_the_start_grid_misses():
     m = polyprims.mesh(shape, bounds=bounds, tolerance=1e-3 * size)
     assert m.stats["uncertified_triangles"] == 0 and m.stats["min_angle_20"] >= 0.99
     assert (m.genus(), m.components()) == (uniform.genus(), uniform.components()) == (3, 1)
+
+
+def test_hole_the_start_grid_closes_over():
+    """torus.pov's torus (R = sqrt(40), r = sqrt(12), tilted 45°) in the box of its bounded_by sphere.
+
+    At 8 nodes the start has the hole closed over (genus 0): no refinement opens it, and the faces across it
+    stayed 3.4 (120 t) from the surface, uncertified. The start at 16 nodes has genus 1, so meshing starts there.
+    """
+    from polyprims.meshing.entry import mesh_uniform
+    from polyprims.meshing.tolerance.refine import check_start
+
+    scene = polyprims.loads(
+        "quartic { <1, 0, 0, 0, 2, 0, 0, 2, 0, -104, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, "
+        "1, 0, 0, 2, 0, 56, 0, 0, 0, 0, 1, 0, -104, 0, 784> "
+        "bounded_by { sphere { 0, 10 } } rotate -45 * x translate 20 * z }"
+    )
+    shape = scene.objects[0]
+    bounds = ((-10.0, -10 * np.sqrt(2), 20 - 10 * np.sqrt(2)), (10.0, 10 * np.sqrt(2), 20 + 10 * np.sqrt(2)))
+    start = mesh_uniform(shape, bounds, 8, None, None)
+    box = np.asarray(start.stats["bounds"], dtype=np.float64)
+    t = 1e-3 * float(np.max(box[1] - box[0]))
+    assert start.genus() == 0
+    assert check_start(start, box, t, finer=lambda: mesh_uniform(shape, bounds, 16, None, None)) == "topology"
+    m = polyprims.mesh(shape, bounds=bounds, tolerance=t)
+    assert m.stats["uncertified_triangles"] == 0
+    assert (m.genus(), m.components()) == (1, 1)
+    assert independent_deviation(m, t) <= t
 
 
 def test_node_near_the_origin_is_certified_at_a_quarter_of_t():

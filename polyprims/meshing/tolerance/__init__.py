@@ -39,6 +39,9 @@ _RESOLVED = 2.0
 _FINEST_UNRESOLVED = 64
 """The finest start grid a start too coarse for the surface goes to."""
 
+_FINEST_TOPOLOGY = 32
+"""The finest start grid a start of other parts or genus than the next finer one goes to (:func:`.check_start`)."""
+
 
 def default_start_resolution(tolerance, size):
     """Choose the start grid (nodes along the longest side) when ``resolution`` is not given.
@@ -102,14 +105,11 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         resolution = default_start_resolution(check_tolerance(tolerance, size0) if size0 > 0 else tolerance, size0)
         resolution = max(resolution, _smallest_primitive_resolution(shape, box0))
     abandoned = 0.0  # seconds spent on starts given up
-    budget = options.max_nodes if options is not None else DEFAULT_MAX_NODES
-    capped = MeshOptions.from_keywords(options, max_nodes=min(budget, _START_NODES))
+    starts = _Starts(shape, bounds, cache, options)
     while True:
         t_start = perf_counter()
-        start, clipped = _start_mesh(shape, bounds, resolution, cache, options)
-        if len(start.faces) > _START_FACES and capped.max_nodes < budget:  # see _START_NODES
-            options = capped
-            start, clipped = _start_mesh(shape, bounds, resolution, cache, options)
+        start, clipped = starts.at(resolution)
+        options = starts.options
         box = np.asarray(start.stats["bounds"] or root_bounds(shape, bounds, resolution)[0], dtype=np.float64)
         t = check_tolerance(tolerance, float(np.max(box[1] - box[0])))
         report(0.05, f"start mesh: {len(start.faces)} triangles")
@@ -133,6 +133,7 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
                 t,
                 widest=_WIDEST if again else None,
                 resolved=_RESOLVED if retry and 2 * resolution <= _FINEST_UNRESOLVED else None,
+                finer=starts.finer(resolution) if retry and 2 * resolution <= _FINEST_TOPOLOGY else None,
             )
             if why is None and retry and 2 * resolution <= _FINEST_CREASES and _creases_off(start):
                 why = "creases"
@@ -153,6 +154,7 @@ def mesh_to_tolerance(shape, bounds, tolerance, *, resolution=None, progress=Non
         resolution *= 2  # a finer start: where the necks at nodes are too wide, or the grid too coarse
         what = {
             "coarse": "the start grid is too coarse for the surface",
+            "topology": "the start grid misses part of the surface (a finer one has other parts or genus)",
             "creases": "crease vertices of the start left off their surfaces",
         }.get(why, "necks at singular points too wide")
         report(0.05, f"{what}: starting again from resolution {resolution}")
@@ -262,6 +264,43 @@ the cusps, which the coarse remeshing cannot thin out (a round removes a few per
 refinement does resolve the surface (hyptorus.pov: 253 nodes, 109 k triangles) the whole grid is kept: a start
 refined locally there leaves hidden crossings, and triangles next to them uncertified.
 """
+
+
+class _Starts:
+    """The start meshes made, by resolution: one made to compare with (:func:`.check_start`) is the next start."""
+
+    def __init__(self, shape, bounds, cache, options):
+        self.shape, self.bounds, self.cache, self.options = shape, bounds, cache, options
+        self.budget = options.max_nodes if options is not None else DEFAULT_MAX_NODES
+        self.capped = MeshOptions.from_keywords(options, max_nodes=min(self.budget, _START_NODES))
+        self.made = {}
+
+    def _make(self, resolution):
+        return _start_mesh(self.shape, self.bounds, resolution, self.cache, self.options)
+
+    def at(self, resolution):
+        """Return the start (mesh, clipped) at ``resolution``; over ``_START_FACES`` triangles, within the cap."""
+        if resolution not in self.made:
+            self.made[resolution] = self._make(resolution)
+            if len(self.made[resolution][0].faces) > _START_FACES and self.capped.max_nodes < self.budget:
+                self.options = self.capped  # see _START_NODES
+                self.made = {resolution: self._make(resolution)}
+        return self.made[resolution]
+
+    def finer(self, resolution):
+        """Return a callable giving the start mesh at twice ``resolution``, or None where it would be capped."""
+        if self.options is self.capped:
+            return None
+
+        def make():
+            res = 2 * resolution
+            if res not in self.made:
+                self.made[res] = self._make(res)
+            if len(self.made[res][0].faces) > _START_FACES:
+                return None
+            return self.made[res][0]
+
+        return make
 
 
 def _start_mesh(shape, bounds, resolution, cache, options):

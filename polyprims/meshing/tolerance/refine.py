@@ -180,8 +180,8 @@ def _setup(start, box, t, *, group=None):
     return mesh, surfaces, [certify.SourceBounds(s, box, 2 * t) for s in start.sources]
 
 
-def check_start(start, box, t, *, widest=None, resolved=None):
-    """Tell why ``start`` is no start for tolerance meshing: ``"necks"``, ``"coarse"`` or None (it is one).
+def check_start(start, box, t, *, widest=None, resolved=None, finer=None):
+    """Tell why ``start`` is no start for tolerance meshing: ``"necks"``, ``"coarse"``, ``"topology"`` or None.
 
     Both checks run on the start mesh itself, before any remeshing, so a start given up costs its uniform mesh
     only. ``widest`` (tolerances): a neck at a singular point wider than that, by the probe of
@@ -189,7 +189,10 @@ def check_start(start, box, t, *, widest=None, resolved=None):
     singular point found (next to one the curvature grows without bound), the largest curvature times the mean
     edge length at a vertex beyond that: a handle or tube narrower than the grid step can hide there
     (Clebsch's surface at 8 nodes), which the hidden-crossing scan does not see, and a mesh of the wrong genus
-    cannot be certified.
+    cannot be certified. ``finer``: a callable returning the start at twice the resolution (or None); on a
+    surface with no singular point found, a closed start whose parts or genus differ from that finer start's
+    missed some of the surface (torus.pov's torus at 8 nodes, its hole closed over), which no refinement brings
+    back.
     """
     mesh, surfaces, bounds = _setup(start, box, t)
     support = mesh.support
@@ -198,6 +201,10 @@ def check_start(start, box, t, *, widest=None, resolved=None):
     fixer.contract(np.flatnonzero(~surfaces.is_plane(support)), probe=True)
     if fixer.too_wide:
         return "necks"
+    if finer is not None and not fixer.nodes and start.is_closed():
+        other = finer()
+        if other is not None and other.is_closed() and _topology(other) != _topology(start):
+            return "topology"
     if resolved is None:
         return None
     v = mesh.vertices
@@ -211,6 +218,11 @@ def check_start(start, box, t, *, widest=None, resolved=None):
         if np.max(np.abs(k1) * local[idx], initial=0.0) > resolved:
             return "coarse"
     return None
+
+
+def _topology(mesh):
+    """Return the parts and total genus of a closed mesh."""
+    return mesh.components(), mesh.genus()
 
 
 def _mean_edge_lengths(mesh, lengths):
@@ -286,7 +298,7 @@ _MIN_ANGLE = 20.0
 """The quality asked for: triangles' smallest angles at least this many degrees (on smooth surfaces)."""
 
 
-_SPREAD = 0.98
+_SPREAD = float(__import__("os").environ.get("SPREAD", "0.98"))
 """The coarse metric is scaled until 49 faces in 50 are predicted within this many tolerances."""
 
 _STRETCH = 2.0
@@ -527,6 +539,21 @@ _FAINT = 0.1
 """... and the gradient at its corners above this fraction of the median (:meth:`_Fixer.resolved`)."""
 
 
+_QUARTERED_EDGE = 8.0
+"""Faces left uncertified with edges shorter than this many tolerances are tried through their quarters ..."""
+
+_QUARTER_LEVELS = 3
+"""... split up to this many times (64 parts of edges under ``t``)."""
+
+
+def _quarters(tri):
+    """Split triangles (K, 3, 3) at their edge midpoints: (4K, 3, 3), the four of each in a row."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    ab, bc, ca = 0.5 * (a + b), 0.5 * (b + c), 0.5 * (c + a)
+    out = np.stack([np.stack(x, axis=1) for x in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))], axis=1)
+    return out.reshape(-1, 3, 3)
+
+
 def _newton_step(h, g):
     """Return the Newton steps ``h^+ g`` (N, 3) for Hessians (N, 3, 3) and gradients (N, 3).
 
@@ -569,6 +596,7 @@ class _Fixer:
         self.min_edge = max(t / 4, 1e-9 * surfaces.size)
         self.nodes = {}
         self.widest, self.too_wide = None, False  # world units
+        self.quartered = False  # whether :meth:`check` tries the faces left through their quarters
         self._typical = {}
 
     def check(self, rows):
@@ -630,10 +658,43 @@ class _Fixer:
                 bok = certify.certify_by_point(tri, q, err, self.t)
                 ok[rest[bok]] = True
                 self.by_vertex += int(bok.sum())
+            rest = np.flatnonzero(~ok) if self.quartered else ()
+            if len(rest):  # small faces next to a node: each of their quarters (and theirs) by a point certificate
+                tri = mesh.vertices[mesh.faces[f[rest]]]
+                small = norm(tri - tri[:, [1, 2, 0]]).max(axis=1) < _QUARTERED_EDGE * self.t
+                qok = self._by_quarters(s, tri[small])
+                ok[rest[small][qok]] = True
+                self.by_vertex += int(qok.sum())
             passed[sel] = ok
         self.certified[rows[passed]] = True
         self.clock("certify")
         return rows[~passed]
+
+    def _by_quarters(self, s, tri):
+        """Certify triangles (K, 3, 3) of source ``s`` through their quarters: (K,) bool.
+
+        A triangle is within ``t`` of the surface where each of its quarters (split at the edge midpoints, up to
+        ``_QUARTER_LEVELS`` times) is: a quarter whose smallest enclosing ball has radius ``r`` is where ``f``
+        changes sign on the sphere of radius ``t - r`` about that ball's centre (:func:`.certify.vertex_errors`).
+        Next to a node a face across the neck, some ``t`` from the node, passes so where splitting its edges
+        (whose midpoints do not project) stalled: :meth:`run` tries the faces it leaves so, last.
+        """
+        owner, parts = np.arange(len(tri)), tri
+        for _ in range(_QUARTER_LEVELS):  # the parts not certified yet are quartered again
+            parts, owner = _quarters(parts), np.repeat(owner, 4)
+            centre = certify.enclosing_centres(parts)
+            room = self.t - norm(parts - centre[:, None, :]).max(axis=1) * (1 + 1e-12)
+            good = room > 0
+            rows = np.flatnonzero(good)
+            if rows.size:
+                err = certify.vertex_errors(self.surfaces, s, self.bounds[s], centre[rows], room[rows])
+                good[rows] = np.isfinite(err)
+            parts, owner = parts[~good], owner[~good]
+            if not owner.size:
+                break
+        ok = np.ones(len(tri), bool)
+        ok[owner] = False
+        return ok
 
     def run(self, report):
         """Certify every face, then split and certify again while faces fail (within the budget).
@@ -645,7 +706,8 @@ class _Fixer:
         a manifold mesh shrinks only by a constant per level), the mesh around the nodes next to the faces left
         is pulled in (:meth:`contract`), up to ``_CONTRACTIONS`` times. Each round looks at every face not yet
         certified (some could not be split before). Splitting stops for good where the failing faces grow to
-        ``_DIVERGE`` times the fewest since the last contraction.
+        ``_DIVERGE`` times the fewest since the last contraction. The faces left are tried once more through their
+        quarters (:meth:`_by_quarters`).
         """
         failed = self.check(np.arange(len(self.mesh.faces)))
         self.first_failures = len(failed)
@@ -698,6 +760,9 @@ class _Fixer:
             # splitting that multiplies the failing faces (next to singular points that are not nodes) stops
             diverged |= count > _DIVERGE * best
             report(min(0.7 + 0.01 * self.rounds, 0.95), f"certifying: {len(failed)} triangles left")
+        if not self.certified.all() and not self.too_wide:  # last, so that it changes no refinement before
+            self.quartered = True
+            self.check(np.flatnonzero(~self.certified))
 
     def _necks(self, s, faces):
         """Return, for ``faces`` of source ``s``: their nearest known node, whether they lie on its neck, its reach.

@@ -61,6 +61,7 @@ def sampled_deviation(mesh, *, chunk=1 << 16):
                 odd = np.flatnonzero(column_dot(dg, dg) > _TURN**2 * column_dot(g, g))
             if odd.size:
                 d[odd] = np.minimum(d[odd], _along_gradient(mesh.sources[s], p[:, odd], g[:, odd], d[odd]))
+                d[odd] = np.minimum(d[odd], _in_ball(mesh.sources[s], p[:, odd], d[odd]))
             d = d[np.isfinite(d)]
             worst = max(worst, float(np.sqrt(d.max())) if d.size else 0.0)
     return worst
@@ -91,6 +92,34 @@ def _along_gradient(source, p, g, reach2):
     near = np.full(len(use), np.inf)
     np.minimum.at(near, np.repeat(np.arange(len(use)), np.diff(offsets)), np.abs(roots))
     out[use] = near**2
+    return out
+
+
+_BALL = np.stack(np.meshgrid(*[np.linspace(-1.0, 1.0, 9)] * 3, indexing="ij"), axis=0).reshape(3, -1)
+_BALL_R = np.sqrt(column_dot(_BALL, _BALL)).reshape(9, 9, 9)
+
+
+def _in_ball(source, p, reach2, *, chunk=1024):
+    """Squared distance bounds (N,) from ``p`` (3, N) to the surface, by a grid of 9³ nodes over a cube.
+
+    The cube is ``±sqrt(reach2)`` about each point; a grid edge inside the ball of that radius whose ends have
+    opposite signs holds a surface point no farther than its farther end (next to a node, where the nearest
+    surface point lies along no line the gradient shows). inf where no edge qualifies.
+    """
+    out = np.full(p.shape[1], np.inf)
+    reach = np.sqrt(np.where(np.isfinite(reach2), reach2, 0.0))
+    for c0 in range(0, p.shape[1], chunk):
+        r = reach[c0 : c0 + chunk]
+        pts = p[:, c0 : c0 + chunk, None] + r[None, :, None] * _BALL[:, None, :]
+        value = source.evaluate(pts.reshape(3, -1).T).reshape(-1, 9, 9, 9)
+        best = np.full(len(r), np.inf)
+        for axis in (1, 2, 3):
+            lo, hi = [slice(None)] * 4, [slice(None)] * 4
+            lo[axis], hi[axis] = slice(None, -1), slice(1, None)
+            far = np.maximum(_BALL_R[tuple(lo[1:])], _BALL_R[tuple(hi[1:])])
+            change = (value[tuple(lo)] * value[tuple(hi)] < 0) & (far <= 1.0)
+            best = np.minimum(best, np.where(change, far, np.inf).reshape(len(r), -1).min(axis=1))
+        out[c0 : c0 + chunk] = np.where(r > 0, (best * r) ** 2, np.inf)
     return out
 
 
