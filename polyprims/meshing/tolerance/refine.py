@@ -298,7 +298,7 @@ _MIN_ANGLE = 20.0
 """The quality asked for: triangles' smallest angles at least this many degrees (on smooth surfaces)."""
 
 
-_SPREAD = float(__import__("os").environ.get("SPREAD", "0.98"))
+_SPREAD = 0.98
 """The coarse metric is scaled until 49 faces in 50 are predicted within this many tolerances."""
 
 _STRETCH = 2.0
