@@ -97,41 +97,12 @@ def independent_deviation(mesh, t):
             corner = tri[lost // len(weights)]
             gap = np.linalg.norm(corner - pts[lost, None, :], axis=2) + _corner_distance(source, corner, t / 20)
             dist[lost] = np.minimum(dist[lost], gap.min(axis=1))
-        lost = np.flatnonzero(dist > t)
-        if lost.size:  # next to a node the nearest surface point lies along neither line
-            dist[lost] = np.minimum(dist[lost], _ball_distance(source, pts[lost], t))
         worst = max(worst, float(dist.max()))
     return worst
 
 
 _AROUND = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)])
 _AROUND = _AROUND / np.linalg.norm(_AROUND, axis=1, keepdims=True)
-
-
-_BALL = np.stack(np.meshgrid(*[np.linspace(-1.0, 1.0, 9)] * 3, indexing="ij"), axis=-1)  # (9, 9, 9, 3)
-
-
-def _ball_distance(source, points, radius, *, chunk=256):
-    """Bound the distance of points (N, 3) to the surface by a grid of 9³ nodes over the cube ``±radius``.
-
-    A grid edge inside the ball of ``radius`` whose ends have opposite strict signs holds a surface point no
-    farther than its farther end; the bound is the least such distance (``inf`` where no edge qualifies).
-    """
-    out = np.full(len(points), np.inf)
-    r = np.linalg.norm(_BALL, axis=-1) * radius  # (9, 9, 9)
-    for c0 in range(0, len(points), chunk):
-        p = points[c0 : c0 + chunk]
-        value = source.evaluate((p[:, None, None, None, :] + radius * _BALL).reshape(-1, 3)).reshape(-1, 9, 9, 9)
-        for axis in (1, 2, 3):
-            a = [slice(None)] * 4
-            b = [slice(None)] * 4
-            a[axis], b[axis] = slice(None, -1), slice(1, None)
-            ra, rb = r[tuple(a[1:])], r[tuple(b[1:])]
-            far = np.maximum(ra, rb)
-            change = (value[tuple(a)] * value[tuple(b)] < 0) & (far <= radius)
-            near = np.where(change, far, np.inf).reshape(len(p), -1).min(axis=1)
-            out[c0 : c0 + chunk] = np.minimum(out[c0 : c0 + chunk], near)
-    return out
 
 
 def _corner_distance(source, corners, radius):

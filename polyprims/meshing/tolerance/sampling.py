@@ -7,7 +7,9 @@ the surface's linearisation at ``q`` (the foot of ``p`` on the tangent plane at 
 onto the linearised surface), and the figure is the distance from ``p`` to it (second-order accurate; one
 Newton step alone overestimates by about ``d |grad^2 f| / |grad f|`` relatively). Where the gradient changes
 much between ``p`` and ``q`` (next to a thin tube's axis, where it vanishes) that figure is capped by the
-distance to the nearest root of ``f`` along the gradient line at ``p`` (:func:`polyprims.roots.real_roots`).
+distance to the nearest root of ``f`` along the gradient line at ``p`` (:func:`polyprims.roots.real_roots`) and
+by the nearest sign change on a 9³ grid about ``p`` within that figure (next to a node, where the nearest surface
+point lies along no line the gradient shows).
 Cap faces lie in their planes and are skipped.
 """
 
