@@ -406,3 +406,4 @@ def body_heavy_add_meshes_in_the_background():
     assert name not in bpy.data.objects and mesh_name not in bpy.data.meshes and name not in SESSION.jobs
     jobs.wait_jobs(60)
     assert name not in bpy.data.objects  # the cancelled job writes nothing
+    assert not jobs._RUNNING  # and its worker has ended (one left running aborts Python 3.13 at exit)
