@@ -316,3 +316,28 @@ def body_a_packed_result_exports_its_tree(path, out):
     v, _, _ = blender_arrays(again)
     w = np.array(again.matrix_world, dtype=float)
     assert np.isclose((v @ w[:3, :3].T + w[:3, 3])[:, 0].min(), 2 - 0.35, atol=1e-5)  # the first box, moved
+
+
+def test_bounded_quartic_without_bounded_by_gets_its_own_box(tmp_path):
+    """bicube.pov: ``x^4 + y^4 + z^4 = 1000`` far from the camera, no bounded_by: it was meshed about the camera."""
+    text = """
+    camera { location <0, 2, -5> look_at <0, 0, 20> }
+    quartic {
+      <1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, -1000>
+      rotate <20, 40, 30> scale 1.25 rotate -45 * x translate <0, 0, 20>
+    }
+    """
+    run_addon(tmp_path, body_bounded_quartic_without_bounded_by_gets_its_own_box, path=write_scene(tmp_path, text))
+
+
+def body_bounded_quartic_without_bounded_by_gets_its_own_box(path):
+    import bpy
+    import numpy as np
+
+    ok(bpy.ops.import_scene.polyprims_pov(filepath=path, resolution=32))
+    (obj,) = [o for o in bpy.data.objects if o.type == "MESH" and not o.hide_get()]
+    assert len(obj.data.polygons) > 500
+    v = np.array([obj.matrix_world @ p.co for p in obj.data.vertices])
+    # Blender's y is POV's z: the solid sits about z = 20, within 1.25 * 1000^(1/4) * sqrt(3) of it
+    assert np.allclose(v.mean(axis=0), (0.0, 20.0, 0.0), atol=1.0)
+    assert np.linalg.norm(v - (0.0, 20.0, 0.0), axis=1).max() < 1.25 * 1000**0.25 * np.sqrt(3)
