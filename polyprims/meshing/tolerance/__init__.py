@@ -383,7 +383,7 @@ def _normals(vertices, faces, face_source, sources):
     Oriented like one of the vertex's faces on that surface; area-weighted face normals on caps and where the
     gradient vanishes.
     """
-    tri = vertices[faces]
+    tri = np.take(vertices, faces, axis=0)
     face_normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     normals = np.zeros_like(vertices)
     owner = np.full(len(vertices), -1)

@@ -230,16 +230,16 @@ class Layout:
             out[c0 : min(c0 + _POINTS, nv)] = value(corner_points[:, c0 : c0 + _POINTS])
         for c0 in range(0, ne, _POINTS):
             ends = self.edge_corners[c0 : c0 + _POINTS]
-            a = corner_points[:, ends[:, 0]]
-            d = corner_points[:, ends[:, 1]] - a
+            a = np.take(corner_points, ends[:, 0], axis=1)  # np.take: several times faster than [:, idx]
+            d = np.take(corner_points, ends[:, 1], axis=1) - a
             for i in range(1, n):
                 start = nv + (i - 1) * ne + c0
                 out[start : start + len(ends)] = value(a + d * (i / n))
         base = nv + ne * (n - 1)
         for c0 in range(0, nf if self.n_inner else 0, _POINTS):
             cor = self.corners[c0 : c0 + _POINTS]
-            a = corner_points[:, cor[:, 0]]
-            d1, d2 = corner_points[:, cor[:, 1]] - a, corner_points[:, cor[:, 2]] - a
+            a = np.take(corner_points, cor[:, 0], axis=1)
+            d1, d2 = (np.take(corner_points, cor[:, k], axis=1) - a for k in (1, 2))
             for j, w in enumerate(self.inner):
                 start = base + j * nf + c0
                 out[start : start + len(cor)] = value(a + d1 * w[1] + d2 * w[2])

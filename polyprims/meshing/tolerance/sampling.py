@@ -23,15 +23,15 @@ def sample_points(mesh):
     surf = np.flatnonzero(mesh.face_source >= 0)
     f = mesh.faces[surf]
     src = mesh.face_source[surf]
-    v = mesh.vertices.T.copy()  # (3, V): gathers of whole coordinate rows
+    v = mesh.vertices.T.copy()  # (3, V): gathers of whole coordinate rows (np.take: several times faster)
     # edge midpoints, each edge once (from its half-edge with the smaller vertex first)
     tail, head = f.ravel(), f[:, [1, 2, 0]].ravel()
     own = tail < head
-    mids = 0.5 * (v[:, tail[own]] + v[:, head[own]])
+    mids = 0.5 * (np.take(v, tail[own], axis=1) + np.take(v, head[own], axis=1))
     # one interior point a face, halfway between the centroid and a corner (the corner cycles): barycentric
     # (4, 1, 1) / 6 rotated
     corner = f[np.arange(len(f)), np.arange(len(f)) % 3]
-    inner = (v[:, f[:, 0]] + v[:, f[:, 1]] + v[:, f[:, 2]]) / 6.0 + 0.5 * v[:, corner]
+    inner = sum(np.take(v, f[:, k], axis=1) for k in range(3)) / 6.0 + 0.5 * np.take(v, corner, axis=1)
     return np.concatenate([mids, inner], axis=1), np.concatenate([np.repeat(src, 3)[own], src])
 
 
