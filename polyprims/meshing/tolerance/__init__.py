@@ -279,13 +279,21 @@ class _Starts:
         return _start_mesh(self.shape, self.bounds, resolution, self.cache, self.options)
 
     def at(self, resolution):
-        """Return the start (mesh, clipped) at ``resolution``; over ``_START_FACES`` triangles, within the cap."""
-        if resolution not in self.made:
-            self.made[resolution] = self._make(resolution)
-            if len(self.made[resolution][0].faces) > _START_FACES and self.capped.max_nodes < self.budget:
-                self.options = self.capped  # see _START_NODES
-                self.made = {resolution: self._make(resolution)}
-        return self.made[resolution]
+        """Return the start (mesh, clipped) at ``resolution``; over ``_START_FACES`` triangles, within the cap.
+
+        The cap is checked on a start :meth:`finer` made too (it does not cap).
+        """
+        start = self.made.get(resolution) or self._make(resolution)
+        if (
+            len(start[0].faces) > _START_FACES
+            and self.options is not self.capped
+            and self.capped.max_nodes < self.budget
+        ):
+            self.options = self.capped  # see _START_NODES
+            self.made.clear()
+            start = self._make(resolution)
+        self.made[resolution] = start
+        return start
 
     def finer(self, resolution):
         """Return a callable giving the start mesh at twice ``resolution``, or None where it would be capped."""
